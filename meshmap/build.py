@@ -1,0 +1,66 @@
+"""Build a placed :class:`~meshmap.surface.AnalyticSurface` from names and numbers."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from .surface import AnalyticSurface, as_points
+from .surfaces import shape_class
+
+
+def make_surface(
+    kind: str,
+    params: Mapping[str, float] | None = None,
+    map: str = "auto",
+    chart_center: ArrayLike | None = None,
+    rotation: ArrayLike | None = None,
+    center: ArrayLike | None = None,
+) -> AnalyticSurface:
+    """Build a surface with a chart, placed by ``world = rotation @ local + center``.
+
+    Parameters
+    ----------
+    kind : str
+        Surface family (``meshmap surfaces`` lists them): plane, cylinder, cone, sphere,
+        ellipsoid, paraboloid, torus.
+    params : mapping of str to float
+        The family's parameters in the paper's standard form (e.g. ``{"R": 38.1}``).
+    map : str
+        ``auto`` (least distortion), ``paper`` (the paper's formula) or a map name.
+    chart_center : (3,) float, optional
+        World point where flat ``(0, 0)`` goes; projected onto the surface. Defaults to the
+        family's natural centre (the top of a sphere, the vertex of a paraboloid, ...).
+    rotation : (3, 3) float, optional
+        Rotation of the standard form into the world (identity by default).
+    center : (3,) float, optional
+        Translation of the standard form into the world (origin by default).
+
+    Returns
+    -------
+    AnalyticSurface
+
+    Examples
+    --------
+    >>> s = make_surface("sphere", {"R": 38.1})
+    >>> s.map_name, s.map_kind
+    ('stereographic', 'conformal')
+    >>> s.point([0.0, 0.0]).round(6).tolist()
+    [0.0, 0.0, 38.1]
+    """
+    shape = shape_class(kind)(**dict(params or {}))
+    surface = AnalyticSurface(
+        shape=shape,
+        chart=shape.chart("auto"),  # replaced below once the pose is known
+        rotation=np.eye(3) if rotation is None else rotation,
+        center=np.zeros(3) if center is None else center,
+    )
+    local_center = None
+    if chart_center is not None:
+        local_center = surface.to_local(as_points(chart_center, "chart_center"))
+    surface.chart = shape.chart(map, local_center)
+    surface.map_name = surface.chart.name
+    surface.map_kind = surface.chart.map_kind
+    return surface

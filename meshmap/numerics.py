@@ -1,0 +1,160 @@
+"""Small numerical tools shared by the surfaces: tangent frames, periodic integrals, roots."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import numpy as np
+from numpy.typing import NDArray
+
+Array = NDArray[np.float64]
+
+
+def tangent_frame(n: Array) -> Array:
+    """Right-handed orthonormal frame ``[e1, e2, n]`` (columns) for a unit vector ``n``.
+
+    The frame is the minimal rotation taking ``z`` to ``n``, so for ``n = +z`` the tangent
+    directions are ``x`` and ``y``; for ``n = -z`` they are ``x`` and ``-y``.
+    """
+    n = np.asarray(n, dtype=np.float64)
+    n = n / np.linalg.norm(n)
+    z = np.array([0.0, 0.0, 1.0])
+    c = float(n @ z)
+    if c < -1.0 + 1e-12:
+        return np.array([[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]])
+    k = np.cross(z, n)
+    kx = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+    rot = np.eye(3) + kx + kx @ kx / (1.0 + c)
+    return rot
+
+
+class PeriodicIntegral:
+    """``F(t) = integral_0^t f`` of a smooth positive function with period ``2 pi``.
+
+    Evaluated to near machine precision by composite Gauss-Legendre quadrature on a table of
+    panels; :meth:`inverse` solves ``F(t) = s`` by Newton's method from the tabulated values.
+    A constant ``f`` (the circular cases) takes an exact fast path.
+
+    Parameters
+    ----------
+    f : callable
+        Vectorised ``f(t) > 0``.
+    constant : float, optional
+        When given, ``f`` is this constant and no quadrature is done.
+    panels, nodes : int
+        Quadrature table size.
+    """
+
+    def __init__(
+        self,
+        f: Callable[[Array], Array],
+        constant: float | None = None,
+        panels: int = 128,
+        nodes: int = 10,
+    ) -> None:
+        self.f = f
+        self.constant = constant
+        if constant is not None:
+            self.total = 2 * math.pi * constant
+            return
+        x, w = np.polynomial.legendre.leggauss(nodes)
+        self._x = (x + 1.0) / 2.0
+        self._w = w / 2.0
+        self.h = 2 * math.pi / panels
+        starts = np.arange(panels) * self.h
+        vals = f(starts[:, None] + self.h * self._x[None, :]) @ self._w * self.h
+        self._table = np.concatenate([[0.0], np.cumsum(vals)])
+        self.total = float(self._table[-1])
+        self._starts = np.concatenate([starts, [2 * math.pi]])
+
+    def __call__(self, t: Array) -> Array:
+        """``F(t)`` for any real ``t`` (extended by periodicity: F(t + 2 pi) = F(t) + total)."""
+        t = np.asarray(t, dtype=np.float64)
+        if self.constant is not None:
+            return self.constant * t
+        turns = np.floor(t / (2 * math.pi))
+        tr = t - turns * 2 * math.pi
+        k = np.minimum((tr / self.h).astype(np.intp), len(self._starts) - 2)
+        tau = tr - self._starts[k]
+        nodes = self._starts[k][..., None] + tau[..., None] * self._x
+        partial = (self.f(nodes) @ self._w) * tau
+        return turns * self.total + self._table[k] + partial
+
+    def inverse(self, s: Array, iterations: int = 6) -> Array:
+        """Solve ``F(t) = s`` for ``t``."""
+        s = np.asarray(s, dtype=np.float64)
+        if self.constant is not None:
+            return s / self.constant
+        turns = np.floor(s / self.total)
+        sr = s - turns * self.total
+        t = np.interp(sr, self._table, self._starts)
+        for _ in range(iterations):
+            step = (self(t) - sr) / self.f(t)
+            t = t - step
+            if np.all(np.abs(step) < 1e-15 * (1 + np.abs(t))):
+                break
+        return t + turns * 2 * math.pi
+
+
+def quadric_nearest(
+    p: Array, d: Array, b: Array, c: float, iterations: int = 200, nudge: bool = True
+) -> Array:
+    """Nearest points on the standard-form quadric ``x^T diag(d) x + 2 b.x + c = 0``.
+
+    The Lagrange condition gives ``x(mu) = (p - mu b) / (1 + mu d)``; on the interval where
+    ``I + mu diag(d)`` is positive definite the stationary point is the global minimiser of
+    distance among surface points and ``g(x(mu))`` is strictly decreasing, so the root is
+    unique. It is found by Newton's method safeguarded with bisection, vectorised.
+    Points equidistant from several surface points (on an axis) are nudged by 1e-9 of the
+    shape's size and one of the nearest points is returned.
+    """
+    p = np.asarray(p, dtype=np.float64)
+    shape = p.shape
+    p = p.reshape(-1, 3)
+    d = np.asarray(d, dtype=np.float64)
+    b = np.asarray(b, dtype=np.float64)
+    lo_lim = max([-1.0 / di for di in d if di > 0], default=-math.inf)
+    hi_lim = min([-1.0 / di for di in d if di < 0], default=math.inf)
+
+    def g_of(mu: Array) -> tuple[Array, Array]:
+        den = 1.0 + mu[:, None] * d
+        x = (p - mu[:, None] * b) / den
+        w = d * x + b
+        g = np.sum(d * x * x, axis=1) + 2 * x @ b + c
+        dg = -2.0 * np.sum(w * w / den, axis=1)
+        return g, dg
+
+    g0 = np.sum(d * p * p, axis=1) + 2 * p @ b + c
+    lo = np.where(g0 > 0, 0.0, lo_lim)
+    hi = np.where(g0 > 0, hi_lim, 0.0)
+    mu = np.zeros(len(p))
+    for _ in range(iterations):
+        g, dg = g_of(mu)
+        lo = np.where(g > 0, mu, lo)
+        hi = np.where(g <= 0, mu, hi)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            new = mu - g / dg
+        finite_lo = np.isfinite(lo)
+        finite_hi = np.isfinite(hi)
+        mid = np.where(
+            finite_lo & finite_hi,
+            0.5 * (lo + hi),
+            np.where(finite_lo, np.maximum(2 * np.abs(lo), 1.0) + lo, hi - np.maximum(2 * np.abs(hi), 1.0)),
+        )
+        bad = ~np.isfinite(new) | (new <= lo) | (new >= hi)
+        new = np.where(bad, mid, new)
+        done = np.abs(new - mu) <= 1e-15 * np.maximum(1.0, np.abs(mu))
+        mu = new
+        if np.all(done):
+            break
+    x = (p - mu[:, None] * b) / (1.0 + mu[:, None] * d)
+    # Points on a symmetry axis have no unique nearest point: the root sits at a pole.
+    scale = 1.0 / math.sqrt(max(np.max(np.abs(d)), 1e-300))
+    gx = np.sum(d * x * x, axis=1) + 2 * x @ b + c
+    grad = np.linalg.norm(d * x + b, axis=1) * 2
+    off = ~np.isfinite(gx) | (np.abs(gx) > 1e-9 * np.maximum(grad, 1e-300) * scale)
+    if nudge and np.any(off):
+        nudged = p[off] + 1e-9 * scale * np.array([1.0, 0.7, 0.3])
+        x[off] = quadric_nearest(nudged, d, b, c, iterations, nudge=False)
+    return x.reshape(shape)

@@ -1,0 +1,36 @@
+"""The surface families meshmap knows, each in its standard form with its maps."""
+
+from __future__ import annotations
+
+import importlib
+
+from ..errors import UnknownNameError
+from ..surface import Shape
+
+#: Module names, in the order ``meshmap surfaces`` lists them.
+_MODULES = ("plane", "cylinder", "cone", "sphere", "ellipsoid", "paraboloid", "torus")
+
+
+def _load() -> dict[str, type[Shape]]:
+    out: dict[str, type[Shape]] = {}
+    for mod in _MODULES:
+        try:
+            shape = importlib.import_module(f"{__name__}.{mod}").SHAPE
+        except ModuleNotFoundError as err:  # TEMPORARY while modules are written
+            if err.name != f"{__name__}.{mod}":
+                raise
+            continue
+        out[shape.name] = shape
+    return out
+
+
+SURFACES: dict[str, type[Shape]] = _load()
+
+
+def shape_class(kind: str) -> type[Shape]:
+    """The :class:`Shape` class for a surface name, or :class:`UnknownNameError`."""
+    try:
+        return SURFACES[kind]
+    except KeyError:
+        known = ", ".join(SURFACES)
+        raise UnknownNameError(f"unknown surface {kind!r} (surfaces: {known})") from None
