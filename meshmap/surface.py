@@ -61,6 +61,8 @@ class Domain:
     v: tuple[float, float] = (-math.inf, math.inf)
     periods: tuple[float | None, float | None] = (None, None)
     description: str = "the whole plane"
+    #: Flat coordinates must satisfy ``|uv| < max_radius`` (disc-shaped domains).
+    max_radius: float = math.inf
 
     def as_dict(self) -> dict:
         """JSON-ready description."""
@@ -264,6 +266,17 @@ class Chart(ABC):
         """Where the flat coordinates are valid."""
         return Domain()
 
+    def contains(self, uv: Array) -> NDArray[np.bool_]:
+        """(..., 2) -> (...,) whether each flat point is inside the domain."""
+        dom = self.domain()
+        ok = np.all(np.isfinite(uv), axis=-1)
+        for axis, (lo, hi) in enumerate((dom.u, dom.v)):
+            if dom.periods[axis] is None:
+                ok &= (uv[..., axis] >= lo) & (uv[..., axis] <= hi)
+        if math.isfinite(dom.max_radius):
+            ok &= np.hypot(uv[..., 0], uv[..., 1]) < dom.max_radius
+        return ok
+
     def sample_box(self) -> tuple[tuple[float, float], tuple[float, float]]:
         """A box of flat coordinates well inside the domain, clear of singular points.
 
@@ -333,6 +346,10 @@ class Surface(ABC):
     def implicit_gradient(self, xyz: ArrayLike) -> Array:
         """(..., 3) -> (..., 3) gradient of :meth:`implicit`."""
 
+    @abstractmethod
+    def contains(self, uv: ArrayLike) -> NDArray[np.bool_]:
+        """(..., 2) -> (...,) whether flat points lie in the chart's domain."""
+
     @property
     @abstractmethod
     def size(self) -> float:
@@ -369,24 +386,29 @@ class AnalyticSurface(Surface):
         self.map_kind = self.chart.map_kind
 
     # frames ----------------------------------------------------------------------------
+    @property
+    def _posed(self) -> bool:
+        """False in standard position, where the pose transforms are skipped."""
+        return not (np.array_equal(self.rotation, np.eye(3)) and not np.any(self.center))
+
     def to_local(self, xyz: ArrayLike) -> Array:
         """World points -> local (standard-form) points."""
         return (as_points(xyz, "xyz") - self.center) @ self.rotation
 
     def to_world(self, p: Array) -> Array:
         """Local points -> world points."""
-        return p @ self.rotation.T + self.center
+        return p @ self.rotation.T + self.center if self._posed else p
 
     # Surface interface -----------------------------------------------------------------
     def evaluate(self, uv: ArrayLike) -> tuple[Array, Array, Array]:
         """Points, unit normals and Jacobians, sharing the chart's intermediate results."""
         p, jac = self.chart.evaluate(as_points(uv, "uv", 2), jacobian=True)
-        r = self.rotation
-        jac_w = np.einsum("ij,...jk->...ik", r, jac)
-        n = np.cross(jac_w[..., 0], jac_w[..., 1])
+        n = np.cross(jac[..., 0], jac[..., 1])
         with np.errstate(invalid="ignore", divide="ignore"):
             n *= self.chart.orientation / np.linalg.norm(n, axis=-1, keepdims=True)
-        return p @ r.T + self.center, n, jac_w
+        if self._posed:
+            return self.to_world(p), n @ self.rotation.T, self.rotation @ jac
+        return p, n, jac
 
     def point(self, uv: ArrayLike) -> Array:
         """(..., 2) flat coordinates -> (..., 3) world points."""
@@ -396,7 +418,7 @@ class AnalyticSurface(Surface):
     def jacobian(self, uv: ArrayLike) -> Array:
         """(..., 2) -> (..., 3, 2) Jacobian of :meth:`point`."""
         _, jac = self.chart.evaluate(as_points(uv, "uv", 2), jacobian=True)
-        return np.einsum("ij,...jk->...ik", self.rotation, jac)
+        return self.rotation @ jac if self._posed else jac
 
     def inverse(self, xyz: ArrayLike) -> Array:
         """Flat coordinates of the nearest surface points (back-projection)."""
@@ -424,6 +446,10 @@ class AnalyticSurface(Surface):
     def domain(self) -> Domain:
         """The chart's domain in flat coordinates."""
         return self.chart.domain()
+
+    def contains(self, uv: ArrayLike) -> NDArray[np.bool_]:
+        """Whether flat points are inside the chart's domain."""
+        return self.chart.contains(as_points(uv, "uv", 2))
 
     def seams(self) -> list[str]:
         """The chart's seams, described."""

@@ -73,6 +73,7 @@ class AzimuthalChart(Chart):
         super().__init__(shape, center)
         self.R = shape.params["R"]
         self.frame = self._frame(center)
+        self._identity_frame = bool(np.array_equal(self.frame, np.eye(3)))
         self.orientation = float(
             np.sign(np.cross(self.frame[:, 0], self.frame[:, 1]) @ self.frame[:, 2])
         )
@@ -91,29 +92,45 @@ class AzimuthalChart(Chart):
         raise NotImplementedError
 
     def evaluate(self, uv: Array, jacobian: bool = True) -> tuple[Array, Array | None]:
-        """Points and Jacobians (see module docstring for the formula)."""
-        e1, e2, n0 = self.frame[:, 0], self.frame[:, 1], self.frame[:, 2]
+        """Points and Jacobians (see module docstring for the formula).
+
+        Computed in the chart's frame ``[e1, e2, n0]`` and rotated once at the end.
+        """
+        r = self.R
         u, v = uv[..., 0], uv[..., 1]
         rho = np.hypot(u, v)
-        safe = rho > 0
-        rho_safe = np.where(safe, rho, 1.0)
-        xh = np.where(safe, u / rho_safe, 1.0)
-        yh = np.where(safe, v / rho_safe, 0.0)
+        zero = rho == 0
+        with np.errstate(divide="ignore", invalid="ignore"):
+            inv = 1.0 / rho
+            xh, yh = u * inv, v * inv
         g = self.gamma(rho)
         sg, cg = np.sin(g), np.cos(g)
-        direction = xh[..., None] * e1 + yh[..., None] * e2
-        p = self.R * (cg[..., None] * n0 + sg[..., None] * direction)
-        if not jacobian:
-            return p, None
-        gp = self.dgamma(rho)
-        s_over = np.where(safe, sg / rho_safe, self.dgamma(np.zeros(1))[0])
-        radial = gp[..., None] * (cg[..., None] * direction - sg[..., None] * n0)
-        xi = np.stack([xh, yh], axis=-1)
-        frame2 = self.frame[:, :2]
-        jac = radial[..., :, None] * xi[..., None, :] + s_over[..., None, None] * (
-            frame2 - direction[..., :, None] * xi[..., None, :]
-        )
-        return p, self.R * jac
+        with np.errstate(invalid="ignore"):
+            s_over = sg * inv
+        if np.any(zero):  # the centre itself: any direction will do, sin(g)/rho -> g'(0)
+            xh, yh, s_over = (np.where(zero, a, b) for a, b in
+                              ((1.0, xh), (0.0, yh), (self.dgamma(np.zeros(1))[0], s_over)))
+        p = np.empty(uv.shape[:-1] + (3,))
+        p[..., 0] = r * sg * xh
+        p[..., 1] = r * sg * yh
+        p[..., 2] = r * cg
+        jac = None
+        if jacobian:
+            gp = r * self.dgamma(rho)
+            so = r * s_over
+            radial = gp * cg
+            jac = np.empty(uv.shape[:-1] + (3, 2))
+            jac[..., 0, 0] = so + (radial - so) * xh * xh
+            jac[..., 1, 1] = so + (radial - so) * yh * yh
+            jac[..., 0, 1] = jac[..., 1, 0] = (radial - so) * xh * yh
+            t = -gp * sg
+            jac[..., 2, 0] = t * xh
+            jac[..., 2, 1] = t * yh
+        if not self._identity_frame:
+            p = p @ self.frame.T
+            if jac is not None:
+                jac = self.frame @ jac
+        return p, jac
 
     def inverse(self, p: Array) -> Array:
         """Flat coordinates of sphere points."""
@@ -172,7 +189,9 @@ class Equidistant(AzimuthalChart):
         return self.R * gamma
 
     def domain(self) -> Domain:
-        return Domain(description=f"the disc |uv| < pi R = {math.pi * self.R:g}")
+        return Domain(
+            description=f"the disc |uv| < pi R = {math.pi * self.R:g}", max_radius=math.pi * self.R
+        )
 
 
 class EqualArea(AzimuthalChart):
@@ -194,7 +213,9 @@ class EqualArea(AzimuthalChart):
         return 2 * self.R * np.sin(gamma / 2)
 
     def domain(self) -> Domain:
-        return Domain(description=f"the disc |uv| <= 2R = {2 * self.R:g}")
+        return Domain(
+            description=f"the disc |uv| < 2R = {2 * self.R:g}", max_radius=2 * self.R
+        )
 
 
 class PaperStereographic(Stereographic):

@@ -1,0 +1,1 @@
+"""The ``meshmap`` command: a thin layer over the Python API."""

@@ -1,0 +1,137 @@
+"""``meshmap map``: lay a pattern onto an analytic surface and write the path."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from .options import parse_assignments, parse_point
+
+NAME = "map"
+HELP = "map a 2D pattern onto a surface and write the path (CSV, PLY, JSON)"
+EPILOG = """examples:
+  meshmap map --surface sphere --param R=38.1 --pattern spiral --theta 0:6pi --csv path.csv
+  meshmap map --surface cylinder --param a=2 --pattern raster \\
+              --pattern-param length=8 --pattern-param spacing=0.5 --ply path.ply
+  meshmap map --surface torus --param c=3 --param a=1 --map paper --pattern rose --json
+  meshmap map --surface sphere --param R=38.1 --center 20,0,30 --pattern my_polyline.csv
+
+Flat coordinates (u, v) are in the surface's length unit and centred on the chart centre
+(--center, projected onto the surface; each surface has a natural default). `meshmap
+surfaces` lists the surfaces, their parameters and maps.
+"""
+
+
+def add_args(p: argparse.ArgumentParser) -> None:
+    """Options of ``meshmap map``."""
+    add_surface_args(p)
+    p.add_argument("--pattern", required=True, metavar="NAME|FILE",
+                   help="spiral, square_spiral, boustrophedon, raster, rose, or a CSV of u,v")
+    p.add_argument("--pattern-param", action="append", metavar="NAME=VALUE",
+                   help="pattern parameter, e.g. alpha=1, omega=2 (repeatable)")
+    p.add_argument("--theta", metavar="START:END",
+                   help="parameter range, e.g. 0:6pi (default: the pattern's own)")
+    p.add_argument("--samples", type=int, default=130,
+                   help="samples, evenly spaced along the path on the surface (default 130)")
+    add_output_args(p)
+
+
+def add_surface_args(p: argparse.ArgumentParser) -> None:
+    """``--surface``, ``--param``, ``--map``, ``--center``."""
+    p.add_argument("--surface", required=True, metavar="KIND",
+                   help="plane, cylinder, cone, sphere, ellipsoid, paraboloid, torus")
+    p.add_argument("--param", action="append", metavar="NAME=VALUE",
+                   help="surface parameter, e.g. R=38.1 (repeatable)")
+    p.add_argument("--map", default="auto", metavar="NAME",
+                   help="auto (least distortion, default), paper, or a map name")
+    p.add_argument("--center", metavar="X,Y,Z",
+                   help="chart centre: where flat (0, 0) goes (projected onto the surface)")
+
+
+def add_output_args(p: argparse.ArgumentParser) -> None:
+    """``--csv``, ``--ply``, ``-o``, ``--json``."""
+    p.add_argument("--csv", metavar="FILE", help="write x,y,z,nx,ny,nz,u,v,theta")
+    p.add_argument("--ply", metavar="FILE", help="write the path as PLY (vertices, normals, edges)")
+    p.add_argument("-o", "--output", action="append", metavar="FILE",
+                   help="write FILE, format from its extension (.csv, .ply, .json); repeatable")
+    p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+
+
+def build_surface(args: argparse.Namespace):
+    """The surface the options describe."""
+    from meshmap import make_surface
+
+    return make_surface(
+        args.surface,
+        parse_assignments(args.param, "--param"),
+        map=args.map,
+        chart_center=parse_point(args.center, "--center"),
+    )
+
+
+def outputs(args: argparse.Namespace) -> list[tuple[str, str]]:
+    """(format, path) pairs from --csv, --ply and -o."""
+    from meshmap.errors import ParameterError
+
+    out = []
+    if args.csv:
+        out.append(("csv", args.csv))
+    if args.ply:
+        out.append(("ply", args.ply))
+    for path in args.output or []:
+        ext = path.rsplit(".", 1)[-1].lower() if "." in path else ""
+        if ext not in ("csv", "ply", "json"):
+            raise ParameterError(f"-o {path}: unknown format (use .csv, .ply or .json)")
+        out.append((ext, path))
+    return out
+
+
+def run(args: argparse.Namespace) -> int:
+    """Map, report, write."""
+    from meshmap.mapping import map_pattern
+    from meshmap.patterns import make_pattern, parse_theta_range
+
+    targets = outputs(args)
+    surface = build_surface(args)
+    pattern = make_pattern(args.pattern, parse_assignments(args.pattern_param, "--pattern-param"))
+    theta = parse_theta_range(args.theta) if args.theta else None
+    path = map_pattern(surface, pattern, theta, samples=args.samples)
+    write_and_report(path, targets, args.json)
+    return 0
+
+
+def write_and_report(path, targets: list[tuple[str, str]], as_json: bool) -> None:
+    """Write every output atomically, then print the summary or JSON."""
+    from meshmap.export import AtomicOutputs, dumps, path_csv, path_ply, path_report
+
+    report = path_report(path)
+    render = {"csv": path_csv, "ply": path_ply, "json": lambda _: dumps(report)}
+    out = AtomicOutputs()
+    for fmt, target in targets:
+        out.add(target, render[fmt](path))
+    report["outputs"] = out.commit()
+    if as_json:
+        sys.stdout.write(dumps(report))
+    else:
+        sys.stdout.write(summary(report))
+
+
+def summary(r: dict) -> str:
+    """Human-readable summary of a path report."""
+    s = r["surface"]
+    params = ", ".join(f"{k}={v:g}" for k, v in s["params"].items())
+    d = r["distortion"]
+    conf = d["conformal_max"]
+    lines = [
+        f"{r['pattern']['name']} on a {s['type']} ({params}) with the {r['map']} map ({r['map_kind']})",
+        f"  samples     {r['samples']}, theta {r['theta'][0]:g} .. {r['theta'][1]:g}",
+        f"  length      {r['length_3d']:.6g} on the surface, {r['length_2d']:.6g} in the plane"
+        f" ({100 * (r['length_3d'] / r['length_2d'] - 1):+.3g}%)" if r["length_2d"] else "",
+        f"  lengths     scale {d['sigma_min']:.6g} .. {d['sigma_max']:.6g}  (1 = kept)",
+        f"  angles      worst sigma1/sigma2 {conf:.9g}" if conf is not None else "  angles      unbounded",
+        f"  areas       scale {d['area_min']:.6g} .. {d['area_max']:.6g}",
+        f"  eq. (24)    E_i {d['E_i']:.3g}, E_c {d['E_c']:.3g} (consecutive samples)",
+    ]
+    if r.get("outputs"):
+        lines.append(f"  wrote       {', '.join(r['outputs'])}")
+    return "\n".join(line for line in lines if line) + "\n"

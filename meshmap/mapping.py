@@ -1,0 +1,158 @@
+"""Map a planar pattern onto a surface: ``theta -> r_cp -> K -> (u, v) -> surface``.
+
+``r_mp = K [r_cp, 1]`` (eq. 9) puts the pattern in the map's flat coordinates, which are in the
+surface's length unit and centred on the chart centre; the surface's chart then takes each
+``(u, v)`` to 3D. Samples are spaced evenly by arc length along the path on the surface (the
+paper printed 130 evenly spaced points).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .distortion import Distortion, distortion
+from .errors import ParameterError
+from .patterns import Pattern, sample_arclength
+from .surface import Surface
+
+Array = NDArray[np.float64]
+
+
+def check_K(K: ArrayLike | None) -> Array:
+    """Validate a planar transform ``K = [[M, T], [0, 1]]`` (eq. 9); identity when None."""
+    if K is None:
+        return np.eye(3)
+    k = np.asarray(K, dtype=np.float64)
+    if k.shape != (3, 3):
+        raise ParameterError(f"K must be a 3x3 matrix, got shape {k.shape}")
+    if not np.allclose(k[2], [0.0, 0.0, 1.0]):
+        raise ParameterError("K must have last row [0, 0, 1] (eq. 9)")
+    if abs(np.linalg.det(k[:2, :2])) < 1e-12:
+        raise ParameterError("K's linear part M is singular: the pattern would collapse")
+    return k
+
+
+class PlacedCurve:
+    """The path ``theta -> surface(K r_cp(theta))`` with its derivative (chain rule)."""
+
+    def __init__(self, pattern: Pattern, surface: Surface, K: Array) -> None:
+        self.pattern, self.surface, self.K = pattern, surface, K
+
+    def flat(self, theta: ArrayLike) -> Array:
+        """(n,) -> (n, 2) placed pattern ``r_mp`` in flat coordinates."""
+        return self.pattern(theta) @ self.K[:2, :2].T + self.K[:2, 2]
+
+    def __call__(self, theta: ArrayLike) -> Array:
+        """(n,) -> (n, 3) points on the surface."""
+        return self.surface.point(self.flat(theta))
+
+    def derivative(self, theta: ArrayLike) -> Array:
+        """(n,) -> (n, 3) d point / d theta = J(uv) M r_cp'(theta)."""
+        duv = self.pattern.derivative(theta) @ self.K[:2, :2].T
+        jac = self.surface.jacobian(self.flat(theta))
+        return np.einsum("...ij,...j->...i", jac, duv)
+
+
+@dataclass
+class MappedPath:
+    """A pattern laid onto a surface, sampled.
+
+    Attributes
+    ----------
+    theta : (n,) float
+        Pattern parameter of each sample.
+    uv_pattern : (n, 2) float
+        The designed pattern ``r_cp(theta)``.
+    uv : (n, 2) float
+        The placed pattern ``r_mp = K r_cp`` in the map's flat coordinates.
+    points, normals : (n, 3) float
+        Samples on the surface and the unit surface normals there.
+    jacobian : (n, 3, 2) float
+        The map's Jacobian at each sample.
+    """
+
+    surface: Surface
+    pattern: Pattern
+    K: Array
+    theta: Array
+    uv_pattern: Array
+    uv: Array
+    points: Array
+    normals: Array
+    jacobian: Array
+    distortion: Distortion
+
+    @property
+    def length_3d(self) -> float:
+        """Length of the sampled path on the surface (polyline)."""
+        return float(np.sum(np.linalg.norm(np.diff(self.points, axis=0), axis=1)))
+
+    @property
+    def length_2d(self) -> float:
+        """Length of the sampled placed pattern in the plane (polyline)."""
+        return float(np.sum(np.linalg.norm(np.diff(self.uv, axis=0), axis=1)))
+
+
+def map_pattern(
+    surface: Surface,
+    pattern: Pattern,
+    theta_range: tuple[float, float] | None = None,
+    samples: int = 130,
+    K: ArrayLike | None = None,
+) -> MappedPath:
+    """Lay ``pattern`` onto ``surface`` through the planar transform ``K``.
+
+    Parameters
+    ----------
+    surface : Surface
+        Any meshmap surface (see :func:`meshmap.make_surface`).
+    pattern : Pattern
+        The planar pattern (see :func:`meshmap.patterns.make_pattern`).
+    theta_range : (2,) float, optional
+        ``[b1, b2]``; the pattern's default range when omitted.
+    samples : int
+        Number of samples, evenly spaced by arc length along the path on the surface.
+    K : (3, 3) float, optional
+        Planar transform of eq. (9); identity when omitted.
+
+    Returns
+    -------
+    MappedPath
+
+    Raises
+    ------
+    ParameterError
+        When the path leaves the map's domain (it would not be on the surface).
+    """
+    k = check_K(K)
+    if theta_range is None:
+        theta_range = pattern.default_theta
+    if int(samples) != samples or samples < 2:
+        raise ParameterError(f"samples must be an integer >= 2, got {samples}")
+    curve = PlacedCurve(pattern, surface, k)
+    theta, points = sample_arclength(curve, theta_range, int(samples))
+    uv_pattern = pattern(theta)
+    uv = curve.flat(theta)
+    points, normals, jac = surface.evaluate(uv)
+    inside = surface.contains(uv) & np.all(np.isfinite(normals), axis=-1)
+    if not np.all(inside):
+        bad = int(np.sum(~inside))
+        raise ParameterError(
+            f"{bad} of {len(theta)} samples leave the domain of the {surface.map_name} map"
+            " or hit a singular point; shrink the pattern, move --center or choose another map"
+        )
+    return MappedPath(
+        surface=surface,
+        pattern=pattern,
+        K=k,
+        theta=theta,
+        uv_pattern=uv_pattern,
+        uv=uv,
+        points=points,
+        normals=normals,
+        jacobian=jac,
+        distortion=distortion(jac, points, uv),
+    )

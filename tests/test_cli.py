@@ -1,0 +1,186 @@
+"""The ``meshmap`` command: outputs read back through numpy, errors, the installed script."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from meshmap import make_surface
+from meshmap.cli.main import main
+
+
+def run(capsys, *argv):
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def read_csv(path):
+    with open(path) as fh:
+        header = fh.readline().strip().split(",")
+    return header, np.loadtxt(path, delimiter=",", skiprows=1)
+
+
+def test_demo_writes_csv_and_ply_on_the_hemisphere(tmp_path, capsys):
+    code, out, err = run(capsys, "demo", "-o", str(tmp_path))
+    assert code == 0, err
+    header, table = read_csv(tmp_path / "spiral-hemisphere.csv")
+    assert header == ["x", "y", "z", "nx", "ny", "nz", "u", "v", "theta"]
+    assert table.shape == (130, 9)
+    xyz, nrm, uv = table[:, :3], table[:, 3:6], table[:, 6:8]
+    np.testing.assert_allclose(np.linalg.norm(xyz, axis=1), 38.1, rtol=1e-12)
+    assert np.all(xyz[:, 2] > 0)  # the top hemisphere
+    np.testing.assert_allclose(nrm, xyz / 38.1, atol=1e-12)  # outward unit normals
+    # (u, v) really are the flat coordinates of the points
+    sphere = make_surface("sphere", {"R": 38.1})
+    np.testing.assert_allclose(sphere.point(uv), xyz, atol=1e-9)
+    ply = (tmp_path / "spiral-hemisphere.ply").read_text().splitlines()
+    assert ply[0] == "ply" and "element vertex 130" in ply and "element edge 129" in ply
+    body = ply[ply.index("end_header") + 1:]
+    np.testing.assert_allclose(np.loadtxt(body[:130]), table[:, :6], rtol=1e-15)
+    assert body[130] == "0 1" and len(body) == 130 + 129
+    assert "stereographic" in out and "conformal" in out
+
+
+def test_map_json_has_the_documented_fields(capsys):
+    code, out, _ = run(capsys, "map", "--surface", "sphere", "--param", "R=38.1",
+                       "--pattern", "spiral", "--theta", "0:6pi", "--json")
+    assert code == 0
+    r = json.loads(out)
+    for key in ("surface", "map", "map_kind", "K", "distortion", "length_3d", "length_2d",
+                "samples"):
+        assert key in r
+    assert r["surface"]["type"] == "sphere" and r["surface"]["params"] == {"R": 38.1}
+    assert np.allclose(r["surface"]["rotation"], np.eye(3)) and r["surface"]["center"] == [0, 0, 0]
+    assert r["K"] == np.eye(3).tolist() and r["samples"] == 130
+    d = r["distortion"]
+    for key in ("sigma_min", "sigma_max", "conformal_max", "area_min", "area_max", "E_i", "E_c"):
+        assert isinstance(d[key], float)
+    assert d["conformal_max"] - 1 < 1e-9  # stereographic is conformal
+    assert 1 <= d["sigma_min"] <= d["sigma_max"]  # and stretches away from the centre
+    assert abs(r["theta"][1] - 6 * np.pi) < 1e-12
+
+
+def test_isometric_map_keeps_lengths(capsys, tmp_path):
+    csv = tmp_path / "p.csv"
+    code, out, _ = run(capsys, "map", "--surface", "plane", "--pattern", "rose",
+                       "--samples", "400", "--csv", str(csv), "--json")
+    r = json.loads(out)
+    assert r["map_kind"] == "isometric"
+    assert abs(r["length_3d"] - r["length_2d"]) <= 1e-12 * r["length_2d"]
+    _, table = read_csv(csv)
+    seg3 = np.linalg.norm(np.diff(table[:, :3], axis=0), axis=1)
+    seg2 = np.linalg.norm(np.diff(table[:, 6:8], axis=0), axis=1)
+    np.testing.assert_allclose(seg3, seg2, rtol=1e-12)
+
+
+def test_paper_map_reports_its_real_distortion(capsys):
+    code, out, _ = run(capsys, "map", "--surface", "sphere", "--param", "R=38.1", "--map",
+                       "paper", "--pattern", "spiral", "--json")
+    r = json.loads(out)
+    assert r["map"] == "paper" and r["map_kind"] == "conformal"
+    assert r["distortion"]["sigma_min"] > 1.9  # scale 2 at the south pole, as (17) is printed
+    assert r["chart_center"] == pytest.approx([0, 0, -38.1])
+
+
+def test_surfaces_lists_every_surface_and_map(capsys):
+    code, out, _ = run(capsys, "surfaces", "--json")
+    assert code == 0
+    cat = {s["type"]: s for s in json.loads(out)["surfaces"]}
+    from meshmap import SURFACES
+
+    assert set(cat) == set(SURFACES)
+    for name, cls in SURFACES.items():
+        assert {m["name"] for m in cat[name]["maps"]} == set(cls.CHARTS)
+        for m in cat[name]["maps"]:
+            assert m["kind"] in ("isometric", "conformal", "equiareal", "none")
+    code, text, _ = run(capsys, "surfaces")
+    assert all(name in text for name in SURFACES)
+
+
+BAD = [
+    (["map", "--surface", "blob", "--pattern", "spiral"], "unknown surface 'blob'"),
+    (["map", "--surface", "sphere", "--param", "R=1", "--map", "mercator", "--pattern", "spiral"],
+     "unknown map 'mercator'"),
+    (["map", "--surface", "sphere", "--param", "R=1", "--pattern", "zigzag"], "zigzag"),
+    (["map", "--surface", "sphere", "--param", "R=-1", "--pattern", "spiral"], "R must be > 0"),
+    (["map", "--surface", "sphere", "--param", "R=0", "--pattern", "spiral"], "R must be > 0"),
+    (["map", "--surface", "sphere", "--pattern", "spiral"], "missing parameter R"),
+    (["map", "--surface", "sphere", "--param", "R=abc", "--pattern", "spiral"], "not a number"),
+    (["map", "--surface", "sphere", "--param", "Q=1", "--param", "R=1", "--pattern", "spiral"],
+     "unknown parameter 'Q'"),
+    (["map", "--surface", "sphere", "--param", "R=1", "--pattern", "spiral", "--theta", "0-6pi"],
+     "theta"),
+    (["map", "--surface", "sphere", "--param", "R=1", "--pattern", "spiral", "--theta", "6pi:0"],
+     "theta"),
+    (["map", "--surface", "sphere", "--param", "R=1", "--pattern", "spiral", "--samples", "1"],
+     "samples"),
+    (["map", "--surface", "sphere", "--param", "R=1", "--map", "equal-area", "--pattern",
+      "spiral", "--pattern-param", "alpha=5"], "domain"),
+    (["map", "--surface", "sphere", "--param", "R=1", "--map", "paper", "--center", "1,0,0",
+      "--pattern", "spiral"], "chart centre does not apply"),
+    (["map", "--surface", "sphere", "--param", "R=1", "--center", "1,0", "--pattern", "spiral"],
+     "x,y,z"),
+    (["map", "--surface", "plane", "--pattern", "spiral", "-o", "out.txt"], "unknown format"),
+    (["map", "--surface", "plane", "--pattern", "/no/such/file.csv"], "file.csv"),
+]
+
+
+@pytest.mark.parametrize("argv,needle", BAD, ids=[b[1] for b in BAD])
+def test_bad_input_gets_one_line_and_exit_2_and_no_file(argv, needle, tmp_path, capsys,
+                                                        monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    code, out, err = run(capsys, *argv, "--csv", "out.csv", "--ply", "out.ply")
+    assert code == 2
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("meshmap: error: "), err
+    assert needle in lines[0]
+    assert "Traceback" not in err
+    assert os.listdir(tmp_path) == []  # nothing written, not even a temporary file
+
+
+def test_argparse_errors_are_one_line_too(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["map", "--surface", "sphere"])  # --pattern missing
+    _, err = capsys.readouterr()
+    assert exc.value.code == 2
+    assert err.count("\n") == 1 and err.startswith("meshmap: error: ")
+
+
+def test_torus_with_tube_wider_than_ring_is_refused(capsys):
+    code, _, err = run(capsys, "map", "--surface", "torus", "--param", "c=1", "--param", "a=2",
+                       "--pattern", "spiral")
+    assert code == 2 and err.startswith("meshmap: error: ") and "torus" in err
+
+
+def test_failed_write_leaves_no_partial_file(tmp_path, capsys):
+    good = tmp_path / "a.csv"
+    code, _, err = run(capsys, "map", "--surface", "plane", "--pattern", "spiral",
+                       "--csv", str(good), "--ply", str(tmp_path / "missing" / "b.ply"))
+    assert code == 2 and "does not exist" in err
+    assert not good.exists()
+
+
+def test_installed_script_and_python_m():
+    exe = shutil.which("meshmap", path=os.path.dirname(sys.executable) + os.pathsep
+                       + os.environ.get("PATH", ""))
+    assert exe, "the meshmap console script is not installed"
+    res = subprocess.run([exe, "--help"], capture_output=True, text=True, timeout=60)
+    assert res.returncode == 0 and "examples:" in res.stdout
+    res = subprocess.run([sys.executable, "-m", "meshmap", "surfaces"], capture_output=True,
+                         text=True, timeout=60)
+    assert res.returncode == 0 and "sphere" in res.stdout
+
+
+def test_open3d_imports_headless():
+    from meshmap._open3d import open3d
+
+    o3d = open3d()
+    pcd = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(np.eye(3)))
+    assert len(pcd.points) == 3
