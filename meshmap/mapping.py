@@ -96,12 +96,27 @@ class MappedPath:
         return float(np.sum(np.linalg.norm(np.diff(self.uv, axis=0), axis=1)))
 
 
+def _check_in_domain(curve: PlacedCurve, theta: Array) -> None:
+    """Refuse a placed pattern that leaves the chart's domain or meets a singular point."""
+    uv = curve.flat(theta)
+    _, normals, _ = curve.surface.evaluate(uv)
+    inside = curve.surface.contains(uv) & np.all(np.isfinite(normals), axis=-1)
+    if not np.all(inside):
+        first = float(theta[np.argmin(inside)])
+        raise ParameterError(
+            f"the placed pattern leaves the domain of the {curve.surface.map_name} map"
+            f" ({curve.surface.domain().description}) or meets a singular point, first at"
+            f" theta = {first:.6g}; shrink the pattern, move --center or choose another map"
+        )
+
+
 def map_pattern(
     surface: Surface,
     pattern: Pattern,
     theta_range: tuple[float, float] | None = None,
     samples: int = 130,
     K: ArrayLike | None = None,
+    keep_corners: bool = True,
 ) -> MappedPath:
     """Lay ``pattern`` onto ``surface`` through the planar transform ``K``.
 
@@ -117,6 +132,9 @@ def map_pattern(
         Number of samples, evenly spaced by arc length along the path on the surface.
     K : (3, 3) float, optional
         Planar transform of eq. (9); identity when omitted.
+    keep_corners : bool
+        Add the pattern's corners (raster turns, polyline vertices) to the evenly spaced
+        samples, so the sampled path does not cut them.
 
     Returns
     -------
@@ -133,17 +151,16 @@ def map_pattern(
     if int(samples) != samples or samples < 2:
         raise ParameterError(f"samples must be an integer >= 2, got {samples}")
     curve = PlacedCurve(pattern, surface, k)
-    theta, points = sample_arclength(curve, theta_range, int(samples))
+    start, end = float(theta_range[0]), float(theta_range[1])
+    if end > start:  # (sample_arclength refuses bad ranges with its own message)
+        _check_in_domain(curve, np.linspace(start, end, 4097))
+    theta, _ = sample_arclength(curve, (start, end), int(samples))
+    if keep_corners:
+        theta = np.union1d(theta, pattern.corners(start, end))
     uv_pattern = pattern(theta)
     uv = curve.flat(theta)
+    _check_in_domain(curve, theta)
     points, normals, jac = surface.evaluate(uv)
-    inside = surface.contains(uv) & np.all(np.isfinite(normals), axis=-1)
-    if not np.all(inside):
-        bad = int(np.sum(~inside))
-        raise ParameterError(
-            f"{bad} of {len(theta)} samples leave the domain of the {surface.map_name} map"
-            " or hit a singular point; shrink the pattern, move --center or choose another map"
-        )
     return MappedPath(
         surface=surface,
         pattern=pattern,

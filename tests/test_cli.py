@@ -63,7 +63,10 @@ def test_map_json_has_the_documented_fields(capsys):
     for key in ("sigma_min", "sigma_max", "conformal_max", "area_min", "area_max", "E_i", "E_c"):
         assert isinstance(d[key], float)
     assert d["conformal_max"] - 1 < 1e-9  # stereographic is conformal
-    assert 1 <= d["sigma_min"] <= d["sigma_max"]  # and stretches away from the centre
+    # flat -> sphere scale is cos^2(g/2) = 1 / (1 + (rho / 2R)^2): 1 at the centre (theta = 0),
+    # least at the spiral's end, rho = 6 pi
+    assert abs(d["sigma_max"] - 1) < 1e-12
+    assert abs(d["sigma_min"] - 1 / (1 + (6 * np.pi / 76.2) ** 2)) < 1e-12
     assert abs(r["theta"][1] - 6 * np.pi) < 1e-12
 
 
@@ -85,7 +88,9 @@ def test_paper_map_reports_its_real_distortion(capsys):
                        "paper", "--pattern", "spiral", "--json")
     r = json.loads(out)
     assert r["map"] == "paper" and r["map_kind"] == "conformal"
-    assert r["distortion"]["sigma_min"] > 1.9  # scale 2 at the south pole, as (17) is printed
+    # (17) as printed has scale 2 / (1 + (rho / R)^2): 2 at the south pole (theta = 0)
+    assert abs(r["distortion"]["sigma_max"] - 2) < 1e-12
+    assert abs(r["distortion"]["sigma_min"] - 2 / (1 + (6 * np.pi / 38.1) ** 2)) < 1e-12
     assert r["chart_center"] == pytest.approx([0, 0, -38.1])
 
 

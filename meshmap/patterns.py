@@ -1,0 +1,1075 @@
+"""Planar patterns ``r_cp(theta) -> (u, v)`` (paper section III.A) and arc-length sampling.
+
+A :class:`Pattern` is a curve in the plane, parametrised by ``theta``, with its analytic
+derivative. The paper's four patterns are here with their formulas as printed (``alpha`` and
+``omega`` as in the paper), plus a true lawn-mower :class:`Raster` and user :class:`Polyline`
+patterns read from CSV files:
+
+========================  ========================================================  ===========
+name                      formula                                                   theta
+========================  ========================================================  ===========
+``spiral``                ``alpha theta [cos w theta, sin w theta]``                0 .. 6 pi
+``square_spiral``         ``alpha theta [|c| c + |s| s, |c| c - |s| s]``,           0 .. 4 pi
+                          ``c = cos w theta``, ``s = sin w theta``
+``boustrophedon``         ``alpha [w theta, |c| c + |s| s]`` (as printed; meanders)  0 .. 4 pi
+``rose``                  ``alpha cos 2 theta [cos theta, sin theta]``              0 .. 2 pi
+``raster``                straight passes joined by steps, theta = arc length       0 .. length
+CSV file of ``u,v``       the polyline through the points, theta = arc length       0 .. length
+========================  ========================================================  ===========
+
+Build one with :func:`make_pattern`; sample it evenly by arc length with
+:func:`sample_arclength` (the paper printed 130 evenly spaced points per pattern).
+Angles and ranges typed by people (``"6pi"``, ``"0:6pi"``) are read by :func:`parse_angle` and
+:func:`parse_theta_range`, which never ``eval``.
+"""
+
+from __future__ import annotations
+
+import ast
+import math
+import operator
+import os
+import re
+import warnings
+from abc import ABC, abstractmethod
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, ClassVar
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .errors import InputError, ParameterError, UnknownNameError
+
+Array = NDArray[np.float64]
+
+__all__ = [
+    "PATTERNS",
+    "Boustrophedon",
+    "Pattern",
+    "PatternParam",
+    "Polyline",
+    "Raster",
+    "Rose",
+    "SquareSpiral",
+    "Spiral",
+    "make_pattern",
+    "parse_angle",
+    "parse_theta_range",
+    "read_polyline_csv",
+    "sample_arclength",
+]
+
+
+# ---------------------------------------------------------------------------------------------
+# reading angles
+# ---------------------------------------------------------------------------------------------
+
+_CONSTANTS = {"pi": math.pi, "\u03c0": math.pi, "tau": math.tau}
+_NUMBER = r"(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?"
+# "6pi", "0.5pi", "1e-3pi", "2tau": a number written directly before a constant means a product
+_IMPLICIT_PRODUCT = re.compile(rf"(?<![\w.])({_NUMBER})(pi|\u03c0|tau)(?!\w)")
+_BINARY: dict[type, Callable[[float, float], float]] = {
+    ast.Add: operator.add,
+    ast.Sub: operator.sub,
+    ast.Mult: operator.mul,
+    ast.Div: operator.truediv,
+}
+_UNARY: dict[type, Callable[[float], float]] = {ast.UAdd: operator.pos, ast.USub: operator.neg}
+_MAX_ANGLE_TEXT = 200
+
+
+def _angle_error(text: str, why: str) -> ParameterError:
+    return ParameterError(
+        f"cannot read {text!r} as a number: {why} (write e.g. 1.5, 6pi, -pi/2, 2*pi, 3.2e1)"
+    )
+
+
+def _evaluate(node: ast.AST, text: str) -> float:
+    """Value of an arithmetic expression tree of numbers, ``pi``/``tau``, ``+ - * /``."""
+    if isinstance(node, ast.Expression):
+        return _evaluate(node.body, text)
+    if isinstance(node, ast.Constant):
+        if isinstance(node.value, bool) or not isinstance(node.value, (int, float)):
+            raise _angle_error(text, f"{node.value!r} is not a real number")
+        try:
+            return float(node.value)
+        except OverflowError:
+            raise _angle_error(text, "the number is too large") from None
+    if isinstance(node, ast.Name):
+        if node.id in _CONSTANTS:
+            return _CONSTANTS[node.id]
+        raise _angle_error(text, f"unknown name {node.id!r} (only pi and tau are known)")
+    if isinstance(node, ast.UnaryOp) and type(node.op) in _UNARY:
+        return _UNARY[type(node.op)](_evaluate(node.operand, text))
+    if isinstance(node, ast.BinOp) and type(node.op) in _BINARY:
+        left, right = _evaluate(node.left, text), _evaluate(node.right, text)
+        try:
+            return _BINARY[type(node.op)](left, right)
+        except ZeroDivisionError:
+            raise _angle_error(text, "division by zero") from None
+    raise _angle_error(text, "only numbers, pi, tau, + - * / and parentheses are allowed")
+
+
+def parse_angle(text: str) -> float:
+    """Read a number typed by a person, with ``pi`` allowed: ``"6pi"``, ``"-pi/2"``, ``"1.5"``.
+
+    The text is parsed with :mod:`ast` and only numbers, the names ``pi`` (also ``\u03c0``) and
+    ``tau``, unary ``+``/``-``, binary ``+ - * /`` and parentheses are evaluated; nothing is
+    ever passed to ``eval``. A number written directly before a constant is a product
+    (``"0.5pi"`` is ``0.5 * pi``) that binds before ``/`` (``"1/2pi"`` is ``1 / (2 pi)``); a
+    space between them is not a product (``"6 pi"`` is refused, as is ``"pi pi"``).
+
+    Parameters
+    ----------
+    text : str
+        The text, e.g. ``"6pi"``, ``"-pi/2"``, ``"2*pi"``, ``"3.2e1"``. A real number (not a
+        bool) is accepted as it is.
+
+    Returns
+    -------
+    float
+        The finite value.
+
+    Raises
+    ------
+    ParameterError
+        When the text is empty, malformed, uses anything else, or is not finite.
+
+    Examples
+    --------
+    >>> parse_angle("6pi") == 6 * math.pi
+    True
+    >>> parse_angle("-pi/2")
+    -1.5707963267948966
+    >>> parse_angle("3.2e1")
+    32.0
+    """
+    if isinstance(text, (int, float, np.integer, np.floating)) and not isinstance(text, bool):
+        value = float(text)
+        if not math.isfinite(value):
+            raise ParameterError(f"expected a finite number, got {value!r}")
+        return value
+    if not isinstance(text, str):
+        raise ParameterError(f"expected a number as text, got {type(text).__name__}")
+    source = text.strip().replace("\u2212", "-")  # accept a typographic minus sign
+    if not source:
+        raise _angle_error(text, "it is empty")
+    if len(source) > _MAX_ANGLE_TEXT:
+        raise _angle_error(text[:40] + "...", f"longer than {_MAX_ANGLE_TEXT} characters")
+    expr = _IMPLICIT_PRODUCT.sub(r"(\1*\2)", source)
+    try:
+        tree = ast.parse(expr, mode="eval")
+    except (SyntaxError, ValueError):
+        raise _angle_error(text, "it is not an arithmetic expression") from None
+    value = _evaluate(tree, text)
+    if not math.isfinite(value):
+        raise _angle_error(text, "the value is not finite")
+    return value
+
+
+def parse_theta_range(text: str) -> tuple[float, float]:
+    """Read a parameter range ``"START:END"``, e.g. ``"0:6pi"`` or ``"-pi:pi"``.
+
+    Parameters
+    ----------
+    text : str
+        Two :func:`parse_angle` values separated by one colon.
+
+    Returns
+    -------
+    (start, end) : tuple of float
+        With ``end > start``.
+
+    Raises
+    ------
+    ParameterError
+        When the text is not ``START:END``, either end is malformed, or ``END <= START``.
+
+    Examples
+    --------
+    >>> parse_theta_range("0:2pi") == (0.0, 2 * math.pi)
+    True
+    """
+    if not isinstance(text, str):
+        raise ParameterError(f"theta range must be text START:END, got {type(text).__name__}")
+    parts = text.split(":")
+    if len(parts) != 2 or not parts[0].strip() or not parts[1].strip():
+        raise ParameterError(f"theta range must look like START:END (e.g. 0:6pi), got {text!r}")
+    try:
+        start, end = parse_angle(parts[0]), parse_angle(parts[1])
+    except ParameterError as err:
+        raise ParameterError(f"theta range {text!r}: {err}") from None
+    if not end > start:
+        raise ParameterError(
+            f"theta range {text!r}: END must be greater than START (got {start:g}:{end:g})"
+        )
+    return start, end
+
+
+# ---------------------------------------------------------------------------------------------
+# the Pattern idea
+# ---------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class PatternParam:
+    """One named parameter of a pattern family, with its default."""
+
+    name: str
+    default: float
+    description: str
+
+
+def _as_theta(theta: ArrayLike) -> Array:
+    return np.asarray(theta, dtype=np.float64)
+
+
+def _g(x: Array) -> tuple[Array, Array, Array, Array]:
+    """The paper's square-wave pieces ``A = |cos x| cos x``, ``B = |sin x| sin x``, ``A'``, ``B'``.
+
+    Both are C1: ``A' = -2 |cos x| sin x`` and ``B' = 2 |sin x| cos x``; their second
+    derivatives jump where ``x`` is a multiple of ``pi / 2``.
+    """
+    c, s = np.cos(x), np.sin(x)
+    ac, as_ = np.abs(c), np.abs(s)
+    return ac * c, as_ * s, -2.0 * ac * s, 2.0 * as_ * c
+
+
+class Pattern(ABC):
+    """A planar curve ``theta -> r(theta) = (u, v)``, vectorised, with its derivative.
+
+    Subclasses set :attr:`name`, :attr:`PARAMS`, :attr:`formula` and implement
+    :meth:`_evaluate` and :meth:`_derivative` on float arrays of shape ``(...,)``.
+
+    Parameters
+    ----------
+    **params : float
+        Values for the family's :attr:`PARAMS`; missing ones take their defaults. Numbers or
+        text read by :func:`parse_angle` (``omega="pi/2"``).
+
+    Attributes
+    ----------
+    params : dict of str to float
+        The resolved parameters.
+    default_theta : (2,) float
+        The parameter range the paper uses for this pattern (or the whole pattern).
+    bounds : (2,) float
+        Where ``theta`` is meaningful; ``(-inf, inf)`` for the analytic patterns.
+    """
+
+    name: ClassVar[str]
+    PARAMS: ClassVar[tuple[PatternParam, ...]] = ()
+    #: The formula, for people and for :meth:`describe`.
+    formula: ClassVar[str] = ""
+    #: Where the formula comes from.
+    source: ClassVar[str] = ""
+    #: Extra remarks for :meth:`describe`.
+    note: ClassVar[str] = ""
+    #: True when theta is the arc length (|r'| = 1): sampling is then exact and cheap.
+    unit_speed: ClassVar[bool] = False
+
+    default_theta: tuple[float, float]
+    bounds: tuple[float, float] = (-math.inf, math.inf)
+
+    def __init__(self, **params: Any) -> None:
+        self.params = self._resolve(params)
+        self.validate()
+        self.default_theta = self._default_theta()
+
+    # parameters -------------------------------------------------------------------------
+    @classmethod
+    def _resolve(cls, params: Mapping[str, Any]) -> dict[str, float]:
+        known = [p.name for p in cls.PARAMS]
+        unknown = sorted(set(params) - set(known))
+        if unknown:
+            expected = ", ".join(known) or "none"
+            raise ParameterError(
+                f"{cls.name}: unknown parameter {unknown[0]!r} (parameters: {expected})"
+            )
+        out: dict[str, float] = {}
+        for spec in cls.PARAMS:
+            value = params.get(spec.name, spec.default)
+            if isinstance(value, bool):
+                raise ParameterError(
+                    f"{cls.name}: parameter {spec.name} must be a number, got {value!r}"
+                )
+            try:
+                out[spec.name] = parse_angle(value)
+            except ParameterError:
+                raise ParameterError(
+                    f"{cls.name}: parameter {spec.name} must be a finite number, got {value!r}"
+                ) from None
+        return out
+
+    def validate(self) -> None:
+        """Raise :class:`ParameterError` for impossible or degenerate parameters."""
+
+    def _require_nonzero(self, *names: str) -> None:
+        for n in names:
+            if self.params[n] == 0:
+                raise ParameterError(
+                    f"{self.name}: {n} must not be 0 (the pattern would be degenerate)"
+                )
+
+    def _require_positive(self, *names: str) -> None:
+        for n in names:
+            if not self.params[n] > 0:
+                raise ParameterError(f"{self.name}: {n} must be > 0 (got {self.params[n]:g})")
+
+    @abstractmethod
+    def _default_theta(self) -> tuple[float, float]:
+        """The default parameter range for these parameters."""
+
+    # geometry ---------------------------------------------------------------------------
+    @abstractmethod
+    def _evaluate(self, theta: Array) -> Array:
+        """(...,) float64 -> (..., 2) points."""
+
+    @abstractmethod
+    def _derivative(self, theta: Array) -> Array:
+        """(...,) float64 -> (..., 2) ``d r / d theta``."""
+
+    def __call__(self, theta: ArrayLike) -> Array:
+        """Points of the pattern.
+
+        Parameters
+        ----------
+        theta : (...,) float
+            Parameter values.
+
+        Returns
+        -------
+        uv : (..., 2) float
+            ``r(theta)``.
+        """
+        return self._evaluate(_as_theta(theta))
+
+    def derivative(self, theta: ArrayLike) -> Array:
+        """Analytic tangent ``d r / d theta``.
+
+        Parameters
+        ----------
+        theta : (...,) float
+            Parameter values.
+
+        Returns
+        -------
+        duv : (..., 2) float
+            ``r'(theta)``; one-sided (from the right) at the corners of piecewise patterns.
+        """
+        return self._derivative(_as_theta(theta))
+
+    def speed(self, theta: ArrayLike) -> Array:
+        """(...,) -> (...,) ``|r'(theta)|``, the arc length per unit of theta."""
+        return np.linalg.norm(self.derivative(theta), axis=-1)
+
+    def breakpoints(self, start: float, end: float) -> Array:
+        """(k,) sorted theta values in ``(start, end)`` where ``r''`` is not continuous.
+
+        Arc-length quadrature puts panel boundaries there. Smooth patterns return none.
+        """
+        return np.zeros(0)
+
+    def corners(self, start: float, end: float) -> Array:
+        """(k,) theta values in ``(start, end)`` where the direction jumps (none if smooth)."""
+        return np.zeros(0)
+
+    @property
+    def frequency(self) -> float:
+        """Rough number of radians the pattern turns per unit theta (sets quadrature density)."""
+        return 1.0
+
+    # description ------------------------------------------------------------------------
+    def describe(self) -> dict:
+        """JSON-ready description: name, params, formula, default theta, source, note."""
+        out = {
+            "name": self.name,
+            "params": {k: float(v) for k, v in self.params.items()},
+            "formula": self.formula,
+            "default_theta": [float(self.default_theta[0]), float(self.default_theta[1])],
+            "source": self.source,
+        }
+        if self.note:
+            out["note"] = self.note
+        return out
+
+    def __repr__(self) -> str:
+        args = ", ".join(f"{k}={v:g}" for k, v in self.params.items())
+        return f"{type(self).__name__}({args})"
+
+
+class _AlphaOmega(Pattern):
+    """The paper's patterns with amplitude ``alpha`` and frequency ``omega`` (both non-zero)."""
+
+    PARAMS = (
+        PatternParam("alpha", 1.0, "scale (the paper's alpha); must not be 0"),
+        PatternParam("omega", 1.0, "angular frequency (the paper's omega); must not be 0"),
+    )
+    source = "paper III.A"
+    #: Default range as multiples of pi.
+    _range_pi: ClassVar[tuple[float, float]] = (0.0, 2.0)
+
+    def validate(self) -> None:
+        """alpha != 0 and omega != 0 (either would collapse the pattern)."""
+        self._require_nonzero(*(p.name for p in self.PARAMS))
+
+    def _default_theta(self) -> tuple[float, float]:
+        return self._range_pi[0] * math.pi, self._range_pi[1] * math.pi
+
+    @property
+    def frequency(self) -> float:
+        """``|omega|``."""
+        return abs(self.params.get("omega", 1.0))
+
+    def _quarter_turns(self, start: float, end: float) -> Array:
+        """Theta in ``(start, end)`` where ``omega theta`` is a multiple of ``pi / 2``."""
+        w = self.params["omega"]
+        lo, hi = sorted((w * start, w * end))
+        k = np.arange(math.ceil(lo / (0.5 * math.pi)), math.floor(hi / (0.5 * math.pi)) + 1)
+        if k.size > 10_000_000:
+            raise ParameterError(
+                f"{self.name}: theta range {start:g}:{end:g} spans too many turns to sample"
+            )
+        t = np.sort(k * (0.5 * math.pi) / w)
+        return t[(t > start) & (t < end)]
+
+
+class Spiral(_AlphaOmega):
+    """Archimedean spiral ``alpha theta [cos(omega theta), sin(omega theta)]`` (paper III.A).
+
+    Its arc length has the closed form
+    ``s(theta) = alpha / 2 (theta sqrt(1 + w^2 theta^2) + asinh(w theta) / w)`` (alpha, w > 0).
+    """
+
+    name = "spiral"
+    formula = "alpha*theta*[cos(omega*theta), sin(omega*theta)]"
+    note = "the paper's Fig. 2 uses alpha = 1, omega = 2, theta in [0, 6pi]"
+    _range_pi = (0.0, 6.0)
+
+    def _evaluate(self, theta: Array) -> Array:
+        a, w = self.params["alpha"], self.params["omega"]
+        wt = w * theta
+        return a * theta[..., None] * np.stack([np.cos(wt), np.sin(wt)], axis=-1)
+
+    def _derivative(self, theta: Array) -> Array:
+        a, w = self.params["alpha"], self.params["omega"]
+        wt = w * theta
+        c, s = np.cos(wt), np.sin(wt)
+        return a * np.stack([c - wt * s, s + wt * c], axis=-1)
+
+    def speed(self, theta: ArrayLike) -> Array:
+        """``|alpha| sqrt(1 + omega^2 theta^2)``."""
+        t = _as_theta(theta)
+        return abs(self.params["alpha"]) * np.hypot(1.0, self.params["omega"] * t)
+
+
+class SquareSpiral(_AlphaOmega):
+    """The paper's square spiral ``alpha theta [A + B, A - B]`` with ``A = |cos wt| cos wt``,
+    ``B = |sin wt| sin wt`` (paper III.A).
+
+    ``[A + B, A - B]`` runs round the square with corners ``(+-1, +-1)`` (at ``omega theta`` a
+    multiple of ``pi / 2``, where ``r''`` jumps), so the edges are straight at fixed theta scale
+    and the spiral's radius grows with theta.
+    """
+
+    name = "square_spiral"
+    formula = (
+        "alpha*theta*[|cos(omega*theta)|*cos(omega*theta) + |sin(omega*theta)|*sin(omega*theta),"
+        " |cos(omega*theta)|*cos(omega*theta) - |sin(omega*theta)|*sin(omega*theta)]"
+    )
+    note = "the paper's Figs. 3-4 use alpha = 1, omega = 5, theta in [0, 4pi]"
+    _range_pi = (0.0, 4.0)
+
+    def _evaluate(self, theta: Array) -> Array:
+        a, w = self.params["alpha"], self.params["omega"]
+        pa, pb, _, _ = _g(w * theta)
+        return a * theta[..., None] * np.stack([pa + pb, pa - pb], axis=-1)
+
+    def _derivative(self, theta: Array) -> Array:
+        a, w = self.params["alpha"], self.params["omega"]
+        pa, pb, da, db = _g(w * theta)
+        wt = w * theta
+        return a * np.stack([pa + pb + wt * (da + db), pa - pb + wt * (da - db)], axis=-1)
+
+    def breakpoints(self, start: float, end: float) -> Array:
+        """Where ``omega theta`` is a multiple of ``pi / 2`` (the square's corners)."""
+        return self._quarter_turns(start, end)
+
+
+class Boustrophedon(_AlphaOmega):
+    """The paper's "boustrophedon" formula as printed: ``alpha [omega theta, A + B]``.
+
+    ``A = |cos w theta| cos w theta`` and ``B = |sin w theta| sin w theta``; the paper writes
+    ``omega t`` for the first component, read here as ``omega theta``. The second component
+    holds at ``+1`` and ``-1`` for quarter periods, joined by half-cosine steps, while ``u``
+    only increases: the curve meanders (a rounded square wave) rather than running back and
+    forth. For a true lawn-mower path use :class:`Raster`.
+    """
+
+    name = "boustrophedon"
+    formula = (
+        "alpha*[omega*theta, |cos(omega*theta)|*cos(omega*theta)"
+        " + |sin(omega*theta)|*sin(omega*theta)]"
+    )
+    note = (
+        "the paper's formula as printed (its t read as theta); it meanders as a rounded square"
+        " wave instead of running back-and-forth passes; use 'raster' for a lawn-mower path."
+        " The paper gives no range; the default shows two periods"
+    )
+    _range_pi = (0.0, 4.0)
+
+    def _evaluate(self, theta: Array) -> Array:
+        a, w = self.params["alpha"], self.params["omega"]
+        pa, pb, _, _ = _g(w * theta)
+        return a * np.stack([w * theta, pa + pb], axis=-1)
+
+    def _derivative(self, theta: Array) -> Array:
+        a, w = self.params["alpha"], self.params["omega"]
+        _, _, da, db = _g(w * theta)
+        return a * w * np.stack([np.ones_like(theta), da + db], axis=-1)
+
+    def breakpoints(self, start: float, end: float) -> Array:
+        """Where ``omega theta`` is a multiple of ``pi / 2`` (ends of the plateaus)."""
+        return self._quarter_turns(start, end)
+
+
+class Rose(Pattern):
+    """Four-petal rose ``alpha cos(2 theta) [cos theta, sin theta]`` (paper III.A)."""
+
+    name = "rose"
+    PARAMS = (PatternParam("alpha", 1.0, "scale (petal length); must not be 0"),)
+    formula = "alpha*cos(2*theta)*[cos(theta), sin(theta)]"
+    source = "paper III.A"
+    note = "printed on the hemisphere in the paper's experiment (section V)"
+
+    def validate(self) -> None:
+        """alpha != 0."""
+        self._require_nonzero("alpha")
+
+    def _default_theta(self) -> tuple[float, float]:
+        return 0.0, 2.0 * math.pi
+
+    @property
+    def frequency(self) -> float:
+        """The petals turn at ``2`` per unit theta."""
+        return 2.0
+
+    def _evaluate(self, theta: Array) -> Array:
+        a = self.params["alpha"]
+        return a * np.cos(2 * theta)[..., None] * np.stack([np.cos(theta), np.sin(theta)], -1)
+
+    def _derivative(self, theta: Array) -> Array:
+        a = self.params["alpha"]
+        c2, s2 = np.cos(2 * theta), np.sin(2 * theta)
+        c, s = np.cos(theta), np.sin(theta)
+        return a * np.stack([-2 * s2 * c - c2 * s, -2 * s2 * s + c2 * c], axis=-1)
+
+
+# ---------------------------------------------------------------------------------------------
+# piecewise-linear patterns, parametrised by arc length
+# ---------------------------------------------------------------------------------------------
+
+
+class _PiecewiseLinear(Pattern):
+    """A polyline through vertices ``(m, 2)``, theta = arc length from the first vertex.
+
+    Outside ``[0, length]`` the first and last segments are continued in a straight line (theta
+    stays the arc length), so small excursions by an optimiser are harmless;
+    :func:`sample_arclength` refuses ranges outside :attr:`bounds`.
+    """
+
+    unit_speed = True
+
+    def _set_vertices(self, vertices: Array) -> None:
+        self.vertices = vertices
+        delta = np.diff(vertices, axis=0)
+        seg = np.hypot(delta[:, 0], delta[:, 1])
+        self._delta = delta
+        self._seg = seg
+        self._direction = delta / seg[:, None]
+        self._cum = np.concatenate([[0.0], np.cumsum(seg)])
+        self.length = float(self._cum[-1])
+        self.bounds = (0.0, self.length)
+
+    def _default_theta(self) -> tuple[float, float]:
+        return 0.0, self.length
+
+    def _segment(self, theta: Array) -> Array:
+        k = np.searchsorted(self._cum, theta, side="right") - 1
+        return np.clip(k, 0, len(self._seg) - 1)
+
+    def _evaluate(self, theta: Array) -> Array:
+        k = self._segment(theta)
+        f = (theta - self._cum[k]) / self._seg[k]
+        uv = self.vertices[k] + f[..., None] * self._delta[k]
+        # land exactly on the last vertex at theta = length (interior vertices have f = 0)
+        return np.where((theta == self._cum[k + 1])[..., None], self.vertices[k + 1], uv)
+
+    def _derivative(self, theta: Array) -> Array:
+        return self._direction[self._segment(theta)]
+
+    def speed(self, theta: ArrayLike) -> Array:
+        """1 everywhere: theta is the arc length."""
+        return np.ones(np.shape(theta))
+
+    def breakpoints(self, start: float, end: float) -> Array:
+        """The interior vertices' arc lengths inside ``(start, end)``."""
+        c = self._cum[1:-1]
+        return c[(c > start) & (c < end)]
+
+    def corners(self, start: float, end: float) -> Array:
+        """The interior vertices: the path turns there, so samples keep them."""
+        return self.breakpoints(start, end)
+
+    @property
+    def frequency(self) -> float:
+        """Not used (theta is the arc length)."""
+        return 1.0
+
+
+class Raster(_PiecewiseLinear):
+    """A lawn-mower raster: ``passes`` straight passes along ``u`` joined by steps along ``v``.
+
+    The first pass runs in ``+u`` at ``v = -(passes - 1) spacing / 2``; each pass is followed
+    by a step of ``spacing`` in ``+v`` and the next pass runs the other way. The raster is
+    centred on the origin: ``u`` spans ``[-length / 2, length / 2]``, ``v`` spans
+    ``[-(passes - 1) spacing / 2, (passes - 1) spacing / 2]``. Theta is the arc length, from
+    0 to ``passes * length + (passes - 1) * spacing``.
+    """
+
+    name = "raster"
+    PARAMS = (
+        PatternParam("length", 10.0, "length of each pass along u (> 0)"),
+        PatternParam("spacing", 1.0, "distance between passes along v (> 0)"),
+        PatternParam("passes", 5.0, "number of passes (an integer >= 1)"),
+    )
+    formula = (
+        "passes straight passes of the given length along u, alternating direction, joined by"
+        " steps of spacing along +v, centred on the origin; theta = arc length"
+    )
+    source = "meshmap (a true boustrophedon / lawn-mower path, see MATH-NOTES)"
+    _MAX_PASSES = 1_000_000
+
+    def __init__(self, **params: Any) -> None:
+        self.params = self._resolve(params)
+        self.validate()
+        self._set_vertices(self._build())
+        self.default_theta = self._default_theta()
+
+    def validate(self) -> None:
+        """length > 0, spacing > 0, passes an integer >= 1."""
+        self._require_positive("length", "spacing")
+        p = self.params["passes"]
+        if not (p >= 1 and float(p).is_integer()):
+            raise ParameterError(f"raster: passes must be an integer >= 1 (got {p:g})")
+        if p > self._MAX_PASSES:
+            raise ParameterError(f"raster: passes must be at most {self._MAX_PASSES} (got {p:g})")
+
+    def _build(self) -> Array:
+        length, spacing = self.params["length"], self.params["spacing"]
+        passes = int(self.params["passes"])
+        v = (np.arange(passes) - 0.5 * (passes - 1)) * spacing
+        start = np.where(np.arange(passes) % 2 == 0, -0.5 * length, 0.5 * length)
+        ends = np.empty((passes, 2, 2))
+        ends[:, 0, 0], ends[:, 1, 0] = start, -start
+        ends[:, :, 1] = v[:, None]
+        return ends.reshape(-1, 2)
+
+    @property
+    def total_length(self) -> float:
+        """``passes * length + (passes - 1) * spacing``."""
+        return self.length
+
+
+class Polyline(_PiecewiseLinear):
+    """The polyline through user points ``(m, 2)``, theta = arc length.
+
+    Non-finite points are refused here (:func:`read_polyline_csv` drops them with a warning);
+    consecutive duplicates (closer than ``1e-12`` of the extent) are dropped silently.
+
+    Parameters
+    ----------
+    points : (m, 2) float
+        The vertices, in order, ``m >= 2``, not all the same.
+    source : str, optional
+        Where they came from (a file name), for messages and :meth:`describe`.
+    """
+
+    name = "polyline"
+    formula = "the polyline through the given (u, v) points; theta = arc length"
+
+    def __init__(self, points: ArrayLike, source: str | None = None) -> None:
+        self.params = {}
+        self.file = source
+        label = f"pattern file {source!r}" if source else "polyline"
+        try:
+            pts = np.asarray(points, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise InputError(f"{label}: points must be numbers") from None
+        if pts.ndim != 2 or pts.shape[1] != 2:
+            raise InputError(f"{label}: points must have shape (m, 2), got {pts.shape}")
+        if not np.all(np.isfinite(pts)):
+            raise InputError(f"{label}: points must be finite")
+        if len(pts) < 2:
+            raise InputError(f"{label}: has {len(pts)} point(s); a polyline needs at least 2")
+        extent = float(np.max(np.abs(pts - pts[0])))
+        if extent == 0.0:
+            raise InputError(f"{label}: all {len(pts)} points are identical")
+        step = np.max(np.abs(np.diff(pts, axis=0)), axis=1)
+        keep = np.concatenate([[True], step > 1e-12 * extent])
+        self._set_vertices(pts[keep])
+        self.default_theta = self._default_theta()
+
+    @property
+    def source(self) -> str:  # type: ignore[override]
+        """The file the points came from, or ``"points"``."""
+        return f"file {self.file}" if self.file else "points"
+
+    def describe(self) -> dict:
+        """JSON-ready description, with the file, vertex count and length."""
+        out = super().describe()
+        out.update(file=self.file, points=len(self.vertices), length=self.length)
+        return out
+
+    def __repr__(self) -> str:
+        where = f"{self.file!r}, " if self.file else ""
+        return f"Polyline({where}{len(self.vertices)} points, length={self.length:g})"
+
+    @classmethod
+    def from_csv(cls, path: str | os.PathLike[str]) -> Polyline:
+        """Read ``u,v`` points from a CSV file (see :func:`read_polyline_csv`)."""
+        return cls(read_polyline_csv(path), source=str(path))
+
+
+_SPLIT = re.compile(r"\s*,\s*|\s+")
+
+
+def read_polyline_csv(path: str | os.PathLike[str]) -> Array:
+    """Read the points of a user pattern from a text file of ``u,v`` rows.
+
+    Cells are separated by commas or whitespace. The first non-blank line may be a header
+    naming the columns; it must name ``u`` and ``v`` (other columns are ignored). Without a
+    header every row holds exactly two numbers, ``u`` then ``v``. Blank lines and lines
+    starting with ``#`` are skipped. Rows with NaN or infinite values are dropped with a
+    warning that says how many.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The file.
+
+    Returns
+    -------
+    points : (m, 2) float
+        The finite rows, in file order (``m >= 2`` is checked by :class:`Polyline`).
+
+    Raises
+    ------
+    InputError
+        When the file is missing, unreadable, empty, has a bad header, a row with the wrong
+        number of cells, or a cell that is not a number (the message names the line).
+    """
+    name = str(path)
+    p = Path(path)
+    if not p.exists():
+        raise InputError(f"pattern file {name!r} not found")
+    if p.is_dir():
+        raise InputError(f"pattern file {name!r} is a directory")
+    try:
+        text = p.read_text(encoding="utf-8-sig")
+    except (OSError, UnicodeDecodeError) as err:
+        raise InputError(f"pattern file {name!r} cannot be read: {err}") from None
+    rows = [
+        (i, line.strip())
+        for i, line in enumerate(text.splitlines(), start=1)
+        if line.strip() and not line.lstrip().startswith("#")
+    ]
+    if not rows:
+        raise InputError(f"pattern file {name!r} is empty")
+
+    def numeric(cell: str) -> bool:
+        try:
+            float(cell)
+        except ValueError:
+            return False
+        return True
+
+    first_line, first = rows[0]
+    cells = _SPLIT.split(first)
+    columns, iu, iv = 2, 0, 1
+    if not all(numeric(c) for c in cells):
+        header = [c.strip().strip("\"'").lower() for c in cells]
+        if "u" not in header or "v" not in header:
+            raise InputError(
+                f"pattern file {name!r}: line {first_line}: expected a header naming columns"
+                f" u and v, or two numbers, got {first!r}"
+            )
+        columns, iu, iv = len(header), header.index("u"), header.index("v")
+        rows = rows[1:]
+    values = np.empty((len(rows), 2))
+    for j, (lineno, line) in enumerate(rows):
+        cells = _SPLIT.split(line)
+        if len(cells) != columns:
+            raise InputError(
+                f"pattern file {name!r}: line {lineno}: expected {columns} values, got"
+                f" {len(cells)} ({line!r})"
+            )
+        for k, col in enumerate((iu, iv)):
+            try:
+                values[j, k] = float(cells[col])
+            except ValueError:
+                raise InputError(
+                    f"pattern file {name!r}: line {lineno}: {cells[col]!r} is not a number"
+                ) from None
+    finite = np.all(np.isfinite(values), axis=1)
+    dropped = int(np.sum(~finite))
+    if dropped:
+        warnings.warn(
+            f"pattern file {name!r}: dropped {dropped} row(s) with NaN or infinite values",
+            UserWarning,
+            stacklevel=2,
+        )
+    return values[finite]
+
+
+# ---------------------------------------------------------------------------------------------
+# registry
+# ---------------------------------------------------------------------------------------------
+
+#: Pattern name -> class, in the order ``meshmap patterns`` lists them. A CSV file of u,v points
+#: is also a pattern (see :func:`make_pattern`).
+PATTERNS: dict[str, type[Pattern]] = {
+    cls.name: cls for cls in (Spiral, SquareSpiral, Boustrophedon, Rose, Raster)
+}
+
+_PATH_SUFFIXES = {".csv", ".txt", ".tsv", ".dat", ".xy"}
+
+
+def _looks_like_path(text: str) -> bool:
+    return (
+        os.path.exists(text)
+        or "/" in text
+        or os.sep in text
+        or Path(text).suffix.lower() in _PATH_SUFFIXES
+    )
+
+
+def make_pattern(
+    name_or_path: str | os.PathLike[str], params: Mapping[str, Any] | None = None
+) -> Pattern:
+    """Build a pattern by name (:data:`PATTERNS`) or from a CSV file of ``u,v`` points.
+
+    Parameters
+    ----------
+    name_or_path : str or path-like
+        ``spiral``, ``square_spiral``, ``boustrophedon``, ``rose``, ``raster`` (``-`` and
+        capitals are accepted: ``Square-Spiral``), or the path of a CSV file (see
+        :func:`read_polyline_csv`).
+    params : mapping of str to float, optional
+        The pattern's parameters (numbers or :func:`parse_angle` text); defaults for missing
+        ones. A file pattern takes none.
+
+    Returns
+    -------
+    Pattern
+
+    Raises
+    ------
+    UnknownNameError
+        For a name that is neither a pattern nor a path.
+    ParameterError
+        For unknown, non-numeric or degenerate parameters.
+    InputError
+        For a file that is missing or cannot be used.
+
+    Examples
+    --------
+    >>> make_pattern("spiral", {"omega": 2}).describe()["params"]
+    {'alpha': 1.0, 'omega': 2.0}
+    """
+    params = dict(params or {})
+    key = os.fspath(name_or_path)
+    if not isinstance(key, str):
+        raise ParameterError(f"pattern name must be text, got {type(key).__name__}")
+    normal = key.strip().lower().replace("-", "_")
+    if normal in PATTERNS:
+        return PATTERNS[normal](**params)
+    if key.strip() and _looks_like_path(key):
+        if params:
+            raise ParameterError(
+                f"pattern file {key!r} takes no parameters (got {', '.join(sorted(params))});"
+                " place it with K instead"
+            )
+        return Polyline.from_csv(key)
+    known = ", ".join(PATTERNS)
+    raise UnknownNameError(
+        f"unknown pattern {key!r} (patterns: {known}, or the path of a CSV file of u,v points)"
+    )
+
+
+# ---------------------------------------------------------------------------------------------
+# sampling by arc length
+# ---------------------------------------------------------------------------------------------
+
+_GL_X, _GL_W = np.polynomial.legendre.leggauss(16)
+_MIN_PANELS = 2048
+_MAX_PANELS = 1 << 20
+
+
+def _gauss(speed: Callable[[Array], Array], a: Array, b: Array) -> Array:
+    """(k,) integrals of ``speed`` over ``[a, b]`` by 16-point Gauss-Legendre."""
+    half = 0.5 * (b - a)
+    t = (0.5 * (a + b))[:, None] + half[:, None] * _GL_X
+    return half * (speed(t) @ _GL_W)
+
+
+def _speed_of(curve: Any) -> Callable[[Array], Array]:
+    if isinstance(curve, Pattern):
+        return curve.speed
+    return lambda t: np.linalg.norm(curve.derivative(t), axis=-1)
+
+
+def _check_range(theta_range: Any) -> tuple[float, float]:
+    try:
+        start, end = (float(x) for x in theta_range)
+    except (TypeError, ValueError):
+        raise ParameterError(
+            f"theta range must be two numbers (start, end), got {theta_range!r}"
+        ) from None
+    if not (math.isfinite(start) and math.isfinite(end)):
+        raise ParameterError(f"theta range must be finite, got {start:g}:{end:g}")
+    if not end > start:
+        raise ParameterError(
+            f"theta range must have end > start (got {start:g}:{end:g}); a zero-length"
+            " range has nothing to sample"
+        )
+    return start, end
+
+
+def _check_count(n: Any) -> int:
+    if isinstance(n, bool):
+        raise ParameterError(f"the number of samples must be an integer >= 2, got {n!r}")
+    try:
+        count = operator.index(n)
+    except TypeError:
+        raise ParameterError(
+            f"the number of samples must be an integer >= 2, got {n!r}"
+        ) from None
+    if count < 2:
+        raise ParameterError(f"the number of samples must be an integer >= 2, got {count}")
+    return count
+
+
+def sample_arclength(
+    pattern: Any, theta_range: tuple[float, float] | None, n: int
+) -> tuple[Array, Array]:
+    """``n`` samples evenly spaced by arc length along a curve, endpoints included.
+
+    Works for any curve with ``__call__(theta) -> (..., d)`` and ``derivative(theta)``
+    (a :class:`Pattern`, or a pattern placed on a surface). The cumulative arc length is
+    integrated from ``|r'(theta)|`` by 16-point Gauss-Legendre on at least 2048 panels (with
+    panel boundaries at the curve's :meth:`~Pattern.breakpoints`, looked up on the curve or on
+    its ``pattern`` attribute); the theta of each target length is found in its panel by
+    interpolation and polished by Newton steps, so the arc lengths between consecutive samples
+    are equal to about 1e-12 relative for the smooth patterns. For patterns whose theta is the
+    arc length (raster, polyline) the samples are exact.
+
+    Parameters
+    ----------
+    pattern : Pattern or curve
+        The curve.
+    theta_range : (2,) float or None
+        ``(start, end)`` with ``end > start``; the pattern's ``default_theta`` when None.
+    n : int
+        Number of samples, ``n >= 2``.
+
+    Returns
+    -------
+    theta : (n,) float
+        Increasing; ``theta[0] = start`` and ``theta[-1] = end`` exactly.
+    uv : (n, d) float
+        ``pattern(theta)``.
+
+    Raises
+    ------
+    ParameterError
+        For ``n < 2``, an empty or reversed range, a range outside the pattern's
+        :attr:`~Pattern.bounds`, a curve of zero length, or one that is not finite there.
+
+    Examples
+    --------
+    >>> theta, uv = sample_arclength(make_pattern("spiral"), (0.0, 6 * math.pi), 130)
+    >>> theta.shape, uv.shape
+    ((130,), (130, 2))
+    """
+    if theta_range is None:
+        theta_range = pattern.default_theta
+    start, end = _check_range(theta_range)
+    count = _check_count(n)
+    lo, hi = getattr(pattern, "bounds", (-math.inf, math.inf))
+    span = max(1.0, abs(lo), abs(hi))
+    if start < lo - 1e-12 * span or end > hi + 1e-12 * span:
+        raise ParameterError(
+            f"theta range {start:g}:{end:g} is outside the pattern, which is defined on"
+            f" {lo:g}:{hi:g}"
+        )
+
+    if getattr(pattern, "unit_speed", False):
+        theta = np.linspace(start, end, count)
+    else:
+        theta = _invert_arclength(pattern, start, end, count)
+    theta[0], theta[-1] = start, end
+    return theta, np.asarray(pattern(theta), dtype=np.float64)
+
+
+def _breakpoints(curve: Any, start: float, end: float) -> Array:
+    for obj in (curve, getattr(curve, "pattern", None)):
+        fn = getattr(obj, "breakpoints", None)
+        if callable(fn):
+            return np.asarray(fn(start, end), dtype=np.float64).reshape(-1)
+    return np.zeros(0)
+
+
+def _invert_arclength(curve: Any, start: float, end: float, count: int) -> Array:
+    """(count,) theta at evenly spaced arc lengths along a smooth-by-panels curve."""
+    speed = _speed_of(curve)
+    freq = getattr(curve, "frequency", None)
+    if freq is None:
+        freq = getattr(getattr(curve, "pattern", None), "frequency", 1.0)
+    panels = int(min(_MAX_PANELS, max(_MIN_PANELS, math.ceil(16 * (end - start) * freq))))
+    grid = np.union1d(np.linspace(start, end, panels + 1), _breakpoints(curve, start, end))
+    grid = grid[(grid >= start) & (grid <= end)]
+    a, b = grid[:-1], grid[1:]
+    pieces = _gauss(speed, a, b)
+    if not np.all(np.isfinite(pieces)):
+        bad = a[~np.isfinite(pieces)][0]
+        raise ParameterError(
+            f"the curve is not finite near theta = {bad:.6g} (it leaves the domain where it is"
+            " defined), so its arc length cannot be measured"
+        )
+    cum = np.concatenate([[0.0], np.cumsum(pieces)])
+    total = float(cum[-1])
+    if not total > 0:
+        raise ParameterError(
+            f"the curve has zero length over theta {start:g}:{end:g}; nothing to sample"
+        )
+
+    targets = np.linspace(0.0, total, count)[1:-1]
+    k = np.clip(np.searchsorted(cum, targets, side="right") - 1, 0, len(a) - 1)
+    a_k, b_k, base = a[k], b[k], cum[k]
+    width = cum[k + 1] - base
+    with np.errstate(divide="ignore", invalid="ignore"):
+        frac = np.where(width > 0, (targets - base) / width, 0.0)
+    theta = a_k + np.clip(frac, 0.0, 1.0) * (b_k - a_k)
+    tol = 4 * np.finfo(float).eps * total
+    tiny = np.finfo(float).tiny
+    for _ in range(12):  # Newton on s(theta) = target, panel by panel
+        if theta.size == 0:
+            break
+        resid = base + _gauss(speed, a_k, theta) - targets
+        if np.max(np.abs(resid)) <= tol:
+            break
+        theta = np.clip(theta - resid / np.maximum(speed(theta), tiny), a_k, b_k)
+    return np.concatenate([[start], theta, [end]])
