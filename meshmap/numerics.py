@@ -137,11 +137,13 @@ def quadric_nearest(
             new = mu - g / dg
         finite_lo = np.isfinite(lo)
         finite_hi = np.isfinite(hi)
-        mid = np.where(
-            finite_lo & finite_hi,
-            0.5 * (lo + hi),
-            np.where(finite_lo, np.maximum(2 * np.abs(lo), 1.0) + lo, hi - np.maximum(2 * np.abs(hi), 1.0)),
-        )
+        with np.errstate(invalid="ignore"):
+            mid = np.where(
+                finite_lo & finite_hi,
+                0.5 * (lo + hi),
+                np.where(finite_lo, np.maximum(2 * np.abs(lo), 1.0) + lo,
+                         hi - np.maximum(2 * np.abs(hi), 1.0)),
+            )
         bad = ~np.isfinite(new) | (new <= lo) | (new >= hi)
         new = np.where(bad, mid, new)
         done = np.abs(new - mu) <= 1e-15 * np.maximum(1.0, np.abs(mu))
@@ -156,5 +158,12 @@ def quadric_nearest(
     off = ~np.isfinite(gx) | (np.abs(gx) > 1e-9 * np.maximum(grad, 1e-300) * scale)
     if nudge and np.any(off):
         nudged = p[off] + 1e-9 * scale * np.array([1.0, 0.7, 0.3])
-        x[off] = quadric_nearest(nudged, d, b, c, iterations, nudge=False)
+        near = quadric_nearest(nudged, d, b, c, iterations, nudge=False)
+        # The root there sits next to a pole of 1 / (1 + mu d), where it is ill-conditioned;
+        # a few Newton steps along the gradient put the (nearly nearest) point on the surface.
+        for _ in range(4):
+            w = d * near + b
+            g = np.sum(d * near * near, axis=1) + 2 * near @ b + c
+            near = near - (g / (4 * np.sum(w * w, axis=1)))[:, None] * 2 * w
+        x[off] = near
     return x.reshape(shape)
