@@ -6,7 +6,17 @@ with :func:`make_surface`), a pattern (:mod:`meshmap.patterns`), its placement a
 (:mod:`meshmap.export`).
 """
 
-from .build import make_surface
+from pathlib import Path as _Path
+
+# In a source checkout, `meshmap.cli` and `meshmap.fitting` live in ../cli and ../fitting
+# (installed under meshmap by setuptools' package-dir). When this folder is imported straight
+# from the checkout (`python -m meshmap` or `python -m pytest` at the repository root), let the
+# package find them there too.
+_root = _Path(__file__).resolve().parent.parent
+if (_root / "pyproject.toml").is_file() and (_root / "cli" / "main.py").is_file():
+    __path__.append(str(_root))  # type: ignore[name-defined]  # noqa: F821
+
+from .build import make_surface  # noqa: E402
 from .distortion import Distortion, distortion, singular_values
 from .errors import InputError, MeshmapError, ParameterError, UnknownNameError
 from .surface import AnalyticSurface, Chart, Domain, Shape, Surface

@@ -178,9 +178,11 @@ def test_installed_script_and_python_m():
     assert exe, "the meshmap console script is not installed"
     res = subprocess.run([exe, "--help"], capture_output=True, text=True, timeout=60)
     assert res.returncode == 0 and "examples:" in res.stdout
-    res = subprocess.run([sys.executable, "-m", "meshmap", "surfaces"], capture_output=True,
-                         text=True, timeout=60)
-    assert res.returncode == 0 and "sphere" in res.stdout
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    for cwd in (root, os.path.dirname(root)):  # inside the checkout (the folder shadows) and out
+        res = subprocess.run([sys.executable, "-m", "meshmap", "surfaces"], capture_output=True,
+                             text=True, timeout=60, cwd=cwd)
+        assert res.returncode == 0 and "sphere" in res.stdout, res.stderr
 
 
 def test_open3d_imports_headless():
