@@ -97,6 +97,107 @@ class PeriodicIntegral:
         return t + turns * 2 * math.pi
 
 
+def wrap_centered(x: Array, period: float) -> Array:
+    """``x`` reduced modulo ``period`` into ``(-period/2, period/2]``."""
+    half = 0.5 * period
+    return half - np.mod(half - x, period)
+
+
+class PeriodicInverse:
+    """Fast inverse ``t(s)`` of a :class:`~meshmap.numerics.PeriodicIntegral` ``s = F(t)``.
+
+    :meth:`PeriodicIntegral.inverse` runs several Newton steps, each a full Gauss-Legendre
+    evaluation; that is accurate but slow for millions of points. This class tabulates
+    ``t(s)`` on a uniform grid in ``s`` with its exact slopes ``dt/ds = 1 / f(t)`` and
+    interpolates by cubic Hermite polynomials. The table is refined (up to ``max_panels``)
+    until the interpolation error measured at every panel midpoint is below ``tol``; if that
+    is not reached (a very eccentric integrand) each evaluation is polished by Newton steps
+    on ``F`` itself. A constant integrand (the circular cases) is inverted exactly.
+
+    Parameters
+    ----------
+    integral : PeriodicIntegral
+        The integral ``F`` to invert.
+    tol : float
+        Target absolute error in ``t`` (radians).
+    max_panels : int
+        Largest table size tried.
+
+    Attributes
+    ----------
+    total : float
+        The period of ``s`` (``F(2 pi)``).
+    n, step : int, float
+        Number of table panels and their width in ``s`` (not set for a constant integrand).
+    coef : (n, 4) float
+        Cubic coefficients of ``t`` in the panel's local variable ``tau`` in [0, 1].
+    error : float
+        Largest interpolation error measured at the panel midpoints.
+    polish : bool
+        Whether evaluations finish with Newton steps (the table alone missed ``tol``).
+    """
+
+    def __init__(
+        self, integral: PeriodicIntegral, tol: float = 2e-14, max_panels: int = 1 << 16
+    ) -> None:
+        self.integral = integral
+        self.total = integral.total
+        self.polish = False
+        if integral.constant is not None:
+            return
+        n = 1024
+        while True:
+            coef, err = self._table(n)
+            if err <= tol or n >= max_panels:
+                break
+            # the Hermite error falls like n^-4: jump to the predicted size (at least double)
+            want = n * (err / tol) ** 0.25 * 1.2
+            if want > max_panels and err < 1e-8:
+                break  # out of reach: one Newton step per evaluation will finish the job
+            n = min(max_panels, max(2 * n, 1 << math.ceil(math.log2(want))))
+        self.n = n
+        self.step = self.total / n
+        self.coef = coef
+        self.error = err
+        self.polish = err > tol
+
+    def _table(self, n: int) -> tuple[Array, float]:
+        """Hermite coefficients ``(n, 4)`` on ``n`` panels and the midpoint error."""
+        integral = self.integral
+        step = self.total / n
+        s = np.arange(n + 1) * step
+        t = integral.inverse(s)
+        m = step / integral.f(t)  # slopes dt/ds scaled to the unit panel
+        dt = np.diff(t)
+        coef = np.stack(
+            [t[:-1], m[:-1], 3 * dt - 2 * m[:-1] - m[1:], m[:-1] + m[1:] - 2 * dt], axis=-1
+        )
+        mid = coef[:, 0] + 0.5 * (coef[:, 1] + 0.5 * (coef[:, 2] + 0.5 * coef[:, 3]))
+        err = float(np.max(np.abs(mid - integral.inverse(s[:-1] + 0.5 * step))))
+        return coef, err
+
+    def __call__(self, s: Array) -> Array:
+        """``t`` with ``F(t) = s`` for any real ``s`` (periodic extension)."""
+        s = np.asarray(s, dtype=np.float64)
+        integral = self.integral
+        if integral.constant is not None:
+            return s / integral.constant
+        turns = np.floor(s / self.total)
+        x = (s - turns * self.total) / self.step
+        k = np.minimum(x.astype(np.intp), self.n - 1)
+        tau = x - k
+        c = self.coef[k]
+        t = c[..., 0] + tau * (c[..., 1] + tau * (c[..., 2] + tau * c[..., 3]))
+        t += turns * (2 * math.pi)
+        if self.polish:
+            for _ in range(4):
+                step = (integral(t) - s) / integral.f(t)
+                t -= step
+                if not np.max(np.abs(step), initial=0.0) > 1e-8:
+                    break  # Newton is quadratic: the next step would be ~1e-16
+        return t
+
+
 def quadric_nearest(
     p: Array, d: Array, b: Array, c: float, iterations: int = 200, nudge: bool = True
 ) -> Array:

@@ -141,3 +141,26 @@ def test_tangent_frame_is_right_handed():
         np.testing.assert_allclose(f.T @ f, np.eye(3), atol=1e-14)
         assert np.linalg.det(f) > 0
         np.testing.assert_allclose(f[:, 2], n / np.linalg.norm(n), atol=1e-14)
+
+
+@pytest.mark.parametrize("kind,params,map_name", [c for c in CASES if "paper" not in c.values[2]])
+def test_inverse_round_trip_from_a_moved_centre(kind, params, map_name):
+    """Seams and wrapping follow the chart centre (not only the default one)."""
+    base = build(kind, params, map_name, posed=True)
+    centre = base.point(samples(base, 3, seed=9)[1])
+    s = make_surface(kind, params, map=map_name, chart_center=centre,
+                     rotation=base.rotation, center=base.center)
+    uv = samples(s)
+    back = s.inverse(s.point(uv))
+    diff = back - uv
+    for axis, period in enumerate(s.domain().periods):
+        if period:
+            diff[:, axis] -= period * np.round(diff[:, axis] / period)
+    assert np.max(np.abs(diff)) <= 1e-10 * max(1.0, np.max(np.abs(uv)))
+    assert np.all(s.contains(uv))  # the sample box lies in the domain
+
+
+@pytest.mark.parametrize("kind,params,map_name", CASES)
+def test_sample_box_inside_domain(kind, params, map_name):
+    s = build(kind, params, map_name, posed=False)
+    assert np.all(s.contains(samples(s, 2000)))

@@ -14,12 +14,7 @@ _MODULES = ("plane", "cylinder", "cone", "sphere", "ellipsoid", "paraboloid", "t
 def _load() -> dict[str, type[Shape]]:
     out: dict[str, type[Shape]] = {}
     for mod in _MODULES:
-        try:
-            shape = importlib.import_module(f"{__name__}.{mod}").SHAPE
-        except ModuleNotFoundError as err:  # TEMPORARY while modules are written
-            if err.name != f"{__name__}.{mod}":
-                raise
-            continue
+        shape = importlib.import_module(f"{__name__}.{mod}").SHAPE
         out[shape.name] = shape
     return out
 

@@ -32,12 +32,8 @@ import math
 import numpy as np
 
 from ..errors import ParameterError
+from ..numerics import wrap_centered
 from ..surface import Array, Chart, Domain, ParamSpec, Shape
-
-
-def _wrap(x: Array, period: float) -> Array:
-    """``x`` reduced to ``[-period/2, period/2)``."""
-    return x - period * np.floor(x / period + 0.5)
 
 
 class Torus(Shape):
@@ -282,8 +278,8 @@ class TorusConformal(Chart):
         u = np.arctan2(p[..., 1], p[..., 0])
         psi = np.arctan2(e * p[..., 2], c * (rho - c) + a * a)
         out = np.empty(p.shape[:-1] + (2,))
-        out[..., 0] = s0 * _wrap(u - self.u0, 2 * math.pi)
-        out[..., 1] = (s0 * a / e) * _wrap(psi - self.psi0, 2 * math.pi)
+        out[..., 0] = s0 * wrap_centered(u - self.u0, 2 * math.pi)
+        out[..., 1] = (s0 * a / e) * wrap_centered(psi - self.psi0, 2 * math.pi)
         return out
 
     def _denominator(self, sin_half_psi: Array) -> Array:
