@@ -29,6 +29,29 @@ def tangent_frame(n: Array) -> Array:
     return rot
 
 
+def rotate(matrix: Array, vectors: Array) -> Array:
+    """``matrix @ v`` for each vector ``v`` along the last axis of ``(..., 3)``.
+
+    Written out by components: a large ``(N, 3) @ (3, 3)`` product goes to multithreaded BLAS,
+    which stalls badly on a loaded two-core machine, while nine fused multiply-adds over
+    ``(N,)`` arrays take a steady few milliseconds per million vectors.
+    """
+    x, y, z = vectors[..., 0], vectors[..., 1], vectors[..., 2]
+    out = np.empty(np.broadcast_shapes(vectors.shape, (3,)))
+    for i in range(3):
+        m0, m1, m2 = matrix[i]
+        out[..., i] = m0 * x + m1 * y + m2 * z
+    return out
+
+
+def rotate_jacobian(matrix: Array, jac: Array) -> Array:
+    """``matrix @ J`` for ``(..., 3, 2)`` Jacobians (each column rotated by :func:`rotate`)."""
+    out = np.empty(jac.shape)
+    for k in range(jac.shape[-1]):
+        out[..., k] = rotate(matrix, jac[..., k])
+    return out
+
+
 class PeriodicIntegral:
     """``F(t) = integral_0^t f`` of a smooth positive function with period ``2 pi``.
 

@@ -27,6 +27,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .errors import ParameterError
+from .numerics import rotate, rotate_jacobian
 
 Array = NDArray[np.float64]
 
@@ -409,11 +410,11 @@ class AnalyticSurface(Surface):
 
     def to_local(self, xyz: ArrayLike) -> Array:
         """World points -> local (standard-form) points."""
-        return (as_points(xyz, "xyz") - self.center) @ self.rotation
+        return rotate(self.rotation.T, as_points(xyz, "xyz") - self.center)
 
     def to_world(self, p: Array) -> Array:
         """Local points -> world points."""
-        return p @ self.rotation.T + self.center if self._posed else p
+        return rotate(self.rotation, p) + self.center if self._posed else p
 
     # Surface interface -----------------------------------------------------------------
     def evaluate(self, uv: ArrayLike) -> tuple[Array, Array, Array]:
@@ -421,7 +422,8 @@ class AnalyticSurface(Surface):
         p, jac = self.chart.evaluate(as_points(uv, "uv", 2), jacobian=True)
         n = unit_normal(jac, self.chart.orientation)
         if self._posed:
-            return self.to_world(p), n @ self.rotation.T, self.rotation @ jac
+            r = self.rotation
+            return self.to_world(p), rotate(r, n), rotate_jacobian(r, jac)
         return p, n, jac
 
     def point(self, uv: ArrayLike) -> Array:
@@ -432,7 +434,7 @@ class AnalyticSurface(Surface):
     def jacobian(self, uv: ArrayLike) -> Array:
         """(..., 2) -> (..., 3, 2) Jacobian of :meth:`point`."""
         _, jac = self.chart.evaluate(as_points(uv, "uv", 2), jacobian=True)
-        return self.rotation @ jac if self._posed else jac
+        return rotate_jacobian(self.rotation, jac) if self._posed else jac
 
     def inverse(self, xyz: ArrayLike) -> Array:
         """Flat coordinates of the nearest surface points (back-projection)."""
@@ -450,7 +452,7 @@ class AnalyticSurface(Surface):
 
     def implicit_gradient(self, xyz: ArrayLike) -> Array:
         """Gradient of :meth:`implicit` in world coordinates."""
-        return self.shape.gradient(self.to_local(xyz)) @ self.rotation.T
+        return rotate(self.rotation, self.shape.gradient(self.to_local(xyz)))
 
     @property
     def size(self) -> float:

@@ -36,7 +36,7 @@ from functools import lru_cache
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..numerics import tangent_frame
+from ..numerics import rotate, tangent_frame
 from ..surface import Array, Chart, Domain, ParamSpec, Shape
 from .quadric import QuadricShape
 
@@ -291,7 +291,7 @@ class _UnitStereographic(Chart):
         q[..., 1] = 2 * w2 * f
         q[..., 2] = (1.0 - w11 - w22) * f
         if not self._identity_frame:
-            q = q @ self.frame.T
+            q = rotate(self.frame, q)
         if not jacobian:
             return q, None, None
         # dQ/dw1 = 2 f^2 (1 - w1^2 + w2^2, -2 w1 w2, -2 w1), dQ/dw2 likewise; dw/duv = lambda/2
@@ -306,13 +306,13 @@ class _UnitStereographic(Chart):
         dv[..., 1] = g * (1.0 + w11 - w22)
         dv[..., 2] = -2 * g * w2
         if not self._identity_frame:
-            du = du @ self.frame.T
-            dv = dv @ self.frame.T
+            du = rotate(self.frame, du)
+            dv = rotate(self.frame, dv)
         return q, du, dv
 
     def _flat(self, q: Array) -> Array:
         """Flat coordinates of directions ``q`` (..., 3) (any length): the inverse projection."""
-        qf = q if self._identity_frame else q @ self.frame
+        qf = q if self._identity_frame else rotate(self.frame.T, q)
         t1, t2, along = qf[..., 0], qf[..., 1], qf[..., 2]
         tt = t1 * t1 + t2 * t2
         norm = np.sqrt(tt + along * along)

@@ -18,7 +18,7 @@ import math
 
 import numpy as np
 
-from ..numerics import tangent_frame
+from ..numerics import rotate, rotate_jacobian, tangent_frame
 from ..surface import Array, Chart, Domain, ParamSpec
 from .quadric import QuadricShape
 
@@ -74,6 +74,12 @@ class AzimuthalChart(Chart):
         self.R = shape.params["R"]
         self.frame = self._frame(center)
         self._identity_frame = bool(np.array_equal(self.frame, np.eye(3)))
+        diagonal = np.diag(self.frame)
+        self._diagonal_frame = (
+            diagonal
+            if not self._identity_frame and np.array_equal(self.frame, np.diag(diagonal))
+            else None
+        )
         self.orientation = float(
             np.sign(np.cross(self.frame[:, 0], self.frame[:, 1]) @ self.frame[:, 2])
         )
@@ -126,10 +132,14 @@ class AzimuthalChart(Chart):
             t = -gp * sg
             jac[..., 2, 0] = t * xh
             jac[..., 2, 1] = t * yh
-        if not self._identity_frame:
-            p = p @ self.frame.T
+        if self._diagonal_frame is not None:  # the paper's south-pole chart: flip z in place
+            p *= self._diagonal_frame
             if jac is not None:
-                jac = self.frame @ jac
+                jac *= self._diagonal_frame[:, None]
+        elif not self._identity_frame:
+            p = rotate(self.frame, p)
+            if jac is not None:
+                jac = rotate_jacobian(self.frame, jac)
         return p, jac
 
     def inverse(self, p: Array) -> Array:
