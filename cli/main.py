@@ -11,9 +11,9 @@ import argparse
 import sys
 import warnings
 
-from . import demo, map_cmd, surfaces_cmd
+from . import demo, map_cmd, spline_cmd, surfaces_cmd
 
-COMMANDS = (map_cmd, surfaces_cmd, demo)
+COMMANDS = (map_cmd, spline_cmd, surfaces_cmd, demo)
 
 EPILOG = """examples:
   meshmap demo                                  spiral on the paper's 38.1 mm hemisphere
@@ -22,6 +22,7 @@ EPILOG = """examples:
               --csv path.csv --ply path.ply
   meshmap map --surface cone --param a=1 --map develop --pattern rose \\
               --pattern-param alpha=0.5 --json
+  meshmap spline points.csv --surface cone --csv path.csv
 """
 
 

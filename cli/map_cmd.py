@@ -38,8 +38,9 @@ def add_args(p: argparse.ArgumentParser) -> None:
 
 def add_surface_args(p: argparse.ArgumentParser) -> None:
     """``--surface``, ``--param``, ``--map``, ``--center``."""
-    p.add_argument("--surface", required=True, metavar="KIND",
-                   help="plane, cylinder, cone, sphere, ellipsoid, paraboloid, torus")
+    p.add_argument("--surface", required=True, metavar="KIND|FILE.json",
+                   help="plane, cylinder, cone, sphere, ellipsoid, paraboloid, torus, or a"
+                        " surface JSON (type, params, rotation, center)")
     p.add_argument("--param", action="append", metavar="NAME=VALUE",
                    help="surface parameter, e.g. R=38.1 (repeatable)")
     p.add_argument("--map", default="auto", metavar="NAME",
@@ -59,9 +60,9 @@ def add_output_args(p: argparse.ArgumentParser) -> None:
 
 def build_surface(args: argparse.Namespace):
     """The surface the options describe."""
-    from meshmap import make_surface
+    from meshmap.build import surface_from_option
 
-    return make_surface(
+    return surface_from_option(
         args.surface,
         parse_assignments(args.param, "--param"),
         map=args.map,

@@ -11,6 +11,20 @@ from .surface import AnalyticSurface, as_points
 from .surfaces import shape_class
 
 
+def surface_from_option(
+    text: str, params: Mapping[str, float] | None = None, map: str = "auto",
+    chart_center: ArrayLike | None = None,
+) -> AnalyticSurface:
+    """``--surface`` as the commands take it: a family name, or a ``.json`` surface file."""
+    if text.lower().endswith(".json"):
+        if params:
+            from .errors import ParameterError
+
+            raise ParameterError("a surface file carries its own parameters; drop --param")
+        return load_surface(text, map=map, chart_center=chart_center)
+    return make_surface(text, params, map=map, chart_center=chart_center)
+
+
 def make_surface(
     kind: str,
     params: Mapping[str, float] | None = None,
@@ -64,3 +78,40 @@ def make_surface(
     surface.map_name = surface.chart.name
     surface.map_kind = surface.chart.map_kind
     return surface
+
+
+def load_surface(
+    path: str, map: str = "auto", chart_center: ArrayLike | None = None
+) -> AnalyticSurface:
+    """Read a surface saved as JSON: ``type``, ``params``, ``rotation``, ``center``.
+
+    Accepts the object ``meshmap fit --json`` prints (and ``-o surface.json`` writes), or any
+    report with those fields under ``surface`` (``meshmap map --json``).
+    """
+    import json
+
+    from .errors import InputError
+
+    try:
+        with open(path, encoding="utf-8") as fh:
+            doc = json.load(fh)
+    except FileNotFoundError:
+        raise InputError(f"surface file {path!r} not found") from None
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
+        raise InputError(f"surface file {path!r} is not readable JSON: {err}") from None
+    if isinstance(doc, dict) and isinstance(doc.get("surface"), dict):
+        doc = doc["surface"]
+    if not isinstance(doc, dict) or "type" not in doc:
+        raise InputError(f"surface file {path!r} has no surface 'type'")
+    params = doc.get("params") or {}
+    if not isinstance(params, dict):
+        raise InputError(f"surface file {path!r}: 'params' must be an object")
+    try:
+        rotation = None if doc.get("rotation") is None else np.asarray(doc["rotation"], float)
+        center = None if doc.get("center") is None else np.asarray(doc["center"], float)
+    except (TypeError, ValueError):
+        raise InputError(f"surface file {path!r}: rotation and center must be numbers") from None
+    if center is not None and center.shape != (3,):
+        raise InputError(f"surface file {path!r}: center must be three numbers")
+    return make_surface(doc["type"], params, map=map, chart_center=chart_center,
+                        rotation=rotation, center=center)

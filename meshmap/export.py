@@ -17,32 +17,27 @@ import numpy as np
 
 from .errors import InputError
 from .mapping import MappedPath
+from .surface import Array
 
-CSV_COLUMNS = ("x", "y", "z", "nx", "ny", "nz", "u", "v", "theta")
 
 
-def path_csv(path: MappedPath) -> str:
-    """CSV text with header ``x,y,z,nx,ny,nz,u,v,theta``.
-
-    ``(u, v)`` is the placed planar pattern in the map's flat coordinates, in the same length
-    unit as ``x, y, z``.
-    """
-    table = np.column_stack([path.points, path.normals, path.uv, path.theta])
+def table_csv(columns: dict[str, Array]) -> str:
+    """CSV text: a header row of the column names, then full-precision rows."""
+    table = np.column_stack([np.asarray(c, dtype=np.float64) for c in columns.values()])
     buf = io.StringIO()
-    buf.write(",".join(CSV_COLUMNS) + "\n")
+    buf.write(",".join(columns) + "\n")
     np.savetxt(buf, table, delimiter=",", fmt="%.17g")
     return buf.getvalue()
 
 
-def path_ply(path: MappedPath) -> str:
-    """ASCII PLY text: vertices with normals, and the edges joining consecutive samples."""
-    n = len(path.points)
+def polyline_ply(points: Array, normals: Array, comment: str) -> str:
+    """ASCII PLY text: vertices with normals, and the edges joining consecutive vertices."""
+    n = len(points)
     header = "\n".join(
         [
             "ply",
             "format ascii 1.0",
-            "comment meshmap path: "
-            f"{path.pattern.name} on a {path.surface.describe()['type']} ({path.surface.map_name} map)",
+            f"comment {comment}",
             f"element vertex {n}",
             "property double x",
             "property double y",
@@ -58,10 +53,36 @@ def path_ply(path: MappedPath) -> str:
     )
     buf = io.StringIO()
     buf.write(header + "\n")
-    np.savetxt(buf, np.column_stack([path.points, path.normals]), fmt="%.17g")
+    np.savetxt(buf, np.column_stack([points, normals]), fmt="%.17g")
     idx = np.arange(n - 1)
     np.savetxt(buf, np.column_stack([idx, idx + 1]), fmt="%d")
     return buf.getvalue()
+
+
+def path_columns(points: Array, normals: Array, uv: Array, param: Array,
+                 param_name: str) -> dict[str, Array]:
+    """The standard columns ``x,y,z,nx,ny,nz,u,v`` and the path parameter."""
+    cols = dict(zip(("x", "y", "z"), points.T))
+    cols.update(zip(("nx", "ny", "nz"), normals.T))
+    cols.update(zip(("u", "v"), uv.T))
+    cols[param_name] = param
+    return cols
+
+
+def path_csv(path: MappedPath) -> str:
+    """CSV text with header ``x,y,z,nx,ny,nz,u,v,theta``.
+
+    ``(u, v)`` is the placed planar pattern in the map's flat coordinates, in the same length
+    unit as ``x, y, z``.
+    """
+    return table_csv(path_columns(path.points, path.normals, path.uv, path.theta, "theta"))
+
+
+def path_ply(path: MappedPath) -> str:
+    """ASCII PLY text: vertices with normals, and the edges joining consecutive samples."""
+    comment = (f"meshmap path: {path.pattern.name} on a {path.surface.describe()['type']}"
+               f" ({path.surface.map_name} map)")
+    return polyline_ply(path.points, path.normals, comment)
 
 
 def path_report(path: MappedPath) -> dict:

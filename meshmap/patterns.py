@@ -30,7 +30,6 @@ import math
 import operator
 import os
 import re
-import warnings
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
@@ -41,6 +40,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .errors import InputError, ParameterError, UnknownNameError
+from .points_io import _read_table
 
 Array = NDArray[np.float64]
 
@@ -743,17 +743,14 @@ class Polyline(_PiecewiseLinear):
         return cls(read_polyline_csv(path), source=str(path))
 
 
-_SPLIT = re.compile(r"\s*,\s*|\s+")
-
-
 def read_polyline_csv(path: str | os.PathLike[str]) -> Array:
     """Read the points of a user pattern from a text file of ``u,v`` rows.
 
     Cells are separated by commas or whitespace. The first non-blank line may be a header
     naming the columns; it must name ``u`` and ``v`` (other columns are ignored). Without a
-    header every row holds exactly two numbers, ``u`` then ``v``. Blank lines and lines
-    starting with ``#`` are skipped. Rows with NaN or infinite values are dropped with a
-    warning that says how many.
+    header every row holds exactly two numbers, ``u`` then ``v``. Blank lines and ``#``
+    comments are skipped. Rows with NaN or infinite values are dropped with a warning that
+    says how many. The reader is shared with :func:`meshmap.points_io.read_points`.
 
     Parameters
     ----------
@@ -771,67 +768,7 @@ def read_polyline_csv(path: str | os.PathLike[str]) -> Array:
         When the file is missing, unreadable, empty, has a bad header, a row with the wrong
         number of cells, or a cell that is not a number (the message names the line).
     """
-    name = str(path)
-    p = Path(path)
-    if not p.exists():
-        raise InputError(f"pattern file {name!r} not found")
-    if p.is_dir():
-        raise InputError(f"pattern file {name!r} is a directory")
-    try:
-        text = p.read_text(encoding="utf-8-sig")
-    except (OSError, UnicodeDecodeError) as err:
-        raise InputError(f"pattern file {name!r} cannot be read: {err}") from None
-    rows = [
-        (i, line.strip())
-        for i, line in enumerate(text.splitlines(), start=1)
-        if line.strip() and not line.lstrip().startswith("#")
-    ]
-    if not rows:
-        raise InputError(f"pattern file {name!r} is empty")
-
-    def numeric(cell: str) -> bool:
-        try:
-            float(cell)
-        except ValueError:
-            return False
-        return True
-
-    first_line, first = rows[0]
-    cells = _SPLIT.split(first)
-    columns, iu, iv = 2, 0, 1
-    if not all(numeric(c) for c in cells):
-        header = [c.strip().strip("\"'").lower() for c in cells]
-        if "u" not in header or "v" not in header:
-            raise InputError(
-                f"pattern file {name!r}: line {first_line}: expected a header naming columns"
-                f" u and v, or two numbers, got {first!r}"
-            )
-        columns, iu, iv = len(header), header.index("u"), header.index("v")
-        rows = rows[1:]
-    values = np.empty((len(rows), 2))
-    for j, (lineno, line) in enumerate(rows):
-        cells = _SPLIT.split(line)
-        if len(cells) != columns:
-            raise InputError(
-                f"pattern file {name!r}: line {lineno}: expected {columns} values, got"
-                f" {len(cells)} ({line!r})"
-            )
-        for k, col in enumerate((iu, iv)):
-            try:
-                values[j, k] = float(cells[col])
-            except ValueError:
-                raise InputError(
-                    f"pattern file {name!r}: line {lineno}: {cells[col]!r} is not a number"
-                ) from None
-    finite = np.all(np.isfinite(values), axis=1)
-    dropped = int(np.sum(~finite))
-    if dropped:
-        warnings.warn(
-            f"pattern file {name!r}: dropped {dropped} row(s) with NaN or infinite values",
-            UserWarning,
-            stacklevel=2,
-        )
-    return values[finite]
+    return _read_table(path, ("u", "v"), what="pattern file", min_rows=0, stacklevel=3)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -1024,6 +961,94 @@ def sample_arclength(
     return theta, np.asarray(pattern(theta), dtype=np.float64)
 
 
+def _cumulative_length(
+    speed: Callable[[Array], Array], grid: Array, start: float, end: float
+) -> tuple[Array, float]:
+    """Arc length from ``grid[0]`` to each grid point, refusing non-finite or zero length."""
+    pieces = _gauss(speed, grid[:-1], grid[1:])
+    if not np.all(np.isfinite(pieces)):
+        bad = grid[:-1][~np.isfinite(pieces)][0]
+        raise ParameterError(
+            f"the curve is not finite near theta = {bad:.6g} (it leaves the domain where it is"
+            " defined), so its arc length cannot be measured"
+        )
+    cum = np.concatenate([[0.0], np.cumsum(pieces)])
+    total = float(cum[-1])
+    if not total > 0:
+        raise ParameterError(
+            f"the curve has zero length over theta {start:g}:{end:g}; nothing to sample"
+        )
+    return cum, total
+
+
+def _theta_at_lengths(
+    speed: Callable[[Array], Array], grid: Array, cum: Array, targets: Array
+) -> Array:
+    """Theta where the arc length from ``grid[0]`` equals each target (Newton per panel)."""
+    a, b = grid[:-1], grid[1:]
+    k = np.clip(np.searchsorted(cum, targets, side="right") - 1, 0, len(a) - 1)
+    a_k, b_k, base = a[k], b[k], cum[k]
+    width = cum[k + 1] - base
+    with np.errstate(divide="ignore", invalid="ignore"):
+        frac = np.where(width > 0, (targets - base) / width, 0.0)
+    theta = a_k + np.clip(frac, 0.0, 1.0) * (b_k - a_k)
+    tol = 4 * np.finfo(float).eps * max(float(cum[-1]), np.finfo(float).tiny)
+    tiny = np.finfo(float).tiny
+    for _ in range(12):  # Newton on s(theta) = target, panel by panel
+        if theta.size == 0:
+            break
+        resid = base + _gauss(speed, a_k, theta) - targets
+        if np.max(np.abs(resid)) <= tol:
+            break
+        theta = np.clip(theta - resid / np.maximum(speed(theta), tiny), a_k, b_k)
+    return theta
+
+
+def sample_between(
+    curve: Any, knots: ArrayLike, counts: ArrayLike, panels: int = 64
+) -> tuple[Array, Array]:
+    """Samples evenly spaced by arc length within each interval between knots.
+
+    Parameters
+    ----------
+    curve : curve
+        Anything with ``__call__(theta)`` and ``derivative(theta)``.
+    knots : (k + 1,) float
+        Increasing parameter values; every knot is among the samples.
+    counts : (k,) int
+        Number of segments (>= 1) in each interval.
+    panels : int
+        Quadrature panels per interval.
+
+    Returns
+    -------
+    theta : (sum(counts) + 1,) float
+        Increasing, with each knot exactly.
+    lengths : (k,) float
+        Arc length of each interval.
+    """
+    knots = np.asarray(knots, dtype=np.float64)
+    counts = np.asarray(counts, dtype=np.intp)
+    if knots.ndim != 1 or len(knots) < 2 or np.any(np.diff(knots) <= 0):
+        raise ParameterError("knots must be an increasing sequence of at least two values")
+    if counts.shape != (len(knots) - 1,) or np.any(counts < 1):
+        raise ParameterError("each interval needs at least one segment")
+    speed = _speed_of(curve)
+    frac = np.linspace(0.0, 1.0, panels + 1)[:-1]
+    grid = np.concatenate([(knots[:-1, None] + np.diff(knots)[:, None] * frac).ravel(),
+                           knots[-1:]])
+    cum, _ = _cumulative_length(speed, grid, float(knots[0]), float(knots[-1]))
+    at_knots = cum[::panels]
+    lengths = np.diff(at_knots)
+    # interior targets of interval i: at_knots[i] + j / counts[i] * lengths[i], j = 1..counts-1
+    interval = np.repeat(np.arange(len(counts)), counts - 1)
+    j = np.arange(len(interval)) - np.repeat(np.cumsum(counts - 1) - (counts - 1), counts - 1) + 1
+    targets = at_knots[interval] + j / counts[interval] * lengths[interval]
+    inner = _theta_at_lengths(speed, grid, cum, targets)
+    theta = np.sort(np.concatenate([knots, inner]))
+    return theta, lengths
+
+
 def _breakpoints(curve: Any, start: float, end: float) -> Array:
     for obj in (curve, getattr(curve, "pattern", None)):
         fn = getattr(obj, "breakpoints", None)
@@ -1041,35 +1066,7 @@ def _invert_arclength(curve: Any, start: float, end: float, count: int) -> Array
     panels = int(min(_MAX_PANELS, max(_MIN_PANELS, math.ceil(16 * (end - start) * freq))))
     grid = np.union1d(np.linspace(start, end, panels + 1), _breakpoints(curve, start, end))
     grid = grid[(grid >= start) & (grid <= end)]
-    a, b = grid[:-1], grid[1:]
-    pieces = _gauss(speed, a, b)
-    if not np.all(np.isfinite(pieces)):
-        bad = a[~np.isfinite(pieces)][0]
-        raise ParameterError(
-            f"the curve is not finite near theta = {bad:.6g} (it leaves the domain where it is"
-            " defined), so its arc length cannot be measured"
-        )
-    cum = np.concatenate([[0.0], np.cumsum(pieces)])
-    total = float(cum[-1])
-    if not total > 0:
-        raise ParameterError(
-            f"the curve has zero length over theta {start:g}:{end:g}; nothing to sample"
-        )
-
+    cum, total = _cumulative_length(speed, grid, start, end)
     targets = np.linspace(0.0, total, count)[1:-1]
-    k = np.clip(np.searchsorted(cum, targets, side="right") - 1, 0, len(a) - 1)
-    a_k, b_k, base = a[k], b[k], cum[k]
-    width = cum[k + 1] - base
-    with np.errstate(divide="ignore", invalid="ignore"):
-        frac = np.where(width > 0, (targets - base) / width, 0.0)
-    theta = a_k + np.clip(frac, 0.0, 1.0) * (b_k - a_k)
-    tol = 4 * np.finfo(float).eps * total
-    tiny = np.finfo(float).tiny
-    for _ in range(12):  # Newton on s(theta) = target, panel by panel
-        if theta.size == 0:
-            break
-        resid = base + _gauss(speed, a_k, theta) - targets
-        if np.max(np.abs(resid)) <= tol:
-            break
-        theta = np.clip(theta - resid / np.maximum(speed(theta), tiny), a_k, b_k)
+    theta = _theta_at_lengths(speed, grid, cum, targets)
     return np.concatenate([[start], theta, [end]])

@@ -1,0 +1,326 @@
+"""Curves on a surface through measured 3D points (the paper's section IV).
+
+The points are projected onto the surface, back-projected to flat coordinates ``(u, v)`` in a
+chart chosen to keep them clear of its singular points and seams, unwrapped across periodic
+seams, interpolated by a cubic spline in ``(u, v)`` (scipy), and mapped back. The path lies on
+the surface exactly, passes through the projected points, and is C2 in ``(u, v)``.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.interpolate import CubicSpline
+
+from .errors import InputError, ParameterError
+from .patterns import sample_between
+from .surface import AnalyticSurface, Surface, as_points
+
+Array = NDArray[np.float64]
+
+KNOTS = ("chord", "centripetal")
+BOUNDARY = ("not-a-knot", "natural", "clamped")
+
+
+def drop_repeats(points: Array, tol: float) -> Array:
+    """Drop consecutive points closer than ``tol`` to their predecessor, with a warning."""
+    keep = np.ones(len(points), dtype=bool)
+    keep[1:] = np.linalg.norm(np.diff(points, axis=0), axis=1) > tol
+    dropped = int(np.sum(~keep))
+    if dropped:
+        warnings.warn(f"dropped {dropped} duplicate consecutive point(s)", stacklevel=3)
+    return points[keep]
+
+
+def unwrap(uv: Array, periods: tuple[float | None, float | None]) -> Array:
+    """Make periodic flat coordinates continuous along the sequence (shortest steps)."""
+    out = np.array(uv, dtype=np.float64, copy=True)
+    for axis, period in enumerate(periods):
+        if period:
+            step = np.diff(out[:, axis])
+            step -= period * np.round(step / period)
+            out[1:, axis] = out[0, axis] + np.cumsum(step)
+    return out
+
+
+def _recentred(surface: AnalyticSurface, map_name: str, centre: Array) -> AnalyticSurface:
+    chart = surface.shape.chart(map_name, None if not surface.shape.CHARTS[map_name].centred
+                                else surface.to_local(centre))
+    return AnalyticSurface(surface.shape, chart, surface.rotation, surface.center)
+
+
+def choose_chart(surface: Surface, projected: Array, closed: bool) -> tuple[Surface, Array, str]:
+    """A chart that holds the points clear of its singular points, and their flat coordinates.
+
+    For an analytic surface with a centred map, candidate chart centres are the projection of
+    the points' centroid and the points themselves; the one farthest (in its least distance)
+    from the chart's singular points wins. If the points still leave the map's domain (for
+    example a loop around a cone's apex, wider than its development's sector), the other maps
+    of the surface are tried, strongest kind first. Returns the surface, the unwrapped flat
+    coordinates and a note saying what was chosen.
+    """
+    sequence = np.vstack([projected, projected[:1]]) if closed else projected
+    if not isinstance(surface, AnalyticSurface):
+        uv = unwrap(surface.inverse(sequence), surface.domain().periods)
+        return surface, uv, f"the surface's {surface.map_name} map"
+    shape = surface.shape
+    order = [surface.map_name] + sorted(
+        (m for m, why in shape.available_maps().items() if why is None and m != surface.map_name),
+        key=lambda m: ("isometric", "conformal", "equiareal", "none").index(
+            shape.CHARTS[m].kind_for(shape)),
+    )
+    for map_name in order:
+        if shape.CHARTS[map_name].centred:
+            centroid, _ = surface.project(projected.mean(axis=0))
+            step = max(1, len(projected) // 16)
+            best, best_clear = None, -math.inf
+            for centre in [centroid, *projected[::step]]:
+                try:
+                    cand = _recentred(surface, map_name, centre)
+                except ParameterError:  # e.g. a centre at a cone's apex
+                    continue
+                sing = cand.singular_points()
+                clear = (np.min(np.linalg.norm(sequence[:, None] - sing[None], axis=-1))
+                         if len(sing) else math.inf)
+                if clear > best_clear:
+                    best, best_clear = cand, clear
+                if not math.isfinite(clear):
+                    break
+            if best is None:
+                continue
+            cand = best
+        else:
+            cand = _recentred(surface, map_name, projected[0])
+        uv = unwrap(cand.inverse(sequence), cand.domain().periods)
+        if _follows(cand, uv, sequence):
+            note = f"the {map_name} map ({cand.map_kind})"
+            if map_name != surface.map_name:
+                note += f", since the points cross a seam of the {surface.map_name} map"
+            return cand, uv, note
+    raise ParameterError(
+        "no map of this surface holds all the points clear of its seams and singular points"
+        " (for example the apex of a cone); split the points into pieces"
+    )
+
+
+def _follows(surface: Surface, uv: Array, sequence: Array) -> bool:
+    """Whether the flat polyline through ``uv`` stays in the domain and follows the points.
+
+    Each flat segment, mapped to the surface, must stay within one chord length of the 3D
+    chord between its two points; a segment that jumps across a seam or a cut (e.g. the edge
+    of a cone's development) does not.
+    """
+    if not (np.all(np.isfinite(uv)) and np.all(surface.contains(uv))):
+        return False
+    if np.max(np.linalg.norm(surface.point(uv) - sequence, axis=-1)) > 1e-9 * surface.size:
+        return False
+    f = np.linspace(0.0, 1.0, 9)[1:-1, None, None]
+    mid_uv = uv[:-1] + f * np.diff(uv, axis=0)
+    if not np.all(surface.contains(mid_uv)):
+        return False
+    mid = surface.point(mid_uv)
+    chord_pts = sequence[:-1] + f * np.diff(sequence, axis=0)
+    chord = np.linalg.norm(np.diff(sequence, axis=0), axis=1)
+    return bool(np.all(np.linalg.norm(mid - chord_pts, axis=-1) <= chord))
+
+
+@dataclass
+class SplinePath:
+    """A spline on a surface through given points, sampled.
+
+    Attributes
+    ----------
+    input_points, projected : (n, 3) float
+        The points as given and projected onto the surface; ``offsets`` (n,) between them.
+    knot_t : (n,) float
+        Spline parameter of each point (chord or centripetal); ``t`` (m,) of each sample.
+    uv, points, normals : (m, 2), (m, 3), (m, 3) float
+        Samples in flat coordinates and on the surface.
+    is_input : (m,) bool
+        Which samples are the (projected) input points.
+    """
+
+    surface: Surface
+    input_points: Array
+    projected: Array
+    offsets: Array
+    knot_t: Array
+    knot_uv: Array
+    spline: CubicSpline
+    drift: Array
+    closed: bool
+    knots: str
+    bc: str
+    chart_note: str
+    t: Array = field(default_factory=lambda: np.zeros(0))
+    uv: Array = field(default_factory=lambda: np.zeros((0, 2)))
+    points: Array = field(default_factory=lambda: np.zeros((0, 3)))
+    normals: Array = field(default_factory=lambda: np.zeros((0, 3)))
+    is_input: NDArray[np.bool_] = field(default_factory=lambda: np.zeros(0, bool))
+
+    def flat(self, t: ArrayLike) -> Array:
+        """(m,) -> (m, 2) the spline in flat coordinates (with the seam drift of a loop)."""
+        t = np.asarray(t, dtype=np.float64)
+        return self.spline(t) + (t / self.knot_t[-1])[..., None] * self.drift
+
+    def flat_derivative(self, t: ArrayLike, order: int = 1) -> Array:
+        """(m,) -> (m, 2) derivative of :meth:`flat` of the given order."""
+        t = np.asarray(t, dtype=np.float64)
+        d = self.spline(t, order)
+        return d + self.drift / self.knot_t[-1] if order == 1 else d
+
+    def __call__(self, t: ArrayLike) -> Array:
+        """(m,) -> (m, 3) points of the path."""
+        return self.surface.point(self.flat(t))
+
+    def derivative(self, t: ArrayLike) -> Array:
+        """(m,) -> (m, 3) d point / dt = J(uv) uv'(t)."""
+        jac = self.surface.jacobian(self.flat(t))
+        return np.einsum("...ij,...j->...i", jac, self.flat_derivative(t))
+
+    def breakpoints(self, start: float, end: float) -> Array:
+        """The knots, where the third derivative jumps (quadrature panels end there)."""
+        k = self.knot_t
+        return k[(k > start) & (k < end)]
+
+    @property
+    def length_3d(self) -> float:
+        """Length of the sampled path (polyline on the surface)."""
+        return float(np.sum(np.linalg.norm(np.diff(self.points, axis=0), axis=1)))
+
+    @property
+    def max_turn_deg(self) -> float:
+        """Largest turning angle between consecutive sampled segments, in degrees."""
+        seg = np.diff(self.points, axis=0)
+        if self.closed:
+            seg = np.vstack([seg, seg[:1]])
+        if len(seg) < 2:
+            return 0.0
+        a, b = seg[:-1], seg[1:]
+        cos = np.sum(a * b, axis=1)
+        sin = np.linalg.norm(np.cross(a, b), axis=1)
+        return float(np.degrees(np.max(np.arctan2(sin, cos))))
+
+
+def fit_spline(
+    surface: Surface,
+    points: ArrayLike,
+    *,
+    knots: str = "chord",
+    bc: str = "not-a-knot",
+    closed: bool = False,
+    samples: int | None = None,
+    spacing: float | None = None,
+    tolerance: float | None = None,
+    project: bool = False,
+) -> SplinePath:
+    """A cubic spline on ``surface`` through ``points``, sampled.
+
+    Parameters
+    ----------
+    surface : Surface
+        The surface (any meshmap surface).
+    points : (n, 3) float
+        Points on or near the surface, in path order. Consecutive duplicates are dropped with
+        a warning; for a closed path a last point equal to the first is dropped too.
+    knots : {"chord", "centripetal"}
+        Spline parameter: cumulative distance between consecutive points, or its square root.
+    bc : {"not-a-knot", "natural", "clamped"}
+        End conditions of an open spline (scipy's meanings; ``clamped`` is zero end
+        derivative). A closed path is periodic (C2 across its start).
+    closed : bool
+        Close the path into a loop.
+    samples : int, optional
+        Total samples (>= the number of points); default 20 segments per interval.
+    spacing : float, optional
+        Instead of ``samples``: the largest distance along the surface between samples.
+    tolerance : float, optional
+        Largest allowed distance from a point to the surface; default 1e-3 of the points'
+        extent (bounding-box diagonal).
+    project : bool
+        Accept points farther than ``tolerance`` (they are projected; offsets are reported).
+
+    Returns
+    -------
+    SplinePath
+        The input points are among the samples.
+    """
+    pts = as_points(points, "points")
+    if pts.ndim != 2:
+        raise InputError(f"points must be a list of x,y,z rows, got shape {pts.shape}")
+    if knots not in KNOTS:
+        raise ParameterError(f"unknown knots {knots!r} (choose {', '.join(KNOTS)})")
+    if bc not in BOUNDARY:
+        raise ParameterError(f"unknown end condition {bc!r} (choose {', '.join(BOUNDARY)})")
+    if samples is not None and spacing is not None:
+        raise ParameterError("give either samples or spacing, not both")
+    finite = np.all(np.isfinite(pts), axis=1)
+    if not np.all(finite):
+        warnings.warn(f"dropped {int(np.sum(~finite))} row(s) with NaN or inf", stacklevel=2)
+        pts = pts[finite]
+    extent = float(np.linalg.norm(np.ptp(pts, axis=0))) if len(pts) else 0.0
+    pts = drop_repeats(pts, 1e-12 * max(extent, surface.size))
+    if closed and len(pts) > 2 and np.linalg.norm(pts[-1] - pts[0]) <= 1e-12 * extent:
+        pts = pts[:-1]
+    need = 3 if closed else 2
+    if len(pts) < need:
+        raise InputError(f"a {'closed ' if closed else ''}spline needs at least {need} distinct"
+                         f" points, got {len(pts)}")
+    projected, offsets = surface.project(pts)
+    tol = 1e-3 * extent if tolerance is None else float(tolerance)
+    worst = int(np.argmax(offsets))
+    if offsets[worst] > tol and not project:
+        raise ParameterError(
+            f"point {worst + 1} ({', '.join(f'{x:g}' for x in pts[worst])}) is"
+            f" {offsets[worst]:.3g} off the surface (tolerance {tol:.3g});"
+            " use --project to project the points onto it"
+        )
+    surface_c, uv, note = choose_chart(surface, projected, closed)
+    seq = np.vstack([projected, projected[:1]]) if closed else projected
+    chord = np.linalg.norm(np.diff(seq, axis=0), axis=1)
+    step = np.sqrt(chord) if knots == "centripetal" else chord
+    t = np.concatenate([[0.0], np.cumsum(step)])
+    if closed:
+        drift = uv[-1] - uv[0]  # a whole number of periods when the loop goes round a seam
+        spline = CubicSpline(t, uv - (t / t[-1])[:, None] * drift, bc_type="periodic", axis=0)
+    else:
+        drift = np.zeros(2)
+        spline = CubicSpline(t, uv, bc_type=bc, axis=0)
+    path = SplinePath(surface_c, pts, projected, offsets, t, uv, spline, drift, closed, knots,
+                      bc if not closed else "periodic", note)
+    _sample(path, samples, spacing)
+    return path
+
+
+def _sample(path: SplinePath, samples: int | None, spacing: float | None) -> None:
+    """Fill in the samples, evenly spaced on the surface within each interval."""
+    t = path.knot_t
+    n_int = len(t) - 1
+    if spacing is not None:
+        if not spacing > 0:
+            raise ParameterError(f"spacing must be > 0, got {spacing:g}")
+        _, lengths = sample_between(path, t, np.ones(n_int, dtype=np.intp))
+        counts = np.maximum(1, np.ceil(lengths / spacing - 1e-9)).astype(np.intp)
+    elif samples is not None:
+        if int(samples) != samples or samples < n_int + 1:
+            raise ParameterError(f"samples must be an integer >= {n_int + 1} (the points are"
+                                 f" among them), got {samples}")
+        _, lengths = sample_between(path, t, np.ones(n_int, dtype=np.intp))
+        segments = int(samples) - 1
+        share = lengths / lengths.sum() * segments
+        counts = np.maximum(1, np.floor(share)).astype(np.intp)
+        while counts.sum() < segments:  # largest remainders first
+            counts[np.argmax(share - counts)] += 1
+        while counts.sum() > segments:
+            counts[np.argmax(np.where(counts > 1, counts - share, -np.inf))] -= 1
+    else:
+        counts = np.full(n_int, 20, dtype=np.intp)
+    theta, _ = sample_between(path, t, counts)
+    path.t = theta
+    path.uv = path.flat(theta)
+    path.points, path.normals, _ = path.surface.evaluate(path.uv)
+    path.is_input = np.isin(theta, t[:-1] if path.closed else t)
