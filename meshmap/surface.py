@@ -492,7 +492,7 @@ class AnalyticSurface(Surface):
         qw = ti.T @ q @ ti
         coeffs = np.array(
             [qw[0, 0], qw[1, 1], qw[2, 2], qw[0, 1], qw[0, 2], qw[1, 2],
-             qw[0, 3], qw[1, 3], qw[2, 3], qw[3, 3]]
+             qw[0, 3], qw[1, 3], qw[2, 3], 0.5 * qw[3, 3]]  # eq. (1) writes 2J
         )
         return coeffs / np.max(np.abs(coeffs))
 

@@ -199,6 +199,18 @@ BAD = [
 ]
 
 
+def test_surface_file_errors_are_one_line(tmp_path, capsys):
+    (tmp_path / "p.csv").write_text("0,0,1\n0.6,0,0.8\n")
+    (tmp_path / "bad.json").write_text("{not json")
+    (tmp_path / "none.json").write_text('{"params": {}}')
+    for surface, needle in ((str(tmp_path / "missing.json"), "not found"),
+                            (str(tmp_path / "bad.json"), "not readable JSON"),
+                            (str(tmp_path / "none.json"), "no surface 'type'")):
+        code = exit_code(["spline", str(tmp_path / "p.csv"), "--surface", surface])
+        _, err = capsys.readouterr()
+        assert code == 2 and err.count("\n") == 1 and needle in err, err
+
+
 def exit_code(argv):
     try:
         return main(argv)

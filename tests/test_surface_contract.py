@@ -164,3 +164,21 @@ def test_inverse_round_trip_from_a_moved_centre(kind, params, map_name):
 def test_sample_box_inside_domain(kind, params, map_name):
     s = build(kind, params, map_name, posed=False)
     assert np.all(s.contains(samples(s, 2000)))
+
+
+QUADRIC_CASES = [c for c in CASES if c.values[0] != "torus"]
+
+
+@pytest.mark.parametrize("kind,params,map_name", QUADRIC_CASES)
+def test_world_coefficients_of_eq1_vanish_on_the_surface(kind, params, map_name):
+    """A..J of Ax^2+By^2+Cz^2+2Dxy+2Exz+2Fyz+2Gx+2Hy+2Iz+2J = 0 in world coordinates."""
+    s = build(kind, params, map_name)
+    A, B, C, D, E, F, G, H, I, J = s.coefficients()
+    x, y, z = s.point(samples(s)).T
+    f = A*x*x + B*y*y + C*z*z + 2*D*x*y + 2*E*x*z + 2*F*y*z + 2*G*x + 2*H*y + 2*I*z + 2*J
+    scale = 1 + np.abs(x) + np.abs(y) + np.abs(z)
+    assert np.max(np.abs(f) / scale**2) < 1e-12
+
+
+def test_torus_has_no_quadric_coefficients():
+    assert make_surface("torus", {"c": 3, "a": 1}).coefficients() is None
