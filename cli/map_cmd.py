@@ -36,17 +36,19 @@ def add_args(p: argparse.ArgumentParser) -> None:
     add_output_args(p)
 
 
-def add_surface_args(p: argparse.ArgumentParser) -> None:
-    """``--surface``, ``--param``, ``--map``, ``--center``."""
+def add_surface_args(
+    p: argparse.ArgumentParser,
+    param_help: str = "surface parameter, e.g. R=38.1 (repeatable)",
+    map_help: str = "auto (least distortion, default), paper, or a map name",
+    center_help: str = "chart centre: where flat (0, 0) goes (projected onto the surface)",
+) -> None:
+    """``--surface``, ``--param``, ``--map``, ``--center`` (help texts per command)."""
     p.add_argument("--surface", required=True, metavar="KIND|FILE.json",
                    help="plane, cylinder, cone, sphere, ellipsoid, paraboloid, torus, or a"
                         " surface JSON (type, params, rotation, center)")
-    p.add_argument("--param", action="append", metavar="NAME=VALUE",
-                   help="surface parameter, e.g. R=38.1 (repeatable)")
-    p.add_argument("--map", default="auto", metavar="NAME",
-                   help="auto (least distortion, default), paper, or a map name")
-    p.add_argument("--center", metavar="X,Y,Z",
-                   help="chart centre: where flat (0, 0) goes (projected onto the surface)")
+    p.add_argument("--param", action="append", metavar="NAME=VALUE", help=param_help)
+    p.add_argument("--map", default="auto", metavar="NAME", help=map_help)
+    p.add_argument("--center", metavar="X,Y,Z", help=center_help)
 
 
 def add_output_args(p: argparse.ArgumentParser) -> None:

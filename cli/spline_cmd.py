@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from .map_cmd import add_output_args, outputs
+from .map_cmd import add_output_args, add_surface_args, outputs
 from .options import parse_assignments, parse_point
 
 NAME = "spline"
@@ -28,16 +28,13 @@ surface in standard position.
 def add_args(p: argparse.ArgumentParser) -> None:
     """Options of ``meshmap spline``."""
     p.add_argument("points", metavar="POINTS.csv", help="x,y,z rows (header optional)")
-    p.add_argument("--surface", required=True, metavar="KIND|FILE.json",
-                   help="plane, cylinder, cone, sphere, ellipsoid, paraboloid, torus, or a"
-                        " surface JSON")
-    p.add_argument("--param", action="append", metavar="NAME=VALUE",
-                   help="surface parameter (repeatable); omit all to estimate them")
-    p.add_argument("--map", default="auto", metavar="NAME",
-                   help="map whose flat coordinates carry the spline (default auto)")
-    p.add_argument("--center", metavar="X,Y,Z",
-                   help="chart centre (default: chosen to keep the points clear of the"
-                        " chart's singular points)")
+    add_surface_args(
+        p,
+        param_help="surface parameter (repeatable); those not given are estimated",
+        map_help="map whose flat coordinates carry the spline (default auto)",
+        center_help="chart centre (default: where the points stay clearest of the chart's"
+                    " singular points)",
+    )
     p.add_argument("--knots", choices=("chord", "centripetal"), default="chord",
                    help="spline parameter: chord length (default) or centripetal")
     p.add_argument("--bc", choices=("not-a-knot", "natural", "clamped"), default=None,
@@ -82,7 +79,8 @@ def run(args: argparse.Namespace) -> int:
                                   chart_center=parse_point(args.center, "--center"))
     path = fit_spline(surface, points, knots=args.knots, bc=args.bc or "not-a-knot",
                       closed=args.closed, samples=args.samples, spacing=args.spacing,
-                      tolerance=args.tolerance, project=args.project)
+                      tolerance=args.tolerance, project=args.project,
+                      keep_chart=args.center is not None)
     write_and_report(path, targets, args.json, estimated)
     return 0
 

@@ -18,7 +18,7 @@ from scipy.interpolate import CubicSpline
 
 from .errors import InputError, ParameterError
 from .patterns import sample_between
-from .surface import AnalyticSurface, Surface, as_points
+from .surface import AnalyticSurface, Domain, Surface, as_points
 
 Array = NDArray[np.float64]
 
@@ -36,15 +36,10 @@ def drop_repeats(points: Array, tol: float) -> Array:
     return points[keep]
 
 
-def unwrap(uv: Array, periods: tuple[float | None, float | None]) -> Array:
+def unwrap(uv: Array, domain: Domain) -> Array:
     """Make periodic flat coordinates continuous along the sequence (shortest steps)."""
-    out = np.array(uv, dtype=np.float64, copy=True)
-    for axis, period in enumerate(periods):
-        if period:
-            step = np.diff(out[:, axis])
-            step -= period * np.round(step / period)
-            out[1:, axis] = out[0, axis] + np.cumsum(step)
-    return out
+    steps = domain.reduce(np.diff(uv, axis=0))
+    return np.concatenate([uv[:1], uv[:1] + np.cumsum(steps, axis=0)])
 
 
 def _recentred(surface: AnalyticSurface, map_name: str, centre: Array) -> AnalyticSurface:
@@ -53,7 +48,9 @@ def _recentred(surface: AnalyticSurface, map_name: str, centre: Array) -> Analyt
     return AnalyticSurface(surface.shape, chart, surface.rotation, surface.center)
 
 
-def choose_chart(surface: Surface, projected: Array, closed: bool) -> tuple[Surface, Array, str]:
+def choose_chart(
+    surface: Surface, projected: Array, closed: bool, keep: bool = False
+) -> tuple[Surface, Array, str]:
     """A chart that holds the points clear of its singular points, and their flat coordinates.
 
     For an analytic surface with a centred map, candidate chart centres are the projection of
@@ -61,12 +58,18 @@ def choose_chart(surface: Surface, projected: Array, closed: bool) -> tuple[Surf
     from the chart's singular points wins. If the points still leave the map's domain (for
     example a loop around a cone's apex, wider than its development's sector), the other maps
     of the surface are tried, strongest kind first. Returns the surface, the unwrapped flat
-    coordinates and a note saying what was chosen.
+    coordinates and a note saying what was chosen. With ``keep`` the surface's own chart is
+    used as given (the user chose its centre), or refused if it cannot hold the points.
     """
     sequence = np.vstack([projected, projected[:1]]) if closed else projected
-    if not isinstance(surface, AnalyticSurface):
-        uv = unwrap(surface.inverse(sequence), surface.domain().periods)
-        return surface, uv, f"the surface's {surface.map_name} map"
+    if keep or not isinstance(surface, AnalyticSurface):
+        uv = unwrap(surface.inverse(sequence), surface.domain())
+        if not _follows(surface, uv, sequence):
+            raise ParameterError(
+                f"the points cross a seam or singular point of the {surface.map_name} map as"
+                " centred; move --center or leave it out to let meshmap choose"
+            )
+        return surface, uv, f"the {surface.map_name} map ({surface.map_kind}), as centred"
     shape = surface.shape
     order = [surface.map_name] + sorted(
         (m for m, why in shape.available_maps().items() if why is None and m != surface.map_name),
@@ -95,7 +98,7 @@ def choose_chart(surface: Surface, projected: Array, closed: bool) -> tuple[Surf
             cand = best
         else:
             cand = _recentred(surface, map_name, projected[0])
-        uv = unwrap(cand.inverse(sequence), cand.domain().periods)
+        uv = unwrap(cand.inverse(sequence), cand.domain())
         if _follows(cand, uv, sequence):
             note = f"the {map_name} map ({cand.map_kind})"
             if map_name != surface.map_name:
@@ -217,6 +220,7 @@ def fit_spline(
     spacing: float | None = None,
     tolerance: float | None = None,
     project: bool = False,
+    keep_chart: bool = False,
 ) -> SplinePath:
     """A cubic spline on ``surface`` through ``points``, sampled.
 
@@ -243,6 +247,9 @@ def fit_spline(
         extent (bounding-box diagonal).
     project : bool
         Accept points farther than ``tolerance`` (they are projected; offsets are reported).
+    keep_chart : bool
+        Use the surface's chart as it is centred, instead of choosing the centre (and, if
+        needed, the map) that keeps the points clear of seams and singular points.
 
     Returns
     -------
@@ -279,7 +286,7 @@ def fit_spline(
             f" {offsets[worst]:.3g} off the surface (tolerance {tol:.3g});"
             " use --project to project the points onto it"
         )
-    surface_c, uv, note = choose_chart(surface, projected, closed)
+    surface_c, uv, note = choose_chart(surface, projected, closed, keep=keep_chart)
     seq = np.vstack([projected, projected[:1]]) if closed else projected
     chord = np.linalg.norm(np.diff(seq, axis=0), axis=1)
     step = np.sqrt(chord) if knots == "centripetal" else chord

@@ -65,6 +65,14 @@ class Domain:
     #: Flat coordinates must satisfy ``|uv| < max_radius`` (disc-shaped domains).
     max_radius: float = math.inf
 
+    def reduce(self, delta: ArrayLike) -> Array:
+        """(..., 2) differences of flat coordinates reduced modulo the periods (shortest)."""
+        out = np.array(delta, dtype=np.float64, copy=True)
+        for axis, period in enumerate(self.periods):
+            if period:
+                out[..., axis] -= period * np.round(out[..., axis] / period)
+        return out
+
     def as_dict(self) -> dict:
         """JSON-ready description."""
 

@@ -241,3 +241,15 @@ def test_cli_estimates_only_the_parameters_not_given(tmp_path, capsys):
     r = json.loads(out)
     assert r["params_estimated"] and r["surface"]["params"]["c"] == 3.0
     assert r["surface"]["params"]["a"] == pytest.approx(0.8, rel=1e-9)
+
+
+def test_a_given_chart_centre_is_kept(tmp_path, capsys):
+    truth = make_surface("sphere", {"R": 10.0})
+    pts = curve_points(truth, n=6)
+    write_points(tmp_path / "p.csv", pts)
+    code = main(["spline", str(tmp_path / "p.csv"), "--surface", "sphere", "--param", "R=10",
+                 "--center", "10,0,0", "--json"])
+    out, err = capsys.readouterr()
+    assert code == 0, err
+    r = json.loads(out)
+    assert r["chart_center"] == pytest.approx([10, 0, 0]) and "as centred" in r["chart"]

@@ -68,10 +68,7 @@ def test_inverse_round_trip(kind, params, map_name):
     s = build(kind, params, map_name)
     uv = samples(s)
     back = s.inverse(s.point(uv))
-    diff = back - uv
-    for axis, period in enumerate(s.domain().periods):
-        if period:
-            diff[:, axis] -= period * np.round(diff[:, axis] / period)
+    diff = s.domain().reduce(back - uv)
     assert np.max(np.abs(diff)) <= 1e-10 * max(1.0, np.max(np.abs(uv)))
 
 
@@ -152,10 +149,7 @@ def test_inverse_round_trip_from_a_moved_centre(kind, params, map_name):
                      rotation=base.rotation, center=base.center)
     uv = samples(s)
     back = s.inverse(s.point(uv))
-    diff = back - uv
-    for axis, period in enumerate(s.domain().periods):
-        if period:
-            diff[:, axis] -= period * np.round(diff[:, axis] / period)
+    diff = s.domain().reduce(back - uv)
     assert np.max(np.abs(diff)) <= 1e-10 * max(1.0, np.max(np.abs(uv)))
     assert np.all(s.contains(uv))  # the sample box lies in the domain
 

@@ -60,10 +60,7 @@ def test_random_surfaces_keep_the_contract(case):
     assert np.max(np.abs(surface.implicit(pts))) <= 1e-12 * surface.size + 1e-12 * np.max(
         np.abs(centre))
     back = surface.inverse(pts)
-    diff = back - uv
-    for axis, period in enumerate(surface.domain().periods):
-        if period:
-            diff[:, axis] -= period * np.round(diff[:, axis] / period)
+    diff = surface.domain().reduce(back - uv)
     assert np.max(np.abs(diff)) <= 1e-10 * max(1.0, np.max(np.abs(uv)), np.max(np.abs(centre)))
     s1, s2 = singular_values(surface.jacobian(uv))
     if surface.map_kind == "isometric":
