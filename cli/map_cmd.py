@@ -126,7 +126,7 @@ def summary(r: dict) -> str:
     d = r["distortion"]
     conf = d["conformal_max"]
     lines = [
-        f"{r['pattern']['name']} on a {s['type']} ({params}) with the {r['map']} map ({r['map_kind']})",
+        f"{r['pattern']['name']} on the {s['type']} ({params}) with the {r['map']} map ({r['map_kind']})",
         f"  samples     {r['samples']}, theta {r['theta'][0]:g} .. {r['theta'][1]:g}",
         f"  length      {r['length_3d']:.6g} on the surface, {r['length_2d']:.6g} in the plane"
         f" ({100 * (r['length_3d'] / r['length_2d'] - 1):+.3g}%)" if r["length_2d"] else "",

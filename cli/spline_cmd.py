@@ -120,7 +120,7 @@ def write_and_report(path, targets, as_json: bool, estimated: dict | None) -> No
     render = {
         "csv": lambda: table_csv(path_columns(path.points, path.normals, path.uv, path.t, "t")),
         "ply": lambda: polyline_ply(path.points, path.normals,
-                                    f"meshmap spline on a {report['surface']['type']}"),
+                                    f"meshmap spline on the {report['surface']['type']}"),
         "json": lambda: dumps(report),
     }
     out = AtomicOutputs()
@@ -133,7 +133,7 @@ def write_and_report(path, targets, as_json: bool, estimated: dict | None) -> No
     s = report["surface"]
     params = ", ".join(f"{k}={v:g}" for k, v in s["params"].items())
     lines = [
-        f"spline through {len(report['points'])} points on a {s['type']} ({params}"
+        f"spline through {len(report['points'])} points on the {s['type']} ({params}"
         f"{', estimated from the points' if estimated else ''})",
         f"  chart       {report['chart']}",
         f"  points      largest offset from the surface {report['max_offset']:.3g}",

@@ -16,16 +16,45 @@ _root = _Path(__file__).resolve().parent.parent
 if (_root / "pyproject.toml").is_file() and (_root / "cli" / "main.py").is_file():
     __path__.append(str(_root))  # type: ignore[name-defined]  # noqa: F821
 
-from .build import make_surface  # noqa: E402
-from .distortion import Distortion, distortion, singular_values
-from .errors import InputError, MeshmapError, ParameterError, UnknownNameError
-from .surface import AnalyticSurface, Chart, Domain, Shape, Surface
-from .surfaces import SURFACES
+# The public API, imported on first use (PEP 562) so that `meshmap --help` stays instant.
+_API = {
+    "make_surface": "build",
+    "load_surface": "build",
+    "Distortion": "distortion",
+    "distortion": "distortion",
+    "singular_values": "distortion",
+    "InputError": "errors",
+    "MeshmapError": "errors",
+    "ParameterError": "errors",
+    "UnknownNameError": "errors",
+    "AnalyticSurface": "surface",
+    "Chart": "surface",
+    "Domain": "surface",
+    "Shape": "surface",
+    "Surface": "surface",
+    "SURFACES": "surfaces",
+}
+
+
+def __getattr__(name: str):
+    if name in _API:
+        import importlib
+
+        value = getattr(importlib.import_module(f"{__name__}.{_API[name]}"), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted([*globals(), *_API])
+
 
 __version__ = "0.1.0"
 
 __all__ = [
     "SURFACES",
+    "load_surface",
     "AnalyticSurface",
     "Chart",
     "Distortion",

@@ -80,7 +80,7 @@ def path_csv(path: MappedPath) -> str:
 
 def path_ply(path: MappedPath) -> str:
     """ASCII PLY text: vertices with normals, and the edges joining consecutive samples."""
-    comment = (f"meshmap path: {path.pattern.name} on a {path.surface.describe()['type']}"
+    comment = (f"meshmap path: {path.pattern.name} on the {path.surface.describe()['type']}"
                f" ({path.surface.map_name} map)")
     return polyline_ply(path.points, path.normals, comment)
 

@@ -191,3 +191,13 @@ def test_open3d_imports_headless():
     o3d = open3d()
     pcd = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(np.eye(3)))
     assert len(pcd.points) == 3
+
+
+def test_help_does_not_import_numpy():
+    """`meshmap --help` stays instant: the numerical stack is imported only to do work."""
+    code = ("import sys; from meshmap.cli.main import build_parser;"
+            " build_parser().format_help(); print('numpy' in sys.modules)")
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=60, cwd=os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.strip() == "False"
