@@ -96,16 +96,14 @@ class MappedPath:
         return float(np.sum(np.linalg.norm(np.diff(self.uv, axis=0), axis=1)))
 
 
-def _check_in_domain(curve: PlacedCurve, theta: Array) -> None:
+def _check_in_domain(surface: Surface, theta: Array, uv: Array, normals: Array) -> None:
     """Refuse a placed pattern that leaves the chart's domain or meets a singular point."""
-    uv = curve.flat(theta)
-    _, normals, _ = curve.surface.evaluate(uv)
-    inside = curve.surface.contains(uv) & np.all(np.isfinite(normals), axis=-1)
+    inside = surface.contains(uv) & np.all(np.isfinite(normals), axis=-1)
     if not np.all(inside):
         first = float(theta[np.argmin(inside)])
         raise ParameterError(
-            f"the placed pattern leaves the domain of the {curve.surface.map_name} map"
-            f" ({curve.surface.domain().description}) or meets a singular point, first at"
+            f"the placed pattern leaves the domain of the {surface.map_name} map"
+            f" ({surface.domain().description}) or meets a singular point, first at"
             f" theta = {first:.6g}; shrink the pattern, move --center or choose another map"
         )
 
@@ -152,15 +150,17 @@ def map_pattern(
         raise ParameterError(f"samples must be an integer >= 2, got {samples}")
     curve = PlacedCurve(pattern, surface, k)
     start, end = float(theta_range[0]), float(theta_range[1])
-    if end > start:  # (sample_arclength refuses bad ranges with its own message)
-        _check_in_domain(curve, np.linspace(start, end, 4097))
+    if end > start:  # a dense check first (sample_arclength refuses bad ranges itself)
+        dense = np.linspace(start, end, 4097)
+        flat = curve.flat(dense)
+        _check_in_domain(surface, dense, flat, surface.evaluate(flat)[1])
     theta, _ = sample_arclength(curve, (start, end), int(samples))
     if keep_corners:
         theta = np.union1d(theta, pattern.corners(start, end))
     uv_pattern = pattern(theta)
     uv = curve.flat(theta)
-    _check_in_domain(curve, theta)
     points, normals, jac = surface.evaluate(uv)
+    _check_in_domain(surface, theta, uv, normals)
     return MappedPath(
         surface=surface,
         pattern=pattern,
