@@ -103,16 +103,24 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def write_and_report(path, targets: list[tuple[str, str]], as_json: bool) -> None:
-    """Write every output atomically, then print the summary or JSON."""
-    from meshmap.export import AtomicOutputs, dumps, path_csv, path_ply, path_report
+def write_outputs(targets: list[tuple[str, str]], render: dict) -> list[str]:
+    """Render each (format, path) target and write them all or none; the paths written."""
+    from meshmap.export import AtomicOutputs
 
-    report = path_report(path)
-    render = {"csv": path_csv, "ply": path_ply, "json": lambda _: dumps(report)}
     out = AtomicOutputs()
     for fmt, target in targets:
-        out.add(target, render[fmt](path))
-    report["outputs"] = out.commit()
+        out.add(target, render[fmt]())
+    return out.commit()
+
+
+def write_and_report(path, targets: list[tuple[str, str]], as_json: bool) -> None:
+    """Write every output atomically, then print the summary or JSON."""
+    from meshmap.export import dumps, path_csv, path_ply, path_report
+
+    report = path_report(path)
+    render = {"csv": lambda: path_csv(path), "ply": lambda: path_ply(path),
+              "json": lambda: dumps(report)}
+    report["outputs"] = write_outputs(targets, render)
     if as_json:
         sys.stdout.write(dumps(report))
     else:

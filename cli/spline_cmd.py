@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from .map_cmd import add_output_args, add_surface_args, outputs
+from .map_cmd import add_output_args, add_surface_args, outputs, write_outputs
 from .options import parse_assignments, parse_point
 
 NAME = "spline"
@@ -114,7 +114,7 @@ def spline_report(path, estimated: dict | None) -> dict:
 
 def write_and_report(path, targets, as_json: bool, estimated: dict | None) -> None:
     """Write every output atomically, then print the summary or JSON."""
-    from meshmap.export import AtomicOutputs, dumps, path_columns, polyline_ply, table_csv
+    from meshmap.export import dumps, path_columns, polyline_ply, table_csv
 
     report = spline_report(path, estimated)
     render = {
@@ -123,10 +123,7 @@ def write_and_report(path, targets, as_json: bool, estimated: dict | None) -> No
                                     f"meshmap spline on the {report['surface']['type']}"),
         "json": lambda: dumps(report),
     }
-    out = AtomicOutputs()
-    for fmt, target in targets:
-        out.add(target, render[fmt]())
-    report["outputs"] = out.commit()
+    report["outputs"] = write_outputs(targets, render)
     if as_json:
         sys.stdout.write(dumps(report))
         return

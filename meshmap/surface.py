@@ -73,19 +73,6 @@ class Domain:
                 out[..., axis] -= period * np.round(out[..., axis] / period)
         return out
 
-    def as_dict(self) -> dict:
-        """JSON-ready description."""
-
-        def num(x: float) -> float | None:
-            return None if not math.isfinite(x) else float(x)
-
-        return {
-            "u": [num(self.u[0]), num(self.u[1])],
-            "v": [num(self.v[0]), num(self.v[1])],
-            "periods": [None if p is None else float(p) for p in self.periods],
-            "description": self.description,
-        }
-
 
 def as_points(x: ArrayLike, name: str = "points", dim: int = 3) -> Array:
     """Return ``x`` as a float64 array of shape ``(..., dim)`` or raise ``ValueError``."""
@@ -301,17 +288,6 @@ class Chart(ABC):
     def singular_points(self) -> Array:
         """(k, 3) local points where the chart is singular or does not reach."""
         return np.zeros((0, 3))
-
-    def describe(self) -> dict:
-        """JSON-ready description of the map."""
-        return {
-            "name": self.name,
-            "kind": self.map_kind,
-            "source": self.source,
-            "description": self.description,
-            "domain": self.domain().as_dict(),
-            "seams": self.seams(),
-        }
 
 
 class Surface(ABC):
