@@ -114,11 +114,14 @@ class AtomicOutputs:
     """
 
     def __init__(self) -> None:
-        self._pending: list[tuple[Path, str]] = []
+        self._pending: list[tuple[Path, str | bytes]] = []
         self.written: list[str] = []
 
-    def add(self, target: str | os.PathLike, text: str) -> None:
-        """Queue ``text`` for ``target``; the directory must exist."""
+    def add(self, target: str | os.PathLike, text: str | bytes) -> None:
+        """Queue ``text`` for ``target``; the directory must exist.
+
+        ``str`` is written as UTF-8 with ``\\n`` line ends, ``bytes`` (e.g. a PNG) verbatim.
+        """
         target = Path(target)
         parent = target.parent if str(target.parent) else Path(".")
         if not parent.is_dir():
@@ -134,8 +137,12 @@ class AtomicOutputs:
             for target, text in self._pending:
                 fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", dir=target.parent or ".")
                 temps.append((tmp, target))
-                with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as fh:
-                    fh.write(text)
+                if isinstance(text, bytes):
+                    with os.fdopen(fd, "wb") as fh:
+                        fh.write(text)
+                else:
+                    with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as fh:
+                        fh.write(text)
             for tmp, target in temps:
                 os.replace(tmp, target)
         except OSError as err:
