@@ -241,43 +241,53 @@ def quadric_nearest(
     lo_lim = max([-1.0 / di for di in d if di > 0], default=-math.inf)
     hi_lim = min([-1.0 / di for di in d if di < 0], default=math.inf)
 
-    def g_of(mu: Array) -> tuple[Array, Array]:
+    def dot_b(x: Array) -> Array:  # x @ b by components (a BLAS call stalls here)
+        return x[:, 0] * b[0] + x[:, 1] * b[1] + x[:, 2] * b[2]
+
+    def g_of(pa: Array, mu: Array) -> tuple[Array, Array]:
         den = 1.0 + mu[:, None] * d
-        x = (p - mu[:, None] * b) / den
+        x = (pa - mu[:, None] * b) / den
         w = d * x + b
-        g = np.sum(d * x * x, axis=1) + 2 * x @ b + c
+        g = np.sum(d * x * x, axis=1) + 2 * dot_b(x) + c
         dg = -2.0 * np.sum(w * w / den, axis=1)
         return g, dg
 
-    g0 = np.sum(d * p * p, axis=1) + 2 * p @ b + c
+    g0 = np.sum(d * p * p, axis=1) + 2 * dot_b(p) + c
     lo = np.where(g0 > 0, 0.0, lo_lim)
     hi = np.where(g0 > 0, hi_lim, 0.0)
     mu = np.zeros(len(p))
+    act = np.arange(len(p))  # the points whose root is not converged yet
     for _ in range(iterations):
-        g, dg = g_of(mu)
-        lo = np.where(g > 0, mu, lo)
-        hi = np.where(g <= 0, mu, hi)
+        m, la, ha = mu[act], lo[act], hi[act]
+        g, dg = g_of(p[act], m)
+        la = np.where(g > 0, m, la)
+        ha = np.where(g <= 0, m, ha)
         with np.errstate(divide="ignore", invalid="ignore"):
-            new = mu - g / dg
-        finite_lo = np.isfinite(lo)
-        finite_hi = np.isfinite(hi)
+            step = g / dg
+        new = m - step
+        # a converged step is kept even when rounding puts it on the bracket's edge
+        done = np.abs(step) <= 1e-15 * np.maximum(1.0, np.abs(m))
+        finite_lo = np.isfinite(la)
+        finite_hi = np.isfinite(ha)
         with np.errstate(invalid="ignore"):
             mid = np.where(
                 finite_lo & finite_hi,
-                0.5 * (lo + hi),
-                np.where(finite_lo, np.maximum(2 * np.abs(lo), 1.0) + lo,
-                         hi - np.maximum(2 * np.abs(hi), 1.0)),
+                0.5 * (la + ha),
+                np.where(finite_lo, np.maximum(2 * np.abs(la), 1.0) + la,
+                         ha - np.maximum(2 * np.abs(ha), 1.0)),
             )
-        bad = ~np.isfinite(new) | (new <= lo) | (new >= hi)
+        bad = ~done & (~np.isfinite(new) | (new <= la) | (new >= ha))
         new = np.where(bad, mid, new)
-        done = np.abs(new - mu) <= 1e-15 * np.maximum(1.0, np.abs(mu))
-        mu = new
-        if np.all(done):
+        # or the bracket has closed on the root (Newton's step is then rounding noise)
+        done |= (ha - la) <= 1e-15 * np.maximum(1.0, np.abs(m))
+        mu[act], lo[act], hi[act] = new, la, ha
+        act = act[~done]
+        if len(act) == 0:
             break
     x = (p - mu[:, None] * b) / (1.0 + mu[:, None] * d)
     # Points on a symmetry axis have no unique nearest point: the root sits at a pole.
     scale = 1.0 / math.sqrt(max(np.max(np.abs(d)), 1e-300))
-    gx = np.sum(d * x * x, axis=1) + 2 * x @ b + c
+    gx = np.sum(d * x * x, axis=1) + 2 * dot_b(x) + c
     grad = np.linalg.norm(d * x + b, axis=1) * 2
     off = ~np.isfinite(gx) | (np.abs(gx) > 1e-9 * np.maximum(grad, 1e-300) * scale)
     if nudge and np.any(off):
