@@ -11,13 +11,14 @@ import argparse
 import sys
 import warnings
 
-from . import demo, map_cmd, spline_cmd, surfaces_cmd
+from . import demo, fit_cmd, map_cmd, spline_cmd, surfaces_cmd
 
-COMMANDS = (map_cmd, spline_cmd, surfaces_cmd, demo)
+COMMANDS = (fit_cmd, map_cmd, spline_cmd, surfaces_cmd, demo)
 
 EPILOG = """examples:
   meshmap demo                                  spiral on the paper's 38.1 mm hemisphere
   meshmap surfaces                              surfaces, their parameters and maps
+  meshmap fit scan.ply -o surface.json          what surface a scan is, and where
   meshmap map --surface sphere --param R=38.1 --pattern spiral --theta 0:6pi \\
               --csv path.csv --ply path.ply
   meshmap map --surface cone --param a=1 --map develop --pattern rose \\

@@ -1,13 +1,36 @@
 """Point clouds to surfaces (``meshmap fit``). Installed as ``meshmap.fitting``.
 
-Fitting scans is not built yet: see the fitting issue. Nothing here pretends to fit a surface
-to a point cloud in an unknown pose.
+* :func:`load_points` reads a scan (PLY, PCD, XYZ/PTS/TXT, CSV, STL, OBJ, OFF).
+* :func:`fit` finds the surface type, its parameters in standard form, its pose and its map,
+  robustly (:mod:`~meshmap.fitting.pipeline` describes the pipeline), returning a :class:`Fit`.
+* :func:`sample_cloud` makes synthetic clouds with known truth (tests, benchmarks).
+* :func:`estimate_params` estimates a family's parameters for points already in standard
+  position (``meshmap spline`` uses it).
 
-What is here: estimating the parameters of a surface already in its standard position from
-points on it (:func:`estimate_params`, :func:`estimate_report`, by linear least squares), which
-``meshmap spline`` uses when a surface's parameters are not given.
+Heavy modules load on first use, so importing this package is cheap.
 """
 
-from .standard import estimate_params, estimate_report
+from __future__ import annotations
 
-__all__ = ["estimate_params", "estimate_report"]
+import importlib
+from typing import Any
+
+_EXPORTS = {
+    "load_points": "readers",
+    "point_count": "readers",
+    "fit": "pipeline",
+    "Fit": "pipeline",
+    "Candidate": "pipeline",
+    "sample_cloud": "synthetic",
+    "Cloud": "synthetic",
+    "estimate_params": "standard",
+    "estimate_report": "standard",
+}
+
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str) -> Any:
+    if name in _EXPORTS:
+        return getattr(importlib.import_module(f"{__name__}.{_EXPORTS[name]}"), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -16,6 +16,9 @@ cone            ``x^2 A + y^2 B = z^2``                         ``A``, ``B``
 paraboloid      ``x^2 A + y^2 B = z``                           ``A``, ``B``
 ellipsoid       ``x^2 A + y^2 B + z^2 C = 1``                   ``A``, ``B``, ``C = 1/c^2``
 torus           ``x^2 + y^2 + z^2 = 2 rho c + k``               ``c``, ``k = a^2 - c^2``
+hyperboloids    ``x^2 A + y^2 B - z^2 C = 1`` (one sheet),      ``A``, ``B``, ``C``
+                ``= -1`` (two sheets)
+saddle          ``x^2 A - y^2 B = z`` (hyperbolic paraboloid)   ``A``, ``B``
 ==============  ==============================================  ==============================
 
 with ``rho = sqrt(x^2 + y^2)``. Fixed parameters move to the right-hand side (a torus with a
@@ -52,6 +55,15 @@ _AXES = {
     "cone": {"a": 0, "b": 1},
     "paraboloid": {"a": 0, "b": 1},
     "ellipsoid": {"a": 0, "b": 1, "c": 2},
+    "hyperboloid-one-sheet": {"a": 0, "b": 1, "c": 2},
+    "hyperboloid-two-sheets": {"a": 0, "b": 1, "c": 2},
+    "hyperbolic-paraboloid": {"a": 0, "b": 1},
+}
+#: Parameters whose feature enters the equation with a minus sign (``- z^2 / c^2``).
+_NEGATIVE = {
+    "hyperboloid-one-sheet": ("c",),
+    "hyperboloid-two-sheets": ("c",),
+    "hyperbolic-paraboloid": ("b",),
 }
 #: ``a`` and ``b`` closer than this (relative) are returned as one ``a`` (circular).
 CIRCULAR_RTOL = 1e-9
@@ -160,10 +172,13 @@ def _quadric(kind: str, p: Array, fixed: dict[str, float], extent: float) -> dic
     sq = p * p
     if kind == "cone":
         base = sq[:, 2].copy()
-    elif kind == "paraboloid":
+    elif kind in ("paraboloid", "hyperbolic-paraboloid"):
         base = p[:, 2].copy()
+    elif kind == "hyperboloid-two-sheets":
+        base = -np.ones(len(p))
     else:
         base = np.ones(len(p))
+    sign = {n: -1.0 if n in _NEGATIVE.get(kind, ()) else 1.0 for n in axes}
     free = [name for name in axes if name not in fixed]
     if len(p) < len(free):
         raise ParameterError(
@@ -183,8 +198,10 @@ def _quadric(kind: str, p: Array, fixed: dict[str, float], extent: float) -> dic
         """Solve for one value per group of equal parameters, the ``known`` ones moved over."""
         if not groups:
             return dict(known)
-        rhs = base - sum((sq[:, axes[n]] / v**2 for n, v in known.items()), np.zeros(len(p)))
-        columns = [sum(sq[:, axes[n]] for n in group) for group in groups]
+        rhs = base - sum(
+            (sign[n] * sq[:, axes[n]] / v**2 for n, v in known.items()), np.zeros(len(p))
+        )
+        columns = [sum(sign[n] * sq[:, axes[n]] for n in group) for group in groups]
         labels = [" = ".join(group) for group in groups]
         w = _solve(kind, labels, columns, rhs, p)
         out = dict(known)
@@ -199,7 +216,9 @@ def _quadric(kind: str, p: Array, fixed: dict[str, float], extent: float) -> dic
     # circular sections, spheroids): refit with them tied, or set to the fixed one's value.
     if _close(params["a"], params["b"]) and free:
         tied = ["a", "b"]
-        if "c" in axes and _close(params["c"], params["a"]) and _close(params["c"], params["b"]):
+        if kind == "ellipsoid" and _close(params["c"], params["a"]) and _close(
+            params["c"], params["b"]
+        ):
             tied.append("c")
         pinned = [n for n in tied if n in fixed]
         known = dict(fixed)

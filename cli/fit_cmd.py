@@ -1,0 +1,111 @@
+"""``meshmap fit``: which surface a scan is, where it sits, and which map to use."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+NAME = "fit"
+HELP = "fit a surface to a scan (point cloud or mesh): type, parameters, pose and map"
+EPILOG = """examples:
+  meshmap fit scan.ply                          type, parameters, pose, RMS, map
+  meshmap fit scan.ply -o surface.json          save it for --surface of other commands
+  meshmap fit part.stl --type cylinder --json   force a family; one JSON object
+  meshmap fit cap.xyz --png fit.png             picture: the cloud coloured by residual
+
+Formats: PLY (ascii or binary, cloud or mesh), PCD, XYZ/PTS/TXT, CSV, STL, OBJ, OFF. Every
+family is fitted with its own constraints on the orthogonal distance, outliers trimmed, and
+the type is chosen by the Bayesian information criterion (fit against complexity): a noisy
+sphere stays a sphere. The surface file works with every --surface option:
+  meshmap map --surface surface.json --pattern spiral --csv path.csv
+"""
+
+
+def add_args(p: argparse.ArgumentParser) -> None:
+    """Options of ``meshmap fit``."""
+    p.add_argument("scan", metavar="SCAN", help="point cloud or mesh file")
+    p.add_argument("--type", metavar="TYPE",
+                   help="force a surface type (plane, sphere, ellipsoid, cylinder, cone,"
+                        " paraboloid, hyperbolic-paraboloid, hyperboloid-one-sheet,"
+                        " hyperboloid-two-sheets, torus)")
+    p.add_argument("-o", "--output", action="append", metavar="FILE",
+                   help="write FILE: .json (the fit, usable as --surface) or .png (picture);"
+                        " repeatable")
+    p.add_argument("--png", metavar="FILE", help="write a picture of the fit")
+    p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    p.add_argument("--seed", type=int, default=0, help="seed of the subsampling (default 0)")
+
+
+def _targets(args: argparse.Namespace) -> list[tuple[str, str]]:
+    from meshmap.errors import ParameterError
+
+    out = [("png", args.png)] if args.png else []
+    for path in args.output or []:
+        ext = path.rsplit(".", 1)[-1].lower() if "." in path else ""
+        if ext not in ("json", "png"):
+            raise ParameterError(f"-o {path}: unknown format (use .json or .png)")
+        out.append((ext, path))
+    return out
+
+
+def run(args: argparse.Namespace) -> int:
+    """Read, fit, write, report."""
+    from meshmap.export import AtomicOutputs, dumps
+    from meshmap.fitting import fit, load_points
+
+    from .progress import Progress
+
+    targets = _targets(args)
+    bar = Progress()
+    try:
+        points = load_points(args.scan, seed=args.seed,
+                             progress=lambda d, t: bar("reading", d, t))
+        result = fit(points, type=args.type, seed=args.seed, progress=bar)
+        report = result.as_dict()
+        report["scan"] = args.scan
+        out = AtomicOutputs()
+        for fmt, path in targets:
+            if fmt == "json":
+                out.add(path, dumps(report))
+            else:
+                from meshmap.fitting.picture import fit_picture
+
+                bar("picture", 0, 1)
+                out.add(path, fit_picture(result, points, seed=args.seed))
+        report["outputs"] = out.commit()
+    finally:
+        bar.close()
+    sys.stdout.write(dumps(report) if args.json else summary(report))
+    return 0
+
+
+def _num(x: float | None) -> str:
+    return "n/a" if x is None else f"{x:.6g}"
+
+
+def summary(r: dict) -> str:
+    """Human-readable report of a fit."""
+    params = ", ".join(f"{k} = {v:.6g}" for k, v in r["params"].items()) or "none"
+    rot = r["rotation"]
+    axis = [row[2] for row in rot]
+    share = 100.0 * r["inliers"] / r["points"] if r["points"] else 0.0
+    lines = [
+        f"{r['scan']}: {r['points']:,} points",
+        f"  type        {r['family']} ({r['type']})",
+        f"  params      {params}",
+        f"  center      ({', '.join(f'{c:.6g}' for c in r['center'])})",
+        f"  local z     ({', '.join(f'{c:.6f}' for c in axis)})",
+        f"  rms         {_num(r['rms'])} (orthogonal distance of the inliers)",
+        f"  inliers     {r['inliers']:,} of {r['points']:,} ({share:.1f}%),"
+        f" within {_num(r['inlier_threshold'])}",
+        f"  map         {r['map']} ({r['map_kind']})",
+    ]
+    others = [c for c in r["candidates"][1:] if c["score"] is not None][:4]
+    if others:
+        lines.append("  runners-up  (score = BIC; higher is worse)")
+        for c in others:
+            lines.append(f"    {c['family']:<36} +{c['delta_score']:<10.1f}"
+                         f" rms {_num(c['rms'])}")
+    for path in r.get("outputs", []):
+        lines.append(f"  wrote       {path}")
+    return "\n".join(lines) + "\n"

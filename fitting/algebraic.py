@@ -1,0 +1,194 @@
+"""Algebraic quadric fit of eq. (1) with Taubin's normalisation, accumulated in chunks.
+
+Eq. (1) is ``A x^2 + B y^2 + C z^2 + 2D xy + 2E xz + 2F yz + 2G x + 2H y + 2I z + 2J = 0``,
+linear in ``a = (A, ..., J)`` through the monomials ``m(p)`` of :func:`monomials`. Plain
+algebraic least squares (minimise ``sum (a.m)^2`` with ``|a| = 1``) depends on the frame and is
+biased towards small curvature; Taubin's fit minimises
+
+    sum (a.m_i)^2 / sum |grad(a.m_i)|^2,
+
+the ratio of the algebraic residual to the first-order geometric one, which makes it
+invariant to rotations, translations and scale. Both sums are quadratic forms in ``a``
+(``a^T M a`` and ``a^T N a``) whose 10x10 matrices are sums over the points, so any number
+of points is accumulated chunk by chunk in bounded memory (:func:`scatter`).
+
+The constant ``J`` has no gradient, so ``N`` is singular in it; minimising over ``J`` first
+leaves a symmetric-definite 9x9 generalised eigenproblem whose smallest eigenvector is the fit.
+Weights (for iteratively reweighted fits against outliers) enter both sums.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+import scipy.linalg
+
+Array = np.ndarray
+
+#: Points per chunk of the accumulation: 10 monomials x 8 bytes x 4 arrays = 80 MB at most.
+CHUNK = 262_144
+
+
+def monomials(p: Array) -> Array:
+    """(n, 3) points -> (n, 10) monomials of eq. (1), ordered as A..J.
+
+    ``[x^2, y^2, z^2, 2xy, 2xz, 2yz, 2x, 2y, 2z, 2]``, so that the quadric value is ``m @ a``.
+    """
+    x, y, z = p[:, 0], p[:, 1], p[:, 2]
+    out = np.empty((len(p), 10))
+    np.multiply(x, x, out=out[:, 0])
+    np.multiply(y, y, out=out[:, 1])
+    np.multiply(z, z, out=out[:, 2])
+    np.multiply(x, 2 * y, out=out[:, 3])
+    np.multiply(x, 2 * z, out=out[:, 4])
+    np.multiply(y, 2 * z, out=out[:, 5])
+    np.multiply(x, 2.0, out=out[:, 6])
+    np.multiply(y, 2.0, out=out[:, 7])
+    np.multiply(z, 2.0, out=out[:, 8])
+    out[:, 9] = 2.0
+    return out
+
+
+def _gradient_monomials(p: Array) -> tuple[Array, Array, Array]:
+    """d m / dx, d m / dy, d m / dz, each (n, 10)."""
+    n = len(p)
+    x, y, z = 2 * p[:, 0], 2 * p[:, 1], 2 * p[:, 2]
+    gx, gy, gz = np.zeros((n, 10)), np.zeros((n, 10)), np.zeros((n, 10))
+    gx[:, 0], gx[:, 3], gx[:, 4], gx[:, 6] = x, y, z, 2.0
+    gy[:, 1], gy[:, 3], gy[:, 5], gy[:, 7] = y, x, z, 2.0
+    gz[:, 2], gz[:, 4], gz[:, 5], gz[:, 8] = z, x, y, 2.0
+    return gx, gy, gz
+
+
+def scatter(
+    points: Array,
+    weights: Array | None = None,
+    *,
+    center: Array | None = None,
+    scale: float = 1.0,
+    progress: Callable[[int, int], None] | None = None,
+) -> tuple[Array, Array]:
+    """Taubin's matrices ``M = sum w m m^T`` and ``N = sum w grad(m) grad(m)^T``, chunked.
+
+    Parameters
+    ----------
+    points : (n, 3) float
+        Points; each chunk is normalised as ``(p - center) / scale`` before its monomials are
+        formed (the fit is then in those coordinates).
+    weights : (n,) float, optional
+        Non-negative weights (default 1).
+    center, scale
+        The normalisation (default: none).
+    progress : callable, optional
+        ``progress(done, total)`` after each chunk.
+
+    Returns
+    -------
+    M, N : (10, 10) float
+    """
+    n = len(points)
+    M = np.zeros((10, 10))
+    N = np.zeros((10, 10))
+    for start in range(0, n, CHUNK):
+        p = np.asarray(points[start:start + CHUNK], dtype=np.float64)
+        if center is not None:
+            p = p - center
+        if scale != 1.0:
+            p = p / scale
+        m = monomials(p)
+        grads = _gradient_monomials(p)
+        if weights is None:
+            M += m.T @ m
+            for g in grads:
+                N += g.T @ g
+        else:
+            w = np.asarray(weights[start:start + CHUNK], dtype=np.float64)[:, None]
+            M += (m * w).T @ m
+            for g in grads:
+                N += (g * w).T @ g
+        if progress is not None:
+            progress(min(start + CHUNK, n), n)
+    return M, N
+
+
+def taubin(M: Array, N: Array) -> Array:
+    """The coefficients ``a`` (A..J, unit length) minimising ``a^T M a / a^T N a``.
+
+    ``J`` is eliminated first (its row of ``N`` is zero): ``J = -M[9, :9] a' / M[9, 9]``.
+    """
+    m22 = M[9, 9]
+    m12 = M[:9, 9]
+    reduced = M[:9, :9] - np.outer(m12, m12) / m22
+    n11 = N[:9, :9]
+    # a tiny ridge keeps N definite for exactly degenerate clouds (a plane has no x^2 info)
+    ridge = 1e-14 * np.trace(n11) * np.eye(9)
+    _, vecs = scipy.linalg.eigh(reduced, n11 + ridge)
+    a9 = vecs[:, 0]
+    a = np.append(a9, -m12 @ a9 / m22)
+    return a / np.linalg.norm(a)
+
+
+def quadric_value(a: Array, p: Array) -> tuple[Array, Array]:
+    """Value ``f = m(p) @ a`` and gradient of the quadric ``a`` at (n, 3) points."""
+    A, B, C, D, E, F, G, H, I, J = a
+    x, y, z = p[:, 0], p[:, 1], p[:, 2]
+    f = (A * x * x + B * y * y + C * z * z + 2 * (D * x * y + E * x * z + F * y * z)
+         + 2 * (G * x + H * y + I * z + J))
+    grad = np.empty_like(p)
+    grad[:, 0] = 2 * (A * x + D * y + E * z + G)
+    grad[:, 1] = 2 * (D * x + B * y + F * z + H)
+    grad[:, 2] = 2 * (E * x + F * y + C * z + I)
+    return f, grad
+
+
+def sampson_distance(a: Array, p: Array) -> Array:
+    """First-order geometric distance ``|f| / |grad f|`` of (n, 3) points to the quadric ``a``."""
+    f, grad = quadric_value(a, p)
+    g = np.linalg.norm(grad, axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(g > 0, np.abs(f) / g, np.inf)
+
+
+def robust_taubin(p: Array, start: Array | None = None,
+                  iterations: int = 8) -> tuple[Array, Array]:
+    """Taubin fit with Tukey-biweight reweighting on the Sampson distance.
+
+    Parameters
+    ----------
+    p : (n, 3) float
+        Normalised points (centred, unit RMS radius).
+    start : (10,) float, optional
+        The unweighted fit to start from (default: Taubin's fit of ``p``).
+
+    Returns
+    -------
+    a : (10,) float
+        The quadric.
+    weights : (n,) float
+        The final weights (0 for points judged outliers).
+    """
+    w = np.ones(len(p))
+    a = taubin(*scatter(p)) if start is None else start
+    for _ in range(iterations):
+        d = sampson_distance(a, p)
+        s = 1.4826 * np.median(d[np.isfinite(d)])
+        if not s > 1e-12:
+            break
+        t = d / (4.685 * s)
+        w_new = np.where(t < 1, (1 - t * t) ** 2, 0.0)
+        if np.count_nonzero(w_new) < 10:
+            break
+        w = w_new
+        a = taubin(*scatter(p, w))
+    return a, w
+
+
+def principal_frames(a: Array) -> Array:
+    """Eigenvectors (columns, right-handed) of the 3x3 part of the quadric ``a``."""
+    A, B, C, D, E, F = a[:6]
+    Q = np.array([[A, D, E], [D, B, F], [E, F, C]])
+    _, vecs = np.linalg.eigh(Q)
+    if np.linalg.det(vecs) < 0:
+        vecs[:, 0] = -vecs[:, 0]
+    return vecs

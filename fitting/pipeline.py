@@ -1,0 +1,560 @@
+"""Fit a surface to a point cloud: type, parameters, pose, map (``meshmap fit``).
+
+The pipeline, in normalised coordinates (centroid at the origin, unit RMS radius):
+
+1. **Algebraic estimate.** Taubin's fit of eq. (1), accumulated over every point in chunks,
+   then reweighted (Tukey's biweight on the first-order distance) on a random subsample so
+   that outliers lose their pull. Its eigenvectors give the candidate axes, and points it
+   gives zero weight start out as outliers.
+2. **Every family** (:data:`~meshmap.fitting.families.FAMILIES`) is fitted with its own
+   constraints: a first guess by linear least squares about each candidate axis, then
+   Levenberg-Marquardt on the exact orthogonal distance with trimming at three robust standard
+   deviations (:mod:`~meshmap.fitting.refine`).
+   These fits use the first-order distance (the scaled implicit value): exact for noise-free
+   data and fast, as no nearest points are needed.
+3. **Selection** by the Bayesian information criterion on one common inlier set (that of the
+   family with the smallest robust residual), ``n ln(RSS / n) + k ln n`` with ``k`` the
+   family's degrees of freedom, so that a sphere is not called an ellipsoid because noise lets
+   the ellipsoid fit slightly better, and a shallow paraboloid is not called a huge ellipsoid.
+   Fits that fold around the noise (a pancake spheroid hugging a noisy plane from both sides)
+   or run off to a limit (a plane seen as a sphere of radius 1e9) are not candidates. The
+   leading candidates are refitted on a larger subsample and scored again there; the winner
+   is then refined on the exact orthogonal distance, so noise does not bias its parameters.
+4. **Standard form**: the axes ordered and signed by fixed rules (:func:`canonical`), the
+   centre placed as the type defines it, then residuals, inliers and RMS over every point,
+   chunk by chunk.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from meshmap.build import make_surface
+from meshmap.errors import InputError, ParameterError
+from meshmap.surface import AnalyticSurface
+
+from . import algebraic
+from .families import FAMILIES, Family, Model, families_for
+from .refine import (FLOOR, refine_trimmed, residuals, robust_scale, signed_distance,
+                     thickness)
+
+Array = np.ndarray
+
+#: Points of the subsamples: every family is fitted on the first, the leading families on
+#: the second, the winner's exact orthogonal-distance refinement runs on the third.
+SCREEN_POINTS = 1500
+REFINE_POINTS = 10000
+FINAL_POINTS = 50000
+#: Candidates within this BIC difference of the best are refitted on the larger subsample.
+RESCORE_MARGIN = 20.0
+#: A fit folds around the noise when more than this fraction of its inliers sees the surface
+#: again closer than this many robust standard deviations along the normal.
+FOLD_SIGMAS = 6.0
+#: Fits whose robust residual scale is within this factor of the best one's are "good".
+GOOD_FIT = 1.5
+#: A score difference below this is not evidence for the more complex family.
+EVIDENCE = 10.0
+#: Largest ratio between the lengths of one fitted surface (semi-axes, radii).
+MAX_ASPECT = 300.0
+FOLD_FRACTION = 0.02
+CHUNK = 1_000_000
+
+
+@dataclass
+class Candidate:
+    """One family's best fit and its score (lower is better)."""
+
+    family: Family
+    model: Model
+    rms: float
+    score: float
+    delta: float = 0.0
+    stage: str = "screened"
+    scored_on: int = 0
+    folded: bool = False
+
+    def as_dict(self) -> dict:
+        """JSON-ready summary."""
+        def num(x: float) -> float | None:
+            return x if math.isfinite(x) else None
+
+        return {"type": self.family.kind, "family": self.family.label, "rms": num(self.rms),
+                "score": num(self.score), "delta_score": num(self.delta),
+                "stage": self.stage, "scored_on": self.scored_on, "folded": self.folded}
+
+
+@dataclass
+class Fit:
+    """The result of :func:`fit`.
+
+    Attributes
+    ----------
+    surface : AnalyticSurface
+        The fitted surface with its least-distortion map (``surface.map_name``).
+    family : str
+        The family, e.g. ``"circular cylinder"``; ``type`` is the surface type.
+    params : dict
+        Parameters in the paper's standard form (input units).
+    rms : float
+        RMS orthogonal distance of the inliers to the surface (input units).
+    inliers : (n,) bool
+        Which of the points given to :func:`fit` (after dropping non-finite rows) are within
+        ``threshold`` of the surface.
+    threshold : float
+        The inlier distance: three robust standard deviations of the residuals.
+    candidates : list of Candidate
+        Every family tried, best first; ``score`` is the BIC, ``rms`` its RMS on the common
+        inlier set (input units).
+    """
+
+    surface: AnalyticSurface
+    family: str
+    params: dict[str, float]
+    rms: float
+    inliers: Array
+    threshold: float
+    candidates: list[Candidate] = field(default_factory=list)
+    scale: float = 1.0
+
+    @property
+    def type(self) -> str:
+        """The surface type (a name ``--surface`` accepts)."""
+        return self.surface.shape.name
+
+    @property
+    def inlier_count(self) -> int:
+        """Number of inliers."""
+        return int(np.count_nonzero(self.inliers))
+
+    def residuals(self, points: ArrayLike) -> Array:
+        """Signed orthogonal distances of world points to the fitted surface (chunked)."""
+        return surface_distances(self.surface, np.asarray(points, dtype=np.float64))
+
+    def as_dict(self) -> dict:
+        """The JSON object of ``meshmap fit --json`` (and of ``-o surface.json``)."""
+        coeffs = self.surface.coefficients()
+        return {
+            "type": self.type,
+            "family": self.family,
+            "params": dict(self.params),
+            "rotation": self.surface.rotation.tolist(),
+            "center": self.surface.center.tolist(),
+            "coefficients": None if coeffs is None else coeffs.tolist(),
+            "rms": self.rms,
+            "points": int(len(self.inliers)),
+            "inliers": self.inlier_count,
+            "inlier_threshold": self.threshold,
+            "map": self.surface.map_name,
+            "map_kind": self.surface.map_kind,
+            "candidates": [c.as_dict() for c in self.candidates],
+        }
+
+
+def surface_distances(surface: AnalyticSurface, points: Array,
+                      progress: Callable[[int, int], None] | None = None) -> Array:
+    """Signed orthogonal distances of (n, 3) world points, in chunks of a million."""
+    out = np.empty(len(points))
+    shape = surface.shape
+    for start in range(0, len(points), CHUNK):
+        local = surface.to_local(points[start:start + CHUNK])
+        out[start:start + CHUNK] = signed_distance(shape, local)[0]
+        if progress is not None:
+            progress(min(start + CHUNK, len(points)), len(points))
+    return out
+
+
+# --- input checks ------------------------------------------------------------------------
+def _finite(points: ArrayLike) -> Array:
+    p = np.asarray(points, dtype=np.float64)
+    if p.ndim != 2 or p.shape[1] != 3:
+        raise InputError(f"points must be an (n, 3) array, got shape {p.shape}")
+    ok = np.all(np.isfinite(p), axis=1)
+    if not ok.all():
+        bad = int(len(p) - np.count_nonzero(ok))
+        warnings.warn(f"dropped {bad} point(s) with NaN or infinite coordinates;"
+                      f" {len(p) - bad} left", stacklevel=3)
+        p = p[ok]
+    return p
+
+
+def _moments(p: Array) -> tuple[Array, float, Array]:
+    """Centroid, RMS radius and principal spreads (singular values / sqrt(n)), chunked."""
+    n = len(p)
+    c = np.zeros(3)
+    for s in range(0, n, CHUNK):
+        c += p[s:s + CHUNK].sum(axis=0)
+    c /= n
+    cov = np.zeros((3, 3))
+    for s in range(0, n, CHUNK):
+        d = p[s:s + CHUNK] - c
+        cov += d.T @ d
+    cov /= n
+    spreads = np.sqrt(np.maximum(np.linalg.eigvalsh(cov)[::-1], 0.0))
+    return c, float(np.sqrt(np.trace(cov))), spreads
+
+
+def _check_shape_of_cloud(n: int, spreads: Array, kind: str | None,
+                          families: tuple[Family, ...]) -> bool:
+    """Refuse clouds that determine nothing; True when the cloud is flat."""
+    need = 10 if kind is None else max(f.dof for f in families) + 2
+    if n < need:
+        what = "a surface type" if kind is None else f"a {kind}"
+        raise InputError(f"too few points: {n} (at least {need} are needed to fit {what})")
+    if spreads[0] == 0:
+        raise InputError(f"all {n} points are the same point; nothing to fit")
+    # spreads are square roots of eigenvalues: rounding leaves ~1e-8 of the largest
+    if spreads[1] <= 1e-7 * spreads[0]:
+        raise InputError(f"the {n} points lie on a line; no surface is determined")
+    flat = spreads[2] <= 1e-7 * spreads[0]
+    if flat and kind not in (None, "plane"):
+        raise InputError(
+            f"the points lie on a plane (thickness {spreads[2] / spreads[0]:.1e} of their"
+            f" extent); a {kind} cannot be fitted to them (use --type plane)")
+    return bool(flat)
+
+
+# --- standard form -----------------------------------------------------------------------
+def _turn(R: Array, P: Array) -> Array:
+    return R @ P
+
+
+_SWAP_XY = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+_SWAP_XY_FLIP_Z = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
+_FLIP_Z = np.diag([1.0, -1.0, -1.0])
+_FLIP_XY = np.diag([-1.0, -1.0, 1.0])
+
+
+def _about_z(R: Array, direction_local: Array) -> Array:
+    """R turned about its z axis so that local x points along ``direction_local`` (x, y)."""
+    d = np.array([direction_local[0], direction_local[1]])
+    norm = np.hypot(*d)
+    if norm < 1e-9:
+        world_x = np.array([1.0, 0.0, 0.0]) if abs(R[0, 2]) < 0.9 else np.array([0, 1.0, 0])
+        d = (R.T @ world_x)[:2]
+        norm = np.hypot(*d)
+    ca, sa = d / norm
+    P = np.array([[ca, -sa, 0.0], [sa, ca, 0.0], [0.0, 0.0, 1.0]])
+    return R @ P
+
+
+def _positive_axis(R: Array, col: int) -> bool:
+    """Whether the column's largest world component is positive."""
+    v = R[:, col]
+    return bool(v[np.argmax(np.abs(v))] > 0)
+
+
+def canonical(model: Model, q: Array) -> Model:
+    """The model in its standard form, by fixed rules.
+
+    ``b <= a`` (and ``c <= b`` for a triaxial ellipsoid); +z towards the data where the
+    surface is not symmetric in z (cone nappe, sheet of a two-sheet hyperboloid) and for
+    ellipsoids, else the axis' largest world component positive; the x axis of a circular
+    family towards the data's centroid; for a sphere +z towards the data; the centre of a
+    cylinder is the axis point nearest the data's centroid, of a plane the centroid's foot.
+    """
+    fam, kind = model.family, model.family.kind
+    R, c, p = model.rotation.copy(), model.center.copy(), dict(model.params)
+    circular = "b" in fam.ties
+    if not circular and "b" in p and kind != "ellipsoid":
+        if p["b"] > p["a"]:
+            R = R @ (_SWAP_XY_FLIP_Z if kind == "hyperbolic-paraboloid" else _SWAP_XY)
+            p["a"], p["b"] = p["b"], p["a"]
+    if kind == "ellipsoid" and not circular:
+        order = np.argsort([-p["a"], -p["b"], -p["c"]], kind="stable")
+        axes = np.array([p["a"], p["b"], p["c"]])[order]
+        R = R[:, order]
+        p = dict(zip("abc", axes.tolist()))
+    if np.linalg.det(R) < 0:
+        R[:, 0] = -R[:, 0]
+    local_mean = ((q - c) @ R).mean(axis=0)
+    if kind in ("cone", "hyperboloid-two-sheets", "ellipsoid"):
+        if local_mean[2] < 0:
+            R = R @ _FLIP_Z
+    elif kind in ("cylinder", "plane", "torus", "hyperboloid-one-sheet"):
+        if not _positive_axis(R, 2):
+            R = R @ _FLIP_Z
+    if kind == "sphere":
+        d = q.mean(axis=0) - c
+        z = d / np.linalg.norm(d) if np.linalg.norm(d) > 1e-9 else np.array([0.0, 0.0, 1.0])
+        x = np.array([1.0, 0.0, 0.0]) if abs(z[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+        x -= (x @ z) * z
+        x /= np.linalg.norm(x)
+        R = np.column_stack([x, np.cross(z, x), z])
+    local = (q - c) @ R
+    if kind == "plane":
+        m = local.mean(axis=0)
+        c = c + R[:, 0] * m[0] + R[:, 1] * m[1]
+        local = (q - c) @ R
+        w, v = np.linalg.eigh(np.cov(local[:, :2].T))
+        R = _about_z(R, v[:, 1])
+    elif kind == "cylinder":
+        c = c + R[:, 2] * local[:, 2].mean()
+    if circular or kind == "torus":
+        R = _about_z(R, ((q - c) @ R).mean(axis=0))
+    elif kind != "sphere" and kind != "plane" and not _positive_axis(R, 0):
+        R = R @ _FLIP_XY
+    return Model(fam, p, R, c)
+
+
+# --- scoring -----------------------------------------------------------------------------
+def _bic(r: Array, dof: int) -> float:
+    n = len(r)
+    if n == 0 or not np.all(np.isfinite(r)):
+        return math.inf
+    # the variance of the central 90%: points at the edge of the inlier band (outliers that
+    # happen to pass near the surface) must not decide between two families
+    r2 = np.sort(r * r)[: max(1, int(0.9 * n))]
+    var = max(float(np.mean(r2)), FLOOR**2)
+    return n * math.log(var) + dof * math.log(n)
+
+
+def _fit_family(fam: Family, q: Array, start: Array, frames: list[Array],
+                full_frames: list[Array]) -> tuple[Model, Array, Array] | None:
+    """Best trimmed orthogonal fit of one family on ``q`` from its first guesses."""
+    use = q[start]
+    tries = fam.guesses(use, full_frames if fam.kind not in ("sphere", "plane") else frames)
+    if fam.kind == "ellipsoid" and not fam.ties:
+        tries = fam.guesses(use, frames)
+    if not tries:
+        return None
+    scored = []
+    for m in tries:
+        try:
+            r = residuals(m, use, exact=False)
+        except (ParameterError, ArithmeticError):
+            continue
+        scored.append((float(np.median(np.abs(r))) if np.all(np.isfinite(r)) else np.inf, m))
+    scored.sort(key=lambda t: t[0])
+    best = None
+    for _, m in [t for t in scored[:2] if t[0] <= 3 * scored[0][0]]:
+        try:
+            model, r, mask = refine_trimmed(m, q, start, rounds=3, max_nfev=25,
+                                            exact=False)
+        except (ParameterError, ArithmeticError):
+            continue
+        if np.count_nonzero(mask) <= fam.dof + 1:
+            continue
+        s = robust_scale(r)
+        if best is None or s < best[0]:
+            best = (s, model, r, mask)
+    return None if best is None else best[1:]
+
+
+def _scale_or_inf(r: Array) -> float:
+    return robust_scale(r) if np.all(np.isfinite(r)) else math.inf
+
+
+def _folded(model: Model, q: Array, r: Array) -> bool:
+    """Whether the fit folds around the noise (see :func:`~.refine.thickness`)."""
+    sigma = robust_scale(r)
+    if not sigma > FLOOR:
+        return False
+    thin = thickness(model, q) < FOLD_SIGMAS * sigma
+    return bool(np.count_nonzero(thin) > FOLD_FRACTION * len(q))
+
+
+def _score(fits: dict[Family, tuple[Model, Array, Array]], q: Array, s: float,
+           stage: str) -> list[Candidate]:
+    """BIC of every fit on one common set of points: those all good fits call inliers.
+
+    A good fit keeps at least 90% as many inliers as the fit keeping most, and its robust
+    scale is within :data:`GOOD_FIT` of the best such fit's. Taking the
+    points every good fit accepts keeps a flexible family from scoring on outliers that only
+    its extra parts pass near (the second plane of a saddle gone flat).
+
+    Fits that fold around the noise are not candidates: their score is infinite.
+    """
+    folded = {f: _too_big(m) is not None or _folded(m, q[mask], r[mask])
+              for f, (m, r, mask) in fits.items()}
+    scales = {f: math.inf if folded[f] else _scale_or_inf(fits[f][1][fits[f][2]])
+              for f in fits}
+    counts = {f: int(np.count_nonzero(fits[f][2])) if math.isfinite(scales[f]) else 0
+              for f in fits}
+    most = max(counts.values())
+    eligible = [f for f in fits if counts[f] >= 0.9 * most and math.isfinite(scales[f])]
+    best_scale = min((scales[f] for f in eligible), default=math.inf)
+    common = np.ones(len(q), bool)
+    for f in eligible:
+        if scales[f] <= GOOD_FIT * best_scale:
+            common &= fits[f][2]
+    if not common.any():
+        ref = min(fits, key=lambda f: (scales[f], f.dof))
+        common = fits[ref][2]
+    out = []
+    for fam, (model, r, _) in fits.items():
+        rc = r[common]
+        rms = float(np.sqrt(np.mean(rc * rc))) * s if len(rc) else math.nan
+        score = math.inf if folded[fam] else _bic(rc, fam.dof)
+        out.append(Candidate(fam, model, rms, score, stage=stage, scored_on=len(rc),
+                             folded=folded[fam]))
+    out.sort(key=lambda c: (c.score, c.family.dof))
+    for c in out:
+        c.delta = c.score - out[0].score
+    return out
+
+
+def _prefer_simple(ranked: list[Candidate]) -> list[Candidate]:
+    """The simplest family among those within :data:`EVIDENCE` of the best score, first.
+
+    A BIC difference under 10 is not strong evidence (Kass and Raftery, 1995): a cone is not
+    called a hyperboloid, nor a circular cylinder elliptic, on the strength of noise.
+    """
+    close = [c for c in ranked if c.score <= ranked[0].score + EVIDENCE]
+    pick = min(close, key=lambda c: (c.family.dof, c.score))
+    return [pick] + [c for c in ranked if c is not pick]
+
+
+def _too_big(model: Model) -> str | None:
+    """Why a fit runs off to a limit, or None.
+
+    In normalised units the data have size 1: lengths outside 1e-4..1e4, slopes outside
+    1e-4..1e4 and lengths of one surface in a ratio beyond :data:`MAX_ASPECT` are limits (a
+    plane seen as a huge sphere, or as the two sheets of a needle-thin hyperboloid), not
+    surfaces.
+    """
+    fam = model.family
+    lengths = []
+    for name, v in model.params.items():
+        power = fam.units.get(name, 1.0)
+        if power == 0:
+            if not (1e-4 < v < 1e4):
+                return f"{name} = {v:.3g}"
+            continue
+        length = v ** (1 / power)
+        if not (1e-4 < length < 1e4):
+            return f"{name} = {v:.3g} (the data's size being 1)"
+        lengths.append(length)
+    if lengths and max(lengths) > MAX_ASPECT * min(lengths):
+        shown = ", ".join(f"{k} = {v:.3g}" for k, v in model.params.items())
+        return f"{shown} (a ratio beyond {MAX_ASPECT:g})"
+    return None
+
+
+def fit(points: ArrayLike, type: str | None = None, *, seed: int = 0,
+        screen_points: int = SCREEN_POINTS, refine_points: int = REFINE_POINTS,
+        final_points: int = FINAL_POINTS, progress: Callable[[str, int, int], None] | None = None) -> Fit:
+    """Fit a surface to a point cloud: type, parameters, pose and map.
+
+    Parameters
+    ----------
+    points : (n, 3) array_like
+        The cloud, in any units; rows with NaN or inf are dropped with a warning.
+    type : str, optional
+        Force a surface type (``plane``, ``sphere``, ``ellipsoid``, ``cylinder``, ``cone``,
+        ``paraboloid``, ``hyperbolic-paraboloid``, ``hyperboloid-one-sheet``,
+        ``hyperboloid-two-sheets``, ``torus``); circular and elliptic variants still compete.
+    seed : int
+        Seed of the subsampling (the result is deterministic for a seed).
+    screen_points, refine_points, final_points : int
+        Subsample sizes: every family is fitted on ``screen_points``, the leading ones are
+        refitted on ``refine_points`` and the winner's exact refinement uses
+        ``final_points`` (its statistical accuracy is that of this many points).
+    progress : callable, optional
+        ``progress(stage, done, total)``.
+
+    Returns
+    -------
+    Fit
+
+    Raises
+    ------
+    InputError
+        Too few points, all at one place, on a line, or flat when a curved type is asked for.
+    UnknownNameError
+        An unknown ``type``.
+    ParameterError
+        A forced type the points do not determine (its fit runs off to infinity).
+
+    Examples
+    --------
+    >>> from meshmap.fitting import fit, sample_cloud      # doctest: +SKIP
+    >>> cloud = sample_cloud("sphere", {"R": 38.1}, 5000, coverage=60, noise=0.002)
+    >>> fit(cloud.points).params                             # doctest: +SKIP
+    {'R': 38.09...}
+    """
+    if type is not None:
+        from meshmap.surfaces import shape_class
+
+        shape_class(type)  # unknown names get the usual one-line error
+    p = _finite(points)
+    families = families_for(type)
+    if not families:
+        raise ParameterError(f"meshmap cannot fit a {type} yet")
+    n = len(p)
+    centre, scale, spreads = _moments(p)
+    flat = _check_shape_of_cloud(n, spreads, type, families)
+    report = progress or (lambda stage, done, total: None)
+
+    rng = np.random.default_rng(seed)
+    order = rng.permutation(n) if n > screen_points else np.arange(n)
+    q1, q2, q3 = ((p[np.sort(order[:k])] - centre) / scale
+                  for k in (screen_points, refine_points, final_points))
+
+    M, N = algebraic.scatter(p, center=centre, scale=scale,
+                             progress=lambda d, t: report("algebraic fit", d, t))
+    a_all = algebraic.taubin(M, N)
+    a, w = algebraic.robust_taubin(q1, start=a_all)
+    start = w > 0
+    eig = algebraic.principal_frames(a)
+    frames = [eig]
+    cyclic = [eig[:, [1, 2, 0]], eig[:, [2, 0, 1]], eig]
+    if flat:
+        families = tuple(f for f in families if f.kind == "plane")
+
+    # a forced curved type still meets the plane: if the plane is as good, the points do not
+    # show the curvature, and the "fit" would be a guess
+    plane = [f for f in FAMILIES if f.kind == "plane"]
+    tried = families if type in (None, "plane") or flat else (*families, *plane)
+    fits: dict[Family, tuple[Model, Array, Array]] = {}
+    for i, fam in enumerate(tried):
+        report("fitting families", i, len(tried))
+        got = _fit_family(fam, q1, start, frames, cyclic)
+        if got is not None:
+            fits[fam] = got
+    report("fitting families", len(tried), len(tried))
+    if not fits:
+        raise ParameterError(f"no {type or 'surface'} fits these points")
+    candidates = _score(fits, q1, scale, "screened")
+    if tried is not families:
+        if candidates[0].family.kind == "plane":
+            raise ParameterError(
+                f"the points do not determine a {type}: they are flat within their noise (a"
+                f" plane scores better than any {type}); use --type plane")
+        candidates = [c for c in candidates if c.family.kind != "plane"]
+
+    # the leading candidates refitted and scored on the larger subsample
+    lead = [c for c in candidates if c.delta < RESCORE_MARGIN and not c.folded][:3]
+    if not lead:
+        c = candidates[0]
+        why = _too_big(c.model)
+        raise ParameterError(
+            f"the points do not determine a {type or 'surface'}: the best fit, a"
+            f" {c.family.label}, "
+            + (f"runs off to {why}" if why else "folds around the noise (it hugs the points"
+               " from both sides)")
+            + "; the points may be too flat or too small a part of such a surface")
+    refits = {c.family: refine_trimmed(c.model, q2, None, rounds=2, max_nfev=10, exact=False)
+              for c in lead}
+    refined = _prefer_simple(_score(refits, q2, scale, "refined"))
+    candidates = refined + [c for c in candidates if c.family not in refits]
+    best = candidates[0]
+    # the winner on the exact orthogonal distance (unbiased under noise)
+    report("refining", 0, 1)
+    exact, r3, _ = refine_trimmed(best.model, q3, None, rounds=2, max_nfev=15)
+    report("refining", 1, 1)
+    model = canonical(exact, q3)
+    params = best.family.scaled(model.params, scale)
+    surface = make_surface(best.family.kind, best.family.output_params(params),
+                           rotation=model.rotation, center=centre + scale * model.center)
+    threshold = max(3.0 * robust_scale(r3[np.isfinite(r3)]), FLOOR) * scale
+    r = surface_distances(surface, p, progress=lambda d, t: report("residuals", d, t))
+    inliers = np.abs(r) <= threshold
+    rms = float(np.sqrt(np.mean(r[inliers] ** 2))) if inliers.any() else float("nan")
+    return Fit(surface, best.family.label, best.family.output_params(params), rms, inliers,
+               threshold, candidates, scale)

@@ -1,0 +1,233 @@
+"""Geometric refinement: least squares on the orthogonal distance, for any family.
+
+The residual of a point is its signed orthogonal distance to the posed surface, computed
+exactly from the shape's nearest point (closed form or the quadric Lagrange root), so noisy,
+partial scans are not biased the way algebraic fits are. Its derivatives are exact without
+differentiating the nearest-point solver: with ``x*`` the foot point, ``n`` the unit normal
+there and ``G`` the shape's implicit function (unit gradient on the surface), the envelope
+theorem gives
+
+* shape parameter ``t``: ``dr/dt = dG/dt (x*)`` (a central difference in ``t`` at the fixed
+  point ``x*``: ``G`` is a cheap closed form);
+* rotation ``R = R0 exp([w]x)``: ``dr/dw = n x q`` (``q`` the point in local coordinates);
+* translation of the centre by ``R0 tau``: ``dr/dtau = -n``.
+
+Levenberg-Marquardt (scipy's MINPACK) minimises the sum of squares, restarted once from the
+solution so the rotation Jacobian is exact at the end. Outliers are handled by trimming:
+after each solve the points farther than three robust standard deviations are dropped and
+the fit repeated until the inlier set settles.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.optimize import least_squares
+from scipy.spatial.transform import Rotation
+
+from meshmap.errors import ParameterError
+from meshmap.surface import Shape
+from meshmap.surfaces import shape_class
+
+from .families import Family, Model
+
+Array = np.ndarray
+
+#: Families whose surface has two parts (cone nappes, hyperboloid sheets): one is fitted.
+TWO_PART = ("cone", "hyperboloid-two-sheets")
+
+#: Smallest inlier threshold, relative to the normalised size (1): noise-free data.
+FLOOR = 1e-9
+
+
+def make_shape(family: Family, params: dict[str, float]) -> Shape:
+    """The standard-form shape of ``family`` with these parameters."""
+    return shape_class(family.kind)(**params)
+
+
+def signed_distance(shape: Shape, local: Array,
+                    exact: bool = True) -> tuple[Array, Array, Array]:
+    """Signed orthogonal distances of local points, their foot points and unit normals.
+
+    With ``exact=False`` the first-order distance (the scaled implicit value, Sampson's
+    distance for quadrics) at the points themselves, and its gradient: no nearest points.
+    """
+    if not exact:
+        return shape.implicit(local), local, shape.gradient(local)
+    foot = shape.nearest(local)
+    n = shape.gradient(foot)
+    n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
+    return np.einsum("ij,ij->i", local - foot, n), foot, n
+
+
+def residuals(model: Model, q: Array, exact: bool = True) -> Array:
+    """Signed orthogonal (or first-order) distances of points ``q`` to ``model``.
+
+    Parameters no surface has (a fit that ran off) give infinite distances.
+    """
+    try:
+        with np.errstate(all="ignore"):
+            shape = make_shape(model.family, model.params)
+            local = (q - model.center) @ model.rotation
+            r, foot, _ = signed_distance(shape, local, exact)
+    except (ParameterError, ArithmeticError):
+        return np.full(len(q), np.inf)
+    if model.family.kind in TWO_PART:
+        # one nappe or sheet is the surface (the one holding most points, as meshmap's charts
+        # cover one): points nearest the other are outliers, not evidence for it
+        side = foot[:, 2] > 0
+        major = np.count_nonzero(side) >= len(side) / 2
+        r = np.where(side == major, r, np.inf)
+    return r
+
+
+def thickness(model: Model, q: Array) -> Array:
+    """Distance through the surface along the normal at the foot points of ``q``.
+
+    A fit can fold around the noise of a flat patch: a pancake spheroid, the two sheets of a
+    hyperboloid or the two nappes of a flat cone hug the cloud from both sides and so fit the
+    noise better than the plane. Along the normal at a foot point ``x`` (``g(x) = 0``,
+    ``w = D x + b``) the quadric is met again at ``t = 2 |w| / |n^T D n|``: that chord is
+    the local thickness (infinite where the normal never meets the surface again, and for
+    cones and two-sheet hyperboloids, whose other part is not fitted). A torus' is its
+    tube's diameter.
+    """
+    shape = make_shape(model.family, model.params)
+    local = (q - model.center) @ model.rotation
+    if model.family.kind == "torus":
+        return np.full(len(q), 2 * model.params["a"])
+    if model.family.kind in TWO_PART or not hasattr(shape, "coefficients_local"):
+        # the other nappe or sheet is not part of the fitted surface (see residuals)
+        return np.full(len(q), np.inf)
+    d, b, _ = shape.coefficients_local()
+    with np.errstate(all="ignore"):
+        foot = shape.nearest(local)
+        w = d * foot + b
+        nw = np.linalg.norm(w, axis=1)
+        n = w / nw[:, None]
+        curv = np.abs(np.sum(d * n * n, axis=1))
+        return np.where(curv > 0, 2 * nw / curv, np.inf)
+
+
+def _lm(model: Model, q: Array, max_nfev: int, exact: bool) -> tuple[Model, float]:
+    fam = model.family
+    names = fam.free
+    rot_mask = np.array(fam.rotation_free)
+    tr_mask = np.array(fam.translation_free)
+    k, nr = len(names), int(rot_mask.sum())
+    R0, c0 = model.rotation, model.center
+    theta0 = np.concatenate([np.log([model.params[n] for n in names]),
+                             np.zeros(nr + int(tr_mask.sum()))])
+    cache: dict = {}
+    big = np.full(len(q), 1e3)
+
+    def unpack(theta: Array):
+        with np.errstate(over="ignore"):
+            params = fam.full_params(dict(zip(names, np.exp(theta[:k]))))
+        w = np.zeros(3)
+        w[rot_mask] = theta[k:k + nr]
+        tau = np.zeros(3)
+        tau[tr_mask] = theta[k + nr:]
+        R = R0 @ Rotation.from_rotvec(w).as_matrix() if nr else R0
+        return params, R, c0 + R0 @ tau
+
+    def evaluate(theta: Array):
+        key = theta.tobytes()
+        if key not in cache:
+            cache.clear()
+            params, R, c = unpack(theta)
+            local = (q - c) @ R
+            try:
+                with np.errstate(all="ignore"):
+                    shape = make_shape(fam, params)
+                    r, foot, n = signed_distance(shape, local, exact)
+            except (ParameterError, ArithmeticError):
+                cache[key] = None
+                return None
+            cache[key] = (params, local, foot, n, r)
+        return cache[key]
+
+    def fun(theta: Array) -> Array:
+        got = evaluate(theta)
+        if got is None:
+            return big
+        r = got[4]
+        return np.where(np.isfinite(r), r, 1e3)
+
+    def jac(theta: Array) -> Array:
+        got = evaluate(theta)
+        cols = []
+        if got is None:
+            return np.eye(len(q), len(theta))
+        params, local, foot, n, _ = got
+        h = 1e-6
+        for name in names:
+            up, down = dict(params), dict(params)
+            for nm in [name, *[t for t, s in fam.ties.items() if s == name]]:
+                up[nm] = params[nm] * np.exp(h)
+                down[nm] = params[nm] * np.exp(-h)
+            try:
+                with np.errstate(all="ignore"):
+                    g = (make_shape(fam, up).implicit(foot)
+                         - make_shape(fam, down).implicit(foot)) / (2 * h)
+            except (ParameterError, ArithmeticError):
+                g = np.zeros(len(q))
+            cols.append(g)
+        cross = np.cross(n, local)
+        cols.extend(cross[:, i] for i in range(3) if rot_mask[i])
+        cols.extend(-n[:, i] for i in range(3) if tr_mask[i])
+        J = np.column_stack(cols)
+        return np.where(np.isfinite(J), J, 0.0)
+
+    if len(theta0) == 0 or len(q) < len(theta0):
+        return model, float(np.sqrt(np.mean(fun(theta0) ** 2)))
+    sol = least_squares(fun, theta0, jac=jac, method="lm", xtol=1e-10, ftol=1e-10,
+                        gtol=1e-10, max_nfev=max_nfev, x_scale="jac")
+    params, R, c = unpack(sol.x)
+    out = Model(fam, params, R, c)
+    return out, float(np.sqrt(np.mean(sol.fun ** 2)))
+
+
+def refine(model: Model, q: Array, max_nfev: int = 40, exact: bool = True) -> Model:
+    """Least-squares distance fit of ``model`` to the points ``q`` (no trimming).
+
+    ``exact=False`` fits the first-order distance instead (no nearest points: fast, and
+    exact for noise-free data; biased by about sigma^2 x curvature with noise).
+    """
+    for _ in range(2 if exact else 1):  # the restart makes the rotation Jacobian exact
+        model, _ = _lm(model, q, max_nfev, exact)
+    return model
+
+
+def robust_scale(r: Array) -> float:
+    """Standard deviation estimated from the median absolute residual."""
+    return float(1.4826 * np.median(np.abs(r)))
+
+
+def refine_trimmed(model: Model, q: Array, start_mask: Array | None = None,
+                   rounds: int = 5, max_nfev: int = 40,
+                   exact: bool = True) -> tuple[Model, Array, Array]:
+    """Alternate orthogonal-distance fits and trimming at three robust standard deviations.
+
+    Returns
+    -------
+    model : Model
+    residuals : (n,) float
+        Signed distances of all of ``q``.
+    inliers : (n,) bool
+    """
+    r = residuals(model, q, exact)
+    if start_mask is None:  # the current model's inliers
+        mask = np.abs(r) <= max(3.0 * robust_scale(r[np.isfinite(r)]), FLOOR)
+    else:
+        mask = start_mask.copy()
+    for _ in range(rounds):
+        if np.count_nonzero(mask) <= model.family.dof + 1:
+            break
+        model = refine(model, q[mask], max_nfev, exact)
+        r = residuals(model, q, exact)
+        tau = max(3.0 * robust_scale(r[np.isfinite(r)]), FLOOR)
+        new = np.abs(r) <= tau
+        if np.array_equal(new, mask):
+            break
+        mask = new
+    return model, r, mask
