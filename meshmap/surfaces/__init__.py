@@ -8,7 +8,8 @@ from ..errors import UnknownNameError
 from ..surface import Shape
 
 #: Module names, in the order ``meshmap surfaces`` lists them.
-_MODULES = ("plane", "cylinder", "cone", "sphere", "ellipsoid", "paraboloid", "torus")
+_MODULES = ("plane", "cylinder", "cone", "sphere", "ellipsoid", "paraboloid", "torus",
+            "hyperboloid", "hyperboloid_two", "hyperbolic_paraboloid")
 
 
 def _load() -> dict[str, type[Shape]]:
