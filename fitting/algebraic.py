@@ -22,11 +22,10 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import numpy as np
-import scipy.linalg
 
 Array = np.ndarray
 
-#: Points per chunk of the accumulation: 10 monomials x 8 bytes x 4 arrays = 80 MB at most.
+#: Points per chunk of the accumulation (10 monomials x 8 bytes: 20 MB).
 CHUNK = 262_144
 
 
@@ -36,29 +35,49 @@ def monomials(p: Array) -> Array:
     ``[x^2, y^2, z^2, 2xy, 2xz, 2yz, 2x, 2y, 2z, 2]``, so that the quadric value is ``m @ a``.
     """
     x, y, z = p[:, 0], p[:, 1], p[:, 2]
-    out = np.empty((len(p), 10))
-    np.multiply(x, x, out=out[:, 0])
-    np.multiply(y, y, out=out[:, 1])
-    np.multiply(z, z, out=out[:, 2])
-    np.multiply(x, 2 * y, out=out[:, 3])
-    np.multiply(x, 2 * z, out=out[:, 4])
-    np.multiply(y, 2 * z, out=out[:, 5])
-    np.multiply(x, 2.0, out=out[:, 6])
-    np.multiply(y, 2.0, out=out[:, 7])
-    np.multiply(z, 2.0, out=out[:, 8])
-    out[:, 9] = 2.0
-    return out
+    out = np.empty((10, len(p)))  # filled row by row (contiguous), returned transposed
+    np.multiply(x, x, out=out[0])
+    np.multiply(y, y, out=out[1])
+    np.multiply(z, z, out=out[2])
+    np.multiply(x, y, out=out[3])
+    np.multiply(x, z, out=out[4])
+    np.multiply(y, z, out=out[5])
+    out[3:6] *= 2.0
+    np.multiply(x, 2.0, out=out[6])
+    np.multiply(y, 2.0, out=out[7])
+    np.multiply(z, 2.0, out=out[8])
+    out[9] = 2.0
+    return out.T
 
 
-def _gradient_monomials(p: Array) -> tuple[Array, Array, Array]:
-    """d m / dx, d m / dy, d m / dz, each (n, 10)."""
-    n = len(p)
-    x, y, z = 2 * p[:, 0], 2 * p[:, 1], 2 * p[:, 2]
-    gx, gy, gz = np.zeros((n, 10)), np.zeros((n, 10)), np.zeros((n, 10))
-    gx[:, 0], gx[:, 3], gx[:, 4], gx[:, 6] = x, y, z, 2.0
-    gy[:, 1], gy[:, 3], gy[:, 5], gy[:, 7] = y, x, z, 2.0
-    gz[:, 2], gz[:, 4], gz[:, 5], gz[:, 8] = z, x, y, 2.0
-    return gx, gy, gz
+# Each gradient of the monomials is 2 * A_k @ (x, y, z, 1): the rows of A_k that are not
+# zero, as (monomial, coordinate) pairs, for d/dx, d/dy, d/dz.
+_GRADIENT_ROWS = (
+    ((0, 0), (3, 1), (4, 2), (6, 3)),
+    ((1, 1), (3, 0), (5, 2), (7, 3)),
+    ((2, 2), (4, 0), (5, 1), (8, 3)),
+)
+
+
+def _taubin_N(M: Array) -> Array:
+    """``N = sum grad(m) grad(m)^T`` from the second moments, which ``M`` already holds.
+
+    ``M[i, 9] = sum 2 m_i`` gives ``sum x^2, sum xy, ..., sum x, n``; each gradient is
+    ``2 A_k (x, y, z, 1)``, so ``N = 4 sum_k A_k S A_k^T`` with ``S`` the 4x4 moments.
+    """
+    c = M[:, 9]
+    sxx, syy, szz = c[0] / 2, c[1] / 2, c[2] / 2
+    sxy, sxz, syz = c[3] / 4, c[4] / 4, c[5] / 4
+    sx, sy, sz, n = c[6] / 4, c[7] / 4, c[8] / 4, c[9] / 4
+    S = np.array([[sxx, sxy, sxz, sx], [sxy, syy, syz, sy], [sxz, syz, szz, sz],
+                  [sx, sy, sz, n]])
+    N = np.zeros((10, 10))
+    for rows in _GRADIENT_ROWS:
+        A = np.zeros((10, 4))
+        for i, j in rows:
+            A[i, j] = 1.0
+        N += A @ S @ A.T
+    return 4.0 * N
 
 
 def scatter(
@@ -86,10 +105,11 @@ def scatter(
     Returns
     -------
     M, N : (10, 10) float
+        ``N`` comes from the second moments inside ``M`` (see :func:`_taubin_N`), so one
+        product per chunk is all the work.
     """
     n = len(points)
     M = np.zeros((10, 10))
-    N = np.zeros((10, 10))
     for start in range(0, n, CHUNK):
         p = np.asarray(points[start:start + CHUNK], dtype=np.float64)
         if center is not None:
@@ -97,19 +117,14 @@ def scatter(
         if scale != 1.0:
             p = p / scale
         m = monomials(p)
-        grads = _gradient_monomials(p)
         if weights is None:
             M += m.T @ m
-            for g in grads:
-                N += g.T @ g
         else:
             w = np.asarray(weights[start:start + CHUNK], dtype=np.float64)[:, None]
             M += (m * w).T @ m
-            for g in grads:
-                N += (g * w).T @ g
         if progress is not None:
             progress(min(start + CHUNK, n), n)
-    return M, N
+    return M, _taubin_N(M)
 
 
 def taubin(M: Array, N: Array) -> Array:
@@ -123,8 +138,11 @@ def taubin(M: Array, N: Array) -> Array:
     n11 = N[:9, :9]
     # a tiny ridge keeps N definite for exactly degenerate clouds (a plane has no x^2 info)
     ridge = 1e-14 * np.trace(n11) * np.eye(9)
-    _, vecs = scipy.linalg.eigh(reduced, n11 + ridge)
-    a9 = vecs[:, 0]
+    # the symmetric-definite problem reduced to a standard one with N's Cholesky factor
+    L = np.linalg.cholesky(n11 + ridge)
+    Li = np.linalg.inv(L)
+    _, vecs = np.linalg.eigh(Li @ reduced @ Li.T)
+    a9 = Li.T @ vecs[:, 0]
     a = np.append(a9, -m12 @ a9 / m22)
     return a / np.linalg.norm(a)
 

@@ -7,7 +7,9 @@ The pipeline, in normalised coordinates (centroid at the origin, unit RMS radius
    that outliers lose their pull. Its eigenvectors give the candidate axes, and points it
    gives zero weight start out as outliers.
 2. **Every family** (:data:`~meshmap.fitting.families.FAMILIES`) is fitted with its own
-   constraints: a first guess by linear least squares about each candidate axis, then
+   constraints: a first guess by linear least squares about each candidate axis (families
+   whose best guess is more than ten times worse than the best families' are dropped here:
+   they cannot be the answer and refining them costs time), then
    Levenberg-Marquardt on the exact orthogonal distance with trimming at three robust standard
    deviations (:mod:`~meshmap.fitting.refine`).
    These fits use the first-order distance (the scaled implicit value): exact for noise-free
@@ -48,9 +50,13 @@ Array = np.ndarray
 
 #: Points of the subsamples: every family is fitted on the first, the leading families on
 #: the second, the winner's exact orthogonal-distance refinement runs on the third.
-SCREEN_POINTS = 1500
+SCREEN_POINTS = 1000
 REFINE_POINTS = 10000
-FINAL_POINTS = 50000
+FINAL_POINTS = 30000
+#: Families refined: the KEEP_GUESSES best first guesses, and any within PRUNE times the
+#: best guess's median distance.
+KEEP_GUESSES = 6
+PRUNE = 10.0
 #: Candidates within this BIC difference of the best are refitted on the larger subsample.
 RESCORE_MARGIN = 20.0
 #: A fit folds around the noise when more than this fraction of its inliers sees the surface
@@ -314,27 +320,26 @@ def _bic(r: Array, dof: int) -> float:
     return n * math.log(var) + dof * math.log(n)
 
 
-def _fit_family(fam: Family, q: Array, start: Array, frames: list[Array],
-                full_frames: list[Array]) -> tuple[Model, Array, Array] | None:
-    """Best trimmed orthogonal fit of one family on ``q`` from its first guesses."""
-    use = q[start]
-    tries = fam.guesses(use, full_frames if fam.kind not in ("sphere", "plane") else frames)
-    if fam.kind == "ellipsoid" and not fam.ties:
-        tries = fam.guesses(use, frames)
-    if not tries:
-        return None
+def _first_guesses(fam: Family, q: Array, frames: list[Array],
+                   full_frames: list[Array]) -> list[tuple[float, Model]]:
+    """A family's linear first guesses, best first, with their median first-order distance."""
+    axial = fam.kind not in ("sphere", "plane") and not (fam.kind == "ellipsoid"
+                                                        and not fam.ties)
     scored = []
-    for m in tries:
-        try:
-            r = residuals(m, use, exact=False)
-        except (ParameterError, ArithmeticError):
-            continue
-        scored.append((float(np.median(np.abs(r))) if np.all(np.isfinite(r)) else np.inf, m))
+    for m in fam.guesses(q, full_frames if axial else frames):
+        r = residuals(m, q, exact=False)
+        scored.append((float(np.median(np.abs(r))) if np.all(np.isfinite(r)) else math.inf, m))
     scored.sort(key=lambda t: t[0])
+    return scored
+
+
+def _fit_family(fam: Family, q: Array, start: Array,
+                scored: list[tuple[float, Model]]) -> tuple[Model, Array, Array] | None:
+    """Best trimmed fit of one family on ``q`` from its best one or two first guesses."""
     best = None
     for _, m in [t for t in scored[:2] if t[0] <= 3 * scored[0][0]]:
         try:
-            model, r, mask = refine_trimmed(m, q, start, rounds=3, max_nfev=25,
+            model, r, mask = refine_trimmed(m, q, start, rounds=2, max_nfev=20,
                                             exact=False)
         except (ParameterError, ArithmeticError):
             continue
@@ -511,13 +516,22 @@ def fit(points: ArrayLike, type: str | None = None, *, seed: int = 0,
     # show the curvature, and the "fit" would be a guess
     plane = [f for f in FAMILIES if f.kind == "plane"]
     tried = families if type in (None, "plane") or flat else (*families, *plane)
+    # first guesses for all; the families whose guess is far worse than the best guesses are
+    # not refined (a cylinder's guess on a sphere cap is off by a large factor)
+    guesses = {f: _first_guesses(f, q1[start], frames, cyclic) for f in tried}
+    guesses = {f: g for f, g in guesses.items() if g and math.isfinite(g[0][0])}
+    ranked = sorted(guesses, key=lambda f: guesses[f][0][0])
+    floor = guesses[ranked[0]][0][0] if ranked else math.inf
+    keep = [f for i, f in enumerate(ranked)
+            if i < KEEP_GUESSES or guesses[f][0][0] <= PRUNE * max(floor, FLOOR)
+            or f.kind == "plane"]
     fits: dict[Family, tuple[Model, Array, Array]] = {}
-    for i, fam in enumerate(tried):
-        report("fitting families", i, len(tried))
-        got = _fit_family(fam, q1, start, frames, cyclic)
+    for i, fam in enumerate(keep):
+        report("fitting families", i, len(keep))
+        got = _fit_family(fam, q1, start, guesses[fam])
         if got is not None:
             fits[fam] = got
-    report("fitting families", len(tried), len(tried))
+    report("fitting families", len(keep), len(keep))
     if not fits:
         raise ParameterError(f"no {type or 'surface'} fits these points")
     candidates = _score(fits, q1, scale, "screened")

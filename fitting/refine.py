@@ -20,9 +20,10 @@ the fit repeated until the inlier set settles.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from scipy.optimize import least_squares
-from scipy.spatial.transform import Rotation
 
 from meshmap.errors import ParameterError
 from meshmap.surface import Shape
@@ -39,6 +40,16 @@ TWO_PART = ("cone", "hyperboloid-two-sheets")
 FLOOR = 1e-9
 
 
+def rotation_matrix(w: Array) -> Array:
+    """``exp([w]x)``: the rotation by ``|w|`` about ``w`` (Rodrigues' formula)."""
+    t = float(np.linalg.norm(w))
+    if t < 1e-300:
+        return np.eye(3)
+    k = w / t
+    K = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+    return np.eye(3) + math.sin(t) * K + (1.0 - math.cos(t)) * (K @ K)
+
+
 def make_shape(family: Family, params: dict[str, float]) -> Shape:
     """The standard-form shape of ``family`` with these parameters."""
     return shape_class(family.kind)(**params)
@@ -53,10 +64,40 @@ def signed_distance(shape: Shape, local: Array,
     """
     if not exact:
         return shape.implicit(local), local, shape.gradient(local)
+    closed = _closed_form(shape, local)
+    if closed is not None:
+        return closed
     foot = shape.nearest(local)
     n = shape.gradient(foot)
     n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
     return np.einsum("ij,ij->i", local - foot, n), foot, n
+
+
+def _closed_form(shape: Shape, p: Array) -> tuple[Array, Array, Array] | None:
+    """Exact signed distance, foot and normal where they are closed forms (fast path)."""
+    name, prm = shape.name, shape.params
+    if name == "plane":
+        n = np.zeros_like(p)
+        n[:, 2] = 1.0
+        foot = p.copy()
+        foot[:, 2] = 0.0
+        return p[:, 2].copy(), foot, n
+    if name == "sphere" or (name == "cylinder" and prm["a"] == prm["b"]):
+        radius = prm["R"] if name == "sphere" else prm["a"]
+        q = p if name == "sphere" else np.column_stack([p[:, 0], p[:, 1], np.zeros(len(p))])
+        rho = np.sqrt(np.einsum("ij,ij->i", q, q))
+        if not np.all(rho > 0):
+            return None  # a point on the centre or axis: the general solver picks one foot
+        n = q / rho[:, None]
+        foot = radius * n
+        if name == "cylinder":
+            foot[:, 2] = p[:, 2]
+        return rho - radius, foot, n
+    if name == "torus":  # its implicit value is the exact signed distance
+        r = shape.implicit(p)
+        n = shape.gradient(p)
+        return r, p - r[:, None] * n, n
+    return None
 
 
 def residuals(model: Model, q: Array, exact: bool = True) -> Array:
@@ -127,7 +168,7 @@ def _lm(model: Model, q: Array, max_nfev: int, exact: bool) -> tuple[Model, floa
         w[rot_mask] = theta[k:k + nr]
         tau = np.zeros(3)
         tau[tr_mask] = theta[k + nr:]
-        R = R0 @ Rotation.from_rotvec(w).as_matrix() if nr else R0
+        R = R0 @ rotation_matrix(w) if nr else R0
         return params, R, c0 + R0 @ tau
 
     def evaluate(theta: Array):
