@@ -53,13 +53,14 @@ def run(args: argparse.Namespace) -> int:
         sys.stdout.write(dumps({"surfaces": cat}))
         return 0
     lines = []
+    w = max(len(s["type"]) for s in cat)
     for s in cat:
         params = ", ".join(
             p["name"] + (f" (default {p['default_from']})" if p["default_from"] else "")
             for p in s["params"]
         ) or "none"
-        lines.append(f"{s['type']:<11} {s['equation']}")
-        lines.append(f"{'':<11} parameters: {params}")
+        lines.append(f"{s['type']:<{w}} {s['equation']}")
+        lines.append(f"{'':<{w}} parameters: {params}")
         for m in s["maps"]:
             lines.append(f"{'':<13}{m['name']:<17}{m['kind']:<11}{m['description']}")
         lines.append("")

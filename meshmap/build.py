@@ -39,7 +39,8 @@ def make_surface(
     ----------
     kind : str
         Surface family (``meshmap surfaces`` lists them): plane, cylinder, cone, sphere,
-        ellipsoid, paraboloid, torus.
+        ellipsoid, paraboloid, torus, hyperbolic-paraboloid, hyperboloid-one-sheet,
+        hyperboloid-two-sheets.
     params : mapping of str to float
         The family's parameters in the paper's standard form (e.g. ``{"R": 38.1}``).
     map : str

@@ -150,7 +150,7 @@ class AtomicOutputs:
                 if os.path.exists(tmp):
                     os.unlink(tmp)
             raise InputError(f"cannot write output: {err}") from err
-        self.written = [str(t) for _, t in self._pending]
+        self.written = [str(t) for t, _ in self._pending]
         self._pending = []
         return self.written
 

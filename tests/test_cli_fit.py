@@ -1,0 +1,162 @@
+"""``meshmap fit``: summaries, JSON, surface files other commands accept, pictures, errors."""
+
+from __future__ import annotations
+
+import json
+import struct
+import zlib
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from meshmap.cli.main import main
+
+SCANS = Path(__file__).resolve().parent.parent / "data" / "scans"
+
+
+def run(capsys, *argv):
+    code = main([str(a) for a in argv])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_summary_of_the_sample_sphere_cap(capsys):
+    code, out, err = run(capsys, "fit", SCANS / "sphere-cap.xyz")
+    assert code == 0, err
+    assert "type        sphere" in out
+    assert "R = 38.1" in out  # the file's truth is R = 38.1, noise 0.02
+    assert "stereographic (conformal)" in out
+    assert "runners-up" in out
+
+
+def test_json_and_surface_file_used_by_map(tmp_path, capsys):
+    surface = tmp_path / "surface.json"
+    code, out, err = run(capsys, "fit", SCANS / "cylinder-partial.ply", "--json",
+                         "-o", surface)
+    assert code == 0, err
+    doc = json.loads(out)
+    assert doc["type"] == "cylinder" and doc["family"] == "circular cylinder"
+    assert doc["params"]["a"] == pytest.approx(40.0, rel=1e-3)
+    axis = np.asarray(doc["rotation"])[:, 2]
+    truth = np.array([0.1441, -0.5630, 0.8138])
+    assert abs(axis @ truth) / np.linalg.norm(truth) > np.cos(np.radians(0.1))
+    assert doc["points"] == 20000 and doc["inliers"] <= 20000
+    assert doc["map"] == "unroll" and doc["map_kind"] == "isometric"
+    assert len(doc["coefficients"]) == 10
+    assert {"type", "rms", "score"} <= set(doc["candidates"][0])
+    assert json.loads(surface.read_text())["params"] == doc["params"]
+    assert doc["outputs"] == [str(surface)]  # the paths written (not their contents)
+    code, out, err = run(capsys, "map", "--surface", surface, "--pattern", "spiral",
+                         "--theta", "0:4pi", "--json")
+    assert code == 0, err
+    placed = json.loads(out)
+    assert placed["surface"]["type"] == "cylinder"
+    assert placed["surface"]["params"]["a"] == pytest.approx(doc["params"]["a"])
+
+
+def _png_size(data: bytes) -> tuple[int, int]:
+    assert data[:8] == b"\x89PNG\r\n\x1a\n"
+    length, kind = struct.unpack(">I4s", data[8:16])
+    assert kind == b"IHDR"
+    body = data[16:16 + length]
+    assert struct.unpack(">I", data[16 + length:20 + length])[0] == zlib.crc32(kind + body)
+    return struct.unpack(">II", body[:8])
+
+
+def test_png_picture(tmp_path, capsys):
+    picture = tmp_path / "fit.png"
+    code, out, err = run(capsys, "fit", SCANS / "sphere-cap.xyz", "--png", picture)
+    assert code == 0, err
+    assert _png_size(picture.read_bytes()) == (960, 720)
+    assert str(picture) in out
+
+
+def test_coarse_mesh_is_sampled(capsys):
+    code, out, err = run(capsys, "fit", SCANS / "pin-coarse.stl", "--type", "cylinder",
+                         "--json")
+    assert code == 0, err
+    doc = json.loads(out)
+    # a 24-gon prism of radius 20: its flats are 19.83 from the axis
+    assert 19.8 < doc["params"]["a"] < 20.0
+    assert doc["points"] > 5000  # vertices plus area-weighted samples
+
+
+def _write(path: Path, data: bytes | str) -> Path:
+    if isinstance(data, str):
+        path.write_text(data)
+    else:
+        path.write_bytes(data)
+    return path
+
+
+def _binary_ply(n_header: int, n_rows: int) -> bytes:
+    head = (f"ply\nformat binary_little_endian 1.0\nelement vertex {n_header}\n"
+            "property float x\nproperty float y\nproperty float z\nend_header\n").encode()
+    rows = np.random.default_rng(0).normal(size=(n_rows, 3)).astype("<f4").tobytes()
+    return head + rows
+
+
+BAD = [
+    ("missing.ply", None, "not found"),
+    ("empty.xyz", "", "empty"),
+    ("truncated.ply", _binary_ply(1000, 10), "truncated"),
+    ("mislabelled.ply", "x,y,z\n1,2,3\n", "not a PLY file"),
+    ("words.csv", "x,y,z\n1,2,3\n4,five,6\n", "line 3"),
+    ("few.xyz", "0 0 0\n1 0 0\n0 1 0\n0 0 1\n", "too few points"),
+    ("line.xyz", "".join(f"{t} {2 * t} {3 * t}\n" for t in range(30)), "on a line"),
+    ("scan.dat", "1 2 3\n", "supported scan formats"),
+]
+
+
+@pytest.mark.parametrize("name,content,message", BAD, ids=[b[0] for b in BAD])
+def test_bad_input_one_line_error_and_no_output(tmp_path, capsys, name, content, message):
+    path = tmp_path / name
+    if content is not None:
+        _write(path, content)
+    target = tmp_path / "surface.json"
+    code, out, err = run(capsys, "fit", path, "-o", target, "--png", tmp_path / "p.png")
+    assert code == 2
+    assert err.startswith("meshmap: error: ") and err.count("\n") == 1, err
+    assert message in err
+    assert out == ""
+    assert not target.exists() and not (tmp_path / "p.png").exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ([name] if content is not None else [])
+
+
+@pytest.mark.parametrize("argv,message", [
+    (["--type", "blob"], "unknown surface"),
+    (["-o", "fit.txt"], "unknown format"),
+])
+def test_bad_options(tmp_path, capsys, argv, message):
+    code, out, err = run(capsys, "fit", SCANS / "sphere-cap.xyz", *argv)
+    assert code == 2 and message in err and err.count("\n") == 1
+
+
+def test_flat_scan_asked_to_be_a_sphere(tmp_path, capsys):
+    rng = np.random.default_rng(1)
+    xy = rng.uniform(-10, 10, size=(2000, 2))
+    path = tmp_path / "flat.xyz"
+    np.savetxt(path, np.column_stack([xy, 0.01 * rng.normal(size=2000)]))
+    code, out, err = run(capsys, "fit", path, "--type", "sphere")
+    assert code == 2 and "do not determine a sphere" in err and err.count("\n") == 1
+    code, out, err = run(capsys, "fit", path)
+    assert code == 0 and "type        plane" in out
+
+
+def test_nan_rows_warned_and_counted(tmp_path, capsys):
+    rows = np.loadtxt(SCANS / "sphere-cap.xyz")[:, :3]
+    rows[[5, 9, 11]] = np.nan
+    path = tmp_path / "nan.xyz"
+    np.savetxt(path, rows)
+    code, out, err = run(capsys, "fit", path, "--json")
+    assert code == 0
+    assert "dropped 3 point(s)" in err
+    assert json.loads(out)["points"] == len(rows) - 3
+
+
+def test_help_has_examples(capsys):
+    with pytest.raises(SystemExit):
+        main(["fit", "--help"])
+    out, _ = capsys.readouterr()
+    assert "examples:" in out and "--type" in out and "--png" in out
