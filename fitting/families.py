@@ -88,10 +88,12 @@ class Family:
     def guesses(self, q: Array, frames: list[Array]) -> list[Model]:
         """First guesses from normalised points ``q`` in each candidate frame."""
         out = []
-        for frame in frames:
-            for m in self.guess(self, q, frame):
-                if all(np.isfinite(v) and v > 0 for v in m.params.values()):
-                    out.append(m)
+        with np.errstate(all="ignore"):  # degenerate guesses come out non-finite: dropped
+            for frame in frames:
+                for m in self.guess(self, q, frame):
+                    if all(np.isfinite(v) and v > 0 for v in m.params.values()) and np.all(
+                            np.isfinite(m.center)):
+                        out.append(m)
         return out
 
 

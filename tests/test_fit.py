@@ -144,7 +144,7 @@ def test_paper_hemisphere():
 FAMILY_STRATEGY = st.sampled_from(range(len(CASES)))
 
 
-@settings(max_examples=12, deadline=None, derandomize=True,
+@settings(max_examples=40, deadline=None, derandomize=True,
           suppress_health_check=[HealthCheck.too_slow])
 @given(case=FAMILY_STRATEGY, noise=st.floats(0.0, 0.01), outliers=st.floats(0.0, 0.05),
        seed=st.integers(0, 2**16))
