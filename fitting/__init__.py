@@ -27,7 +27,8 @@ _EXPORTS = {
     "estimate_report": "standard",
 }
 
-__all__ = sorted(_EXPORTS)
+__all__ = ["Candidate", "Cloud", "Fit", "estimate_params", "estimate_report", "fit",
+           "load_points", "point_count", "sample_cloud"]
 
 
 def __getattr__(name: str) -> Any:

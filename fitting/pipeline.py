@@ -226,10 +226,6 @@ def _check_shape_of_cloud(n: int, spreads: Array, kind: str | None,
 
 
 # --- standard form -----------------------------------------------------------------------
-def _turn(R: Array, P: Array) -> Array:
-    return R @ P
-
-
 _SWAP_XY = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
 _SWAP_XY_FLIP_Z = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
 _FLIP_Z = np.diag([1.0, -1.0, -1.0])
@@ -256,7 +252,7 @@ def _positive_axis(R: Array, col: int) -> bool:
 
 
 def canonical(model: Model, q: Array) -> Model:
-    """The model in its standard form, by fixed rules.
+    """The model in its standard form, by fixed rules (``q``: its inliers).
 
     ``b <= a`` (and ``c <= b`` for a triaxial ellipsoid); +z towards the data where the
     surface is not symmetric in z (cone nappe, sheet of a two-sheet hyperboloid) and for
@@ -267,10 +263,9 @@ def canonical(model: Model, q: Array) -> Model:
     fam, kind = model.family, model.family.kind
     R, c, p = model.rotation.copy(), model.center.copy(), dict(model.params)
     circular = "b" in fam.ties
-    if not circular and "b" in p and kind != "ellipsoid":
-        if p["b"] > p["a"]:
-            R = R @ (_SWAP_XY_FLIP_Z if kind == "hyperbolic-paraboloid" else _SWAP_XY)
-            p["a"], p["b"] = p["b"], p["a"]
+    if not circular and "b" in p and kind != "ellipsoid" and p["b"] > p["a"]:
+        R = R @ (_SWAP_XY_FLIP_Z if kind == "hyperbolic-paraboloid" else _SWAP_XY)
+        p["a"], p["b"] = p["b"], p["a"]
     if kind == "ellipsoid" and not circular:
         order = np.argsort([-p["a"], -p["b"], -p["c"]], kind="stable")
         axes = np.array([p["a"], p["b"], p["c"]])[order]
@@ -279,12 +274,11 @@ def canonical(model: Model, q: Array) -> Model:
     if np.linalg.det(R) < 0:
         R[:, 0] = -R[:, 0]
     local_mean = ((q - c) @ R).mean(axis=0)
-    if kind in ("cone", "hyperboloid-two-sheets", "ellipsoid"):
-        if local_mean[2] < 0:
-            R = R @ _FLIP_Z
-    elif kind in ("cylinder", "plane", "torus", "hyperboloid-one-sheet"):
-        if not _positive_axis(R, 2):
-            R = R @ _FLIP_Z
+    towards_data = kind in ("cone", "hyperboloid-two-sheets", "ellipsoid")
+    if (towards_data and local_mean[2] < 0) or (
+            kind in ("cylinder", "plane", "torus", "hyperboloid-one-sheet")
+            and not _positive_axis(R, 2)):
+        R = R @ _FLIP_Z
     if kind == "sphere":
         d = q.mean(axis=0) - c
         z = d / np.linalg.norm(d) if np.linalg.norm(d) > 1e-9 else np.array([0.0, 0.0, 1.0])
@@ -297,7 +291,7 @@ def canonical(model: Model, q: Array) -> Model:
         m = local.mean(axis=0)
         c = c + R[:, 0] * m[0] + R[:, 1] * m[1]
         local = (q - c) @ R
-        w, v = np.linalg.eigh(np.cov(local[:, :2].T))
+        _, v = np.linalg.eigh(np.cov(local[:, :2].T))
         R = _about_z(R, v[:, 1])
     elif kind == "cylinder":
         c = c + R[:, 2] * local[:, 2].mean()
@@ -560,9 +554,9 @@ def fit(points: ArrayLike, type: str | None = None, *, seed: int = 0,
     best = candidates[0]
     # the winner on the exact orthogonal distance (unbiased under noise)
     report("refining", 0, 1)
-    exact, r3, _ = refine_trimmed(best.model, q3, None, rounds=2, max_nfev=15)
+    exact, r3, inl3 = refine_trimmed(best.model, q3, None, rounds=2, max_nfev=15)
     report("refining", 1, 1)
-    model = canonical(exact, q3)
+    model = canonical(exact, q3[inl3])
     params = best.family.scaled(model.params, scale)
     surface = make_surface(best.family.kind, best.family.output_params(params),
                            rotation=model.rotation, center=centre + scale * model.center)
