@@ -27,10 +27,12 @@ def _surface_patch(fit: Fit, points: Array, grid: int = 260) -> tuple[Array, Arr
     span = np.maximum(hi - lo, 1e-12)
     gu, gv = np.meshgrid(np.linspace(lo[0], hi[0], grid), np.linspace(lo[1], hi[1], grid))
     g = np.column_stack([gu.ravel(), gv.ravel()])
-    # keep grid nodes within a few grid steps of some data point (in scaled uv)
+    # keep grid nodes near the data (in scaled uv): within a few grid steps, or within the
+    # data's own spacing where the points are sparser than the grid
     tree = cKDTree(uv / span)
+    spacing = float(np.median(tree.query(uv / span, k=2)[0][:, 1])) if len(uv) > 1 else 0.0
     dist, _ = tree.query(g / span, k=1)
-    g = g[dist < 3.0 / grid]
+    g = g[dist < max(3.0 / grid, 2.0 * spacing)]
     g = g[surface.contains(g)]
     p, n, _ = surface.evaluate(g)
     good = np.all(np.isfinite(p), axis=1) & np.all(np.isfinite(n), axis=1)
