@@ -321,8 +321,9 @@ def _first_guesses(fam: Family, q: Array, frames: list[Array],
                                                         and not fam.ties)
     scored = []
     for m in fam.guesses(q, full_frames if axial else frames):
-        r = residuals(m, q, exact=False)
-        scored.append((float(np.median(np.abs(r))) if np.all(np.isfinite(r)) else math.inf, m))
+        r = np.abs(residuals(m, q, exact=False))
+        # infinite distances (a cone's other nappe) count as large, NaN as infinite
+        scored.append((float(np.median(np.where(np.isnan(r), np.inf, r))), m))
     scored.sort(key=lambda t: t[0])
     return scored
 

@@ -147,9 +147,13 @@ FAMILY_STRATEGY = st.sampled_from(range(len(CASES)))
 @settings(max_examples=40, deadline=None, derandomize=True,
           suppress_health_check=[HealthCheck.too_slow])
 @given(case=FAMILY_STRATEGY, noise=st.floats(0.0, 0.01), outliers=st.floats(0.0, 0.05),
-       seed=st.integers(0, 2**16))
-def test_random_poses_noise_and_outliers_keep_the_type(case, noise, outliers, seed):
+       cover=st.floats(0.0, 1.0), seed=st.integers(0, 2**16))
+def test_random_poses_noise_and_outliers_keep_the_type(case, noise, outliers, cover, seed):
     kind, params, label, region = CASES[case]
+    region = dict(region)
+    if "coverage" in region:  # from the partial patch of CASES up to the whole surface
+        full = 180.0 if kind in ("sphere", "ellipsoid") else 360.0
+        region["coverage"] += cover * (full - region["coverage"])
     cloud = _cloud(kind, params, region, n=4000, noise=noise, outliers=outliers, seed=seed)
     assert fit(cloud.points).family == label
 
