@@ -7,24 +7,23 @@ The pipeline, in normalised coordinates (centroid at the origin, unit RMS radius
    that outliers lose their pull. Its eigenvectors give the candidate axes, and points it
    gives zero weight start out as outliers.
 2. **Every family** (:data:`~meshmap.fitting.families.FAMILIES`) is fitted with its own
-   constraints: a first guess by linear least squares about each candidate axis (families
-   whose best guess is more than ten times worse than the best families' are dropped here:
-   they cannot be the answer and refining them costs time), then
-   Levenberg-Marquardt on the exact orthogonal distance with trimming at three robust standard
-   deviations (:mod:`~meshmap.fitting.refine`).
-   These fits use the first-order distance (the scaled implicit value): exact for noise-free
-   data and fast, as no nearest points are needed.
-3. **Selection** by the Bayesian information criterion on one common inlier set (that of the
-   family with the smallest robust residual), ``n ln(RSS / n) + k ln n`` with ``k`` the
-   family's degrees of freedom, so that a sphere is not called an ellipsoid because noise lets
-   the ellipsoid fit slightly better, and a shallow paraboloid is not called a huge ellipsoid.
-   Fits that fold around the noise (a pancake spheroid hugging a noisy plane from both sides)
-   or run off to a limit (a plane seen as a sphere of radius 1e9) are not candidates. The
-   leading candidates are refitted on a larger subsample and scored again there; the winner
-   is then refined on the exact orthogonal distance, so noise does not bias its parameters.
-4. **Standard form**: the axes ordered and signed by fixed rules (:func:`canonical`), the
-   centre placed as the type defines it, then residuals, inliers and RMS over every point,
-   chunk by chunk.
+   constraints on a subsample of :data:`SCREEN_POINTS`: a first guess by linear least
+   squares about each candidate axis (families whose best guess is more than :data:`PRUNE`
+   times worse than the best families' stop here: they cannot be the answer), then
+   Levenberg-Marquardt with trimming at three robust standard deviations
+   (:mod:`~meshmap.fitting.refine`). These fits use the first-order distance (the scaled
+   implicit value): exact for noise-free data, and fast, as no nearest points are needed.
+3. **Selection** by the Bayesian information criterion ``n ln(RSS / n) + k ln n``, ``k`` the
+   family's degrees of freedom, on the points that every good fit accepts (:func:`_score`),
+   so that a sphere is not called an ellipsoid because noise lets the ellipsoid fit slightly
+   better, and a shallow paraboloid is not called a huge ellipsoid. Fits that fold around the
+   noise (a pancake spheroid hugging a noisy plane from both sides) or run off to a limit (a
+   plane seen as a sphere of radius 1e9) are not candidates. The leading candidates are
+   refitted and scored again on :data:`REFINE_POINTS`; among those within :data:`EVIDENCE`
+   of the best, the simplest wins.
+4. **Exact refinement** of the winner on the orthogonal distance (:data:`FINAL_POINTS`), so
+   noise does not bias its parameters; then the **standard form** by fixed rules
+   (:func:`canonical`) and residuals, inliers and RMS over every point, chunk by chunk.
 """
 
 from __future__ import annotations
@@ -62,13 +61,13 @@ RESCORE_MARGIN = 20.0
 #: A fit folds around the noise when more than this fraction of its inliers sees the surface
 #: again closer than this many robust standard deviations along the normal.
 FOLD_SIGMAS = 6.0
+FOLD_FRACTION = 0.02
 #: Fits whose robust residual scale is within this factor of the best one's are "good".
 GOOD_FIT = 1.5
 #: A score difference below this is not evidence for the more complex family.
 EVIDENCE = 10.0
 #: Largest ratio between the lengths of one fitted surface (semi-axes, radii).
 MAX_ASPECT = 300.0
-FOLD_FRACTION = 0.02
 CHUNK = 1_000_000
 
 
@@ -115,8 +114,9 @@ class Fit:
     threshold : float
         The inlier distance: three robust standard deviations of the residuals.
     candidates : list of Candidate
-        Every family tried, best first; ``score`` is the BIC, ``rms`` its RMS on the common
-        inlier set (input units).
+        Every family fitted, best first (those dropped after their first guess are not
+        listed); ``score`` is the BIC and ``rms`` the RMS on the common inlier set of its
+        stage (input units).
     """
 
     surface: AnalyticSurface
@@ -126,7 +126,6 @@ class Fit:
     inliers: Array
     threshold: float
     candidates: list[Candidate] = field(default_factory=list)
-    scale: float = 1.0
 
     @property
     def type(self) -> str:
@@ -566,4 +565,4 @@ def fit(points: ArrayLike, type: str | None = None, *, seed: int = 0,
     inliers = np.abs(r) <= threshold
     rms = float(np.sqrt(np.mean(r[inliers] ** 2))) if inliers.any() else float("nan")
     return Fit(surface, best.family.label, best.family.output_params(params), rms, inliers,
-               threshold, candidates, scale)
+               threshold, candidates)
