@@ -409,6 +409,17 @@ def _prefer_simple(ranked: list[Candidate]) -> list[Candidate]:
     return [pick] + [c for c in ranked if c is not pick]
 
 
+def _undetermined(kind: str | None, best: Candidate) -> None:
+    """Raise: no candidate is a surface (the best one folds or runs off)."""
+    why = _too_big(best.model)
+    raise ParameterError(
+        f"the points do not determine a {kind or 'surface'}: the best fit, a"
+        f" {best.family.label}, "
+        + (f"runs off to {why}" if why else "folds around the noise (it hugs the points"
+           " from both sides)")
+        + "; the points may be too flat or too small a part of such a surface")
+
+
 def _too_big(model: Model) -> str | None:
     """Why a fit runs off to a limit, or None.
 
@@ -539,17 +550,13 @@ def fit(points: ArrayLike, type: str | None = None, *, seed: int = 0,
     # the leading candidates refitted and scored on the larger subsample
     lead = [c for c in candidates if c.delta < RESCORE_MARGIN and not c.folded][:3]
     if not lead:
-        c = candidates[0]
-        why = _too_big(c.model)
-        raise ParameterError(
-            f"the points do not determine a {type or 'surface'}: the best fit, a"
-            f" {c.family.label}, "
-            + (f"runs off to {why}" if why else "folds around the noise (it hugs the points"
-               " from both sides)")
-            + "; the points may be too flat or too small a part of such a surface")
+        _undetermined(type, candidates[0])
     refits = {c.family: refine_trimmed(c.model, q2, None, rounds=2, max_nfev=10, exact=False)
               for c in lead}
-    refined = _prefer_simple(_score(refits, q2, scale, "refined"))
+    refined = _score(refits, q2, scale, "refined")
+    if not math.isfinite(refined[0].score):
+        _undetermined(type, refined[0])
+    refined = _prefer_simple(refined)
     candidates = refined + [c for c in candidates if c.family not in refits]
     best = candidates[0]
     # the winner on the exact orthogonal distance (unbiased under noise)
