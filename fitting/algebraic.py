@@ -168,9 +168,41 @@ def sampson_distance(a: Array, p: Array) -> Array:
         return np.where(g > 0, np.abs(f) / g, np.inf)
 
 
-def robust_taubin(p: Array, start: Array | None = None,
-                  iterations: int = 8) -> tuple[Array, Array]:
+def _median_distance(a: Array, p: Array) -> float:
+    d = sampson_distance(a, p)
+    return float(np.median(np.where(np.isfinite(d), d, np.inf)))
+
+
+def least_median_start(p: Array, a: Array, seed: int = 0, samples: int = 60,
+                       size: int = 12) -> Array:
+    """The quadric with the least median distance among ``a`` and fits of random subsets.
+
+    Least median of squares survives up to half the points being outliers, structured ones
+    included (the table a part stands on), where a fit of all points is a compromise.
+    """
+    rng = np.random.default_rng(seed)
+    best, best_med = a, _median_distance(a, p)
+    if len(p) < 4 * size:
+        return best
+    picks = np.argsort(rng.random((samples, len(p))), axis=1)[:, :size]
+    for idx in picks:
+        with np.errstate(all="ignore"):
+            try:
+                cand = taubin(*scatter(p[idx]))
+            except np.linalg.LinAlgError:
+                continue
+            med = _median_distance(cand, p)
+        if med < best_med:
+            best, best_med = cand, med
+    return best
+
+
+def robust_taubin(p: Array, start: Array | None = None, iterations: int = 8,
+                  seed: int = 0) -> tuple[Array, Array]:
     """Taubin fit with Tukey-biweight reweighting on the Sampson distance.
+
+    The reweighting starts from the better (by median distance) of ``start`` and the
+    least-median fits of random subsets (:func:`least_median_start`).
 
     Parameters
     ----------
@@ -178,6 +210,8 @@ def robust_taubin(p: Array, start: Array | None = None,
         Normalised points (centred, unit RMS radius).
     start : (10,) float, optional
         The unweighted fit to start from (default: Taubin's fit of ``p``).
+    seed : int
+        Seed of the random subsets.
 
     Returns
     -------
@@ -188,10 +222,14 @@ def robust_taubin(p: Array, start: Array | None = None,
     """
     w = np.ones(len(p))
     a = taubin(*scatter(p)) if start is None else start
+    a = least_median_start(p, a, seed)
     for _ in range(iterations):
         d = sampson_distance(a, p)
         s = 1.4826 * np.median(d[np.isfinite(d)])
-        if not s > 1e-12:
+        if not s > 1e-12:  # an exact fit of most points: the rest are outliers
+            on = d <= 1e-9
+            if np.count_nonzero(on) >= 10:
+                w = on.astype(np.float64)
             break
         t = d / (4.685 * s)
         w_new = np.where(t < 1, (1 - t * t) ** 2, 0.0)

@@ -509,7 +509,7 @@ def fit(points: ArrayLike, type: str | None = None, *, seed: int = 0,
     M, N = algebraic.scatter(p, center=centre, scale=scale,
                              progress=lambda d, t: report("algebraic fit", d, t))
     a_all = algebraic.taubin(M, N)
-    a, w = algebraic.robust_taubin(q1, start=a_all)
+    a, w = algebraic.robust_taubin(q1, start=a_all, seed=seed)
     start = w > 0
     eig = algebraic.principal_frames(a)
     frames = [eig]

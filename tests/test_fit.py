@@ -121,11 +121,15 @@ def test_one_percent_noise_and_five_percent_outliers(kind, params, label, region
     cloud = _cloud(kind, params, region, n=5000, noise=0.01, outliers=0.05, seed=5)
     f = fit(cloud.points)
     assert f.family == label
-    # the true inliers are found; outliers called inliers are near the true surface anyway
+    # the true inliers are kept and explained as well as by the truth itself (a 60-degree cap
+    # at 1% noise does not pin a triaxial ellipsoid's axes down: only the fit quality is
+    # asked of it); most outliers are rejected (those in the band near the surface cannot be)
     found = f.inliers
     assert np.mean(found[cloud.inlier]) >= 0.97
-    _, dist = cloud.surface().project(cloud.points[found & ~cloud.inlier])
-    assert np.all(dist <= 1.5 * f.threshold)
+    _, truth = cloud.surface().project(cloud.points[cloud.inlier])
+    got = f.residuals(cloud.points[cloud.inlier])
+    assert np.sqrt(np.mean(got**2)) <= 1.05 * np.sqrt(np.mean(truth**2))
+    assert np.count_nonzero(found[~cloud.inlier]) <= 0.4 * np.count_nonzero(~cloud.inlier)
 
 
 def test_paper_hemisphere():
@@ -237,3 +241,16 @@ def test_deterministic_for_a_seed():
     a, b = fit(cloud.points, seed=2), fit(cloud.points, seed=2)
     assert a.params == b.params
     assert np.array_equal(a.surface.rotation, b.surface.rotation)
+
+
+def test_part_on_its_table():
+    """20% of the scan on a plane beside the part (structured outliers): least median start."""
+    rng = np.random.default_rng(0)
+    cyl = sample_cloud("cylinder", {"a": 20.0}, 8000, coverage=180, noise=0.002, seed=1)
+    table = np.column_stack([rng.uniform(-40, 40, 2000), rng.uniform(-20, 20, 2000),
+                             -25.0 + 0.05 * rng.normal(size=2000)])
+    f = fit(np.vstack([cyl.points, table]))
+    assert f.family == "circular cylinder"
+    assert f.params["a"] == pytest.approx(20.0, rel=1e-3)
+    assert f.rms == pytest.approx(0.002 * 20.0, rel=0.1)
+    assert np.count_nonzero(f.inliers[8000:]) <= 50  # the table is not part of the cylinder
