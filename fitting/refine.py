@@ -57,47 +57,15 @@ def make_shape(family: Family, params: dict[str, float]) -> Shape:
 
 def signed_distance(shape: Shape, local: Array,
                     exact: bool = True) -> tuple[Array, Array, Array]:
-    """Signed orthogonal distances of local points, their foot points and unit normals.
+    """Signed orthogonal distances of local points, their foot points and unit normals
+    (:meth:`Shape.signed_distance <meshmap.surface.Shape.signed_distance>`).
 
     With ``exact=False`` the first-order distance (the scaled implicit value, Sampson's
     distance for quadrics) at the points themselves, and its gradient: no nearest points.
     """
     if not exact:
         return shape.implicit(local), local, shape.gradient(local)
-    closed = _closed_form(shape, local)
-    if closed is not None:
-        return closed
-    foot = shape.nearest(local)
-    n = shape.gradient(foot)
-    n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
-    return np.einsum("ij,ij->i", local - foot, n), foot, n
-
-
-def _closed_form(shape: Shape, p: Array) -> tuple[Array, Array, Array] | None:
-    """Exact signed distance, foot and normal where they are closed forms (fast path)."""
-    name, prm = shape.name, shape.params
-    if name == "plane":
-        n = np.zeros_like(p)
-        n[:, 2] = 1.0
-        foot = p.copy()
-        foot[:, 2] = 0.0
-        return p[:, 2].copy(), foot, n
-    if name == "sphere" or (name == "cylinder" and prm["a"] == prm["b"]):
-        radius = prm["R"] if name == "sphere" else prm["a"]
-        q = p if name == "sphere" else np.column_stack([p[:, 0], p[:, 1], np.zeros(len(p))])
-        rho = np.sqrt(np.einsum("ij,ij->i", q, q))
-        if not np.all(rho > 0):
-            return None  # a point on the centre or axis: the general solver picks one foot
-        n = q / rho[:, None]
-        foot = radius * n
-        if name == "cylinder":
-            foot[:, 2] = p[:, 2]
-        return rho - radius, foot, n
-    if name == "torus":  # its implicit value is the exact signed distance
-        r = shape.implicit(p)
-        n = shape.gradient(p)
-        return r, p - r[:, None] * n, n
-    return None
+    return shape.signed_distance(local)
 
 
 def residuals(model: Model, q: Array, exact: bool = True) -> Array:

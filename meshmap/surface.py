@@ -157,6 +157,17 @@ class Shape(ABC):
     def nearest(self, p: Array) -> Array:
         """(..., 3) local points -> (..., 3) nearest points on the surface."""
 
+    def signed_distance(self, p: Array) -> tuple[Array, Array, Array]:
+        """Signed orthogonal distances of local points, their nearest points, unit normals.
+
+        The sign is that of :meth:`implicit` (positive outside). Families with closed forms
+        override this; the default takes :meth:`nearest` and the gradient there.
+        """
+        foot = self.nearest(p)
+        n = self.gradient(foot)
+        n = n / np.maximum(np.linalg.norm(n, axis=-1, keepdims=True), 1e-300)
+        return np.einsum("...i,...i->...", p - foot, n), foot, n
+
     @abstractmethod
     def default_center(self) -> Array:
         """The default chart centre, a regular point where a pattern would naturally go."""

@@ -176,3 +176,25 @@ def test_world_coefficients_of_eq1_vanish_on_the_surface(kind, params, map_name)
 
 def test_torus_has_no_quadric_coefficients():
     assert make_surface("torus", {"c": 3, "a": 1}).coefficients() is None
+
+
+SHAPE_CASES = [
+    pytest.param(kind, params, id=f"{kind}[{','.join(f'{k}={v:g}' for k, v in params.items())}]")
+    for kind, cls in SURFACES.items() for params in cls.EXAMPLES
+]
+
+
+@pytest.mark.parametrize("kind,params", SHAPE_CASES)
+def test_signed_distance_agrees_with_nearest_and_gradient(kind, params):
+    """Closed-form overrides of Shape.signed_distance match the general definition."""
+    from meshmap.surface import Shape
+
+    shape = SURFACES[kind](**params)
+    rng = np.random.default_rng(5)
+    p = rng.normal(size=(300, 3)) * shape.size
+    r, foot, n = shape.signed_distance(p)
+    r0, foot0, n0 = Shape.signed_distance(shape, p)
+    assert np.max(np.abs(r - r0)) <= 1e-9 * shape.size
+    assert np.max(np.abs(foot - foot0)) <= 1e-9 * shape.size
+    assert np.max(np.abs(n - n0)) <= 1e-9
+    assert np.all(np.sign(r) == np.sign(shape.implicit(p)))

@@ -68,6 +68,22 @@ class Cylinder(QuadricShape):
         with np.errstate(invalid="ignore", divide="ignore"):
             return np.where(r > 0, p[..., :2] / r, np.array([1.0, 0.0]))
 
+    def signed_distance(self, p: Array) -> tuple[Array, Array, Array]:
+        """Circular: ``rho - a`` with the radial foot and normal, closed form (the general
+        solver for points on the axis and for elliptic cylinders)."""
+        a = self.params["a"]
+        if a != self.params["b"]:
+            return super().signed_distance(p)
+        rho = np.hypot(p[..., 0], p[..., 1])
+        if not np.all(rho > 0):
+            return super().signed_distance(p)
+        n = np.zeros(np.shape(p))
+        n[..., 0] = p[..., 0] / rho
+        n[..., 1] = p[..., 1] / rho
+        foot = a * n
+        foot[..., 2] = p[..., 2]
+        return rho - a, foot, n
+
     def nearest(self, p: Array) -> Array:
         """Nearest points: radial projection (circular), else the Lagrange root, polished.
 

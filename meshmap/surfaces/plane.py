@@ -33,6 +33,12 @@ class Plane(QuadricShape):
         q[..., 2] = 0.0
         return q
 
+    def signed_distance(self, p: Array) -> tuple[Array, Array, Array]:
+        """``z``, the projection and ``+z``: closed form."""
+        n = np.zeros(np.shape(p))
+        n[..., 2] = 1.0
+        return np.array(p[..., 2], dtype=np.float64), self.nearest(p), n
+
     def default_center(self) -> Array:
         """The origin."""
         return np.zeros(3)

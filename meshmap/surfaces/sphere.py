@@ -56,6 +56,15 @@ class Sphere(QuadricShape):
             unit = np.where(r > 0, p / r, top)
         return self.params["R"] * unit
 
+    def signed_distance(self, p: Array) -> tuple[Array, Array, Array]:
+        """``|p| - R`` and the radial foot and normal: closed form (the general solver for
+        the centre itself, which every surface point is nearest)."""
+        rho = np.sqrt(np.einsum("...i,...i->...", p, p))
+        if not np.all(rho > 0):
+            return super().signed_distance(p)
+        n = p / rho[..., None]
+        return rho - self.params["R"], self.params["R"] * n, n
+
     def default_center(self) -> Array:
         """The top, (0, 0, R)."""
         return np.array([0.0, 0.0, self.params["R"]])

@@ -107,6 +107,12 @@ class Torus(Shape):
         out[..., 2] = np.where(on, z / ds, 1.0)
         return out
 
+    def signed_distance(self, p: Array) -> tuple[Array, Array, Array]:
+        """The implicit value is the exact signed distance; the foot is ``p - r n``."""
+        r = self.implicit(p)
+        n = self.gradient(p)
+        return r, p - r[..., None] * n, n
+
     def nearest(self, p: Array) -> Array:
         """Closed-form nearest points: from the nearest point of the centre circle, go ``a``
         towards ``p``.
