@@ -74,7 +74,8 @@ class Cylinder(QuadricShape):
         a = self.params["a"]
         if a != self.params["b"]:
             return super().signed_distance(p)
-        rho = np.hypot(p[..., 0], p[..., 1])
+        x, y = p[..., 0], p[..., 1]
+        rho = np.sqrt(x * x + y * y)  # faster than hypot; no overflow at any sane size
         if not np.all(rho > 0):
             return super().signed_distance(p)
         n = np.zeros(np.shape(p))
