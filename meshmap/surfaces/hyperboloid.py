@@ -228,7 +228,42 @@ def polish_nearest(
 
 
 # --- the shape -------------------------------------------------------------------------------
-class HyperboloidOneSheet(QuadricShape):
+class Hyperboloid(QuadricShape):
+    """What both hyperboloids ``x^2/a^2 + y^2/b^2 - z^2/c^2 = -k`` share (``k`` = -1 or 1)."""
+
+    #: The right-hand side sign: ``c`` of the standard form ``x^T D x + c = 0``.
+    CONSTANT: float = -1.0
+
+    def validate(self) -> None:
+        """a, b, c > 0."""
+        self.require_positive("a", "b", "c")
+
+    @property
+    def circular(self) -> bool:
+        """Whether the cross-sections are circles (a = b): a hyperboloid of revolution."""
+        return self.params["a"] == self.params["b"]
+
+    def coefficients_local(self) -> tuple[Array, Array, float]:
+        """``d = (1/a^2, 1/b^2, -1/c^2)``, ``b = 0`` and :attr:`CONSTANT`."""
+        a, b, c = self.params["a"], self.params["b"], self.params["c"]
+        return np.array([1 / a**2, 1 / b**2, -1 / c**2]), np.zeros(3), self.CONSTANT
+
+    def nearest(self, p: Array) -> Array:
+        """Exact nearest points: :func:`~meshmap.numerics.quadric_nearest`, then
+        :func:`polish_nearest` for points with several nearest points (one is returned)."""
+        p = np.asarray(p, dtype=np.float64)
+        d, b, c = self.coefficients_local()
+        with np.errstate(invalid="ignore", divide="ignore"):
+            rough = super().nearest(p)
+        return polish_nearest(p, rough, d, b, c, self.size, circular=self.circular)
+
+    @property
+    def size(self) -> float:
+        """``max(a, b, c)``."""
+        return max(self.params["a"], self.params["b"], self.params["c"])
+
+
+class HyperboloidOneSheet(Hyperboloid):
     """Hyperboloid of one sheet ``x^2/a^2 + y^2/b^2 - z^2/c^2 = 1`` around the z axis.
 
     Parameters
@@ -261,39 +296,11 @@ class HyperboloidOneSheet(QuadricShape):
         {"a": 1.0, "b": 3.0, "c": 0.4},
     )
 
-    def validate(self) -> None:
-        """a, b, c > 0."""
-        self.require_positive("a", "b", "c")
-
-    @property
-    def circular(self) -> bool:
-        """Whether the waist is a circle (a = b): a hyperboloid of revolution."""
-        return self.params["a"] == self.params["b"]
-
-    def coefficients_local(self) -> tuple[Array, Array, float]:
-        """Standard form ``x^2/a^2 + y^2/b^2 - z^2/c^2 - 1 = 0``."""
-        a, b, c = self.params["a"], self.params["b"], self.params["c"]
-        return np.array([1 / a**2, 1 / b**2, -1 / c**2]), np.zeros(3), -1.0
-
-    def nearest(self, p: Array) -> Array:
-        """Exact nearest points: :func:`~meshmap.numerics.quadric_nearest`, then
-        :func:`polish_nearest` for points with several nearest points (on the plane ``z = 0``
-        beyond the centres of curvature of the meridians at the waist, a pair ``+-z``; on the
-        axis of a circular hyperboloid, a circle; one of them is returned)."""
-        p = np.asarray(p, dtype=np.float64)
-        d, b, c = self.coefficients_local()
-        with np.errstate(invalid="ignore", divide="ignore"):
-            rough = super().nearest(p)
-        return polish_nearest(p, rough, d, b, c, self.size, circular=self.circular)
+    CONSTANT = -1.0
 
     def default_center(self) -> Array:
         """The point ``(a, 0, 0)`` on the waist."""
         return np.array([self.params["a"], 0.0, 0.0])
-
-    @property
-    def size(self) -> float:
-        """``max(a, b, c)``."""
-        return max(self.params["a"], self.params["b"], self.params["c"])
 
 
 # --- maps --------------------------------------------------------------------------------

@@ -48,8 +48,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..surface import Array, Chart, Domain, ParamSpec
-from .hyperboloid import polish_nearest
-from .quadric import QuadricShape
+from .hyperboloid import Hyperboloid
 
 _EPS = float(np.finfo(np.float64).eps)
 
@@ -134,7 +133,7 @@ def conformal_radius_inverse(R: ArrayLike, a: float, c: float) -> Array:
 
 
 # --- the shape -------------------------------------------------------------------------------
-class HyperboloidTwoSheets(QuadricShape):
+class HyperboloidTwoSheets(Hyperboloid):
     """Hyperboloid of two sheets ``x^2/a^2 + y^2/b^2 - z^2/c^2 = -1``, vertices ``(0, 0, +-c)``.
 
     Parameters
@@ -169,19 +168,7 @@ class HyperboloidTwoSheets(QuadricShape):
         {"a": 2.0, "b": 0.5, "c": 1.5},
     )
 
-    def validate(self) -> None:
-        """a, b, c > 0."""
-        self.require_positive("a", "b", "c")
-
-    @property
-    def circular(self) -> bool:
-        """Whether the cross-sections are circles (a = b): a hyperboloid of revolution."""
-        return self.params["a"] == self.params["b"]
-
-    def coefficients_local(self) -> tuple[Array, Array, float]:
-        """Standard form ``x^2/a^2 + y^2/b^2 - z^2/c^2 + 1 = 0``."""
-        a, b, c = self.params["a"], self.params["b"], self.params["c"]
-        return np.array([1 / a**2, 1 / b**2, -1 / c**2]), np.zeros(3), 1.0
+    CONSTANT = 1.0
 
     def nearest(self, p: Array) -> Array:
         """Exact nearest points: :func:`~meshmap.numerics.quadric_nearest`, then
@@ -189,10 +176,7 @@ class HyperboloidTwoSheets(QuadricShape):
         points (on the plane ``z = 0``, equidistant from both sheets, the upper sheet's is
         returned; on the axis beyond a vertex's centre of curvature a circle ties)."""
         p = np.asarray(p, dtype=np.float64)
-        d, b, c = self.coefficients_local()
-        with np.errstate(invalid="ignore", divide="ignore"):
-            rough = super().nearest(p)
-        out = polish_nearest(p, rough, d, b, c, self.size, circular=self.circular)
+        out = super().nearest(p)
         # On the axis the vertex is always a stationary point; at (and near) the vertex's
         # centre of curvature the minimum is so flat that the root above may stop short of it.
         on_axis = (p[..., 0] == 0) & (p[..., 1] == 0)
@@ -208,11 +192,6 @@ class HyperboloidTwoSheets(QuadricShape):
     def default_center(self) -> Array:
         """The vertex of the upper sheet, ``(0, 0, c)``."""
         return np.array([0.0, 0.0, self.params["c"]])
-
-    @property
-    def size(self) -> float:
-        """``max(a, b, c)``."""
-        return max(self.params["a"], self.params["b"], self.params["c"])
 
 
 # --- maps --------------------------------------------------------------------------------
