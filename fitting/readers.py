@@ -54,7 +54,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import InputError, ParameterError
-from ..points_io import _read_text, _show
+from ..points_io import _existing_file, _read_text, _show
 
 if TYPE_CHECKING:
     import trimesh
@@ -244,11 +244,7 @@ def _extension(path: str | os.PathLike[str], label: str) -> str:
 
 def _check_file(path: str | os.PathLike[str], label: str) -> None:
     """Missing, directory, unreadable or empty file -> :class:`InputError`."""
-    p = Path(path)
-    if p.is_dir():
-        raise InputError(f"{label} is a directory, not a file")
-    if not p.exists():
-        raise InputError(f"{label} not found")
+    p = _existing_file(path, label)
     try:
         with open(p, "rb") as f:
             first = f.read(1)

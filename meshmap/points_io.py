@@ -83,13 +83,19 @@ def _names(columns: tuple[str, ...]) -> str:
     return columns[0] if len(columns) == 1 else ", ".join(columns[:-1]) + " and " + columns[-1]
 
 
-def _read_text(path: str | os.PathLike[str], label: str) -> str:
-    """The file's text as UTF-8 (BOM removed, line ends normalised) or :class:`InputError`."""
+def _existing_file(path: str | os.PathLike[str], label: str) -> Path:
+    """The path, or :class:`InputError` if it is missing or a directory."""
     p = Path(path)
     if p.is_dir():
         raise InputError(f"{label} is a directory, not a file")
     if not p.exists():
         raise InputError(f"{label} not found")
+    return p
+
+
+def _read_text(path: str | os.PathLike[str], label: str) -> str:
+    """The file's text as UTF-8 (BOM removed, line ends normalised) or :class:`InputError`."""
+    p = _existing_file(path, label)
     try:
         raw = p.read_bytes()
     except OSError as err:
