@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+from .map_cmd import output_format
+
 NAME = "fit"
 HELP = "fit a surface to a scan (point cloud or mesh): type, parameters, pose and map"
 EPILOG = """examples:
@@ -37,15 +39,8 @@ def add_args(p: argparse.ArgumentParser) -> None:
 
 
 def _targets(args: argparse.Namespace) -> list[tuple[str, str]]:
-    from meshmap.errors import ParameterError
-
     out = [("png", args.png)] if args.png else []
-    for path in args.output or []:
-        ext = path.rsplit(".", 1)[-1].lower() if "." in path else ""
-        if ext not in ("json", "png"):
-            raise ParameterError(f"-o {path}: unknown format (use .json or .png)")
-        out.append((ext, path))
-    return out
+    return out + [output_format(path, ("json", "png")) for path in args.output or []]
 
 
 def run(args: argparse.Namespace) -> int:

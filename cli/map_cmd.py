@@ -74,19 +74,23 @@ def build_surface(args: argparse.Namespace):
 
 def outputs(args: argparse.Namespace) -> list[tuple[str, str]]:
     """(format, path) pairs from --csv, --ply and -o."""
-    from meshmap.errors import ParameterError
-
     out = []
     if args.csv:
         out.append(("csv", args.csv))
     if args.ply:
         out.append(("ply", args.ply))
-    for path in args.output or []:
-        ext = path.rsplit(".", 1)[-1].lower() if "." in path else ""
-        if ext not in ("csv", "ply", "json"):
-            raise ParameterError(f"-o {path}: unknown format (use .csv, .ply or .json)")
-        out.append((ext, path))
-    return out
+    return out + [output_format(path, ("csv", "ply", "json")) for path in args.output or []]
+
+
+def output_format(path: str, formats: tuple[str, ...]) -> tuple[str, str]:
+    """``(format, path)`` for ``-o path``, the format from its extension, or an error."""
+    from meshmap.errors import ParameterError
+
+    ext = path.rsplit(".", 1)[-1].lower() if "." in path else ""
+    if ext not in formats:
+        known = ", ".join(f".{f}" for f in formats[:-1]) + f" or .{formats[-1]}"
+        raise ParameterError(f"-o {path}: unknown format (use {known})")
+    return ext, path
 
 
 def run(args: argparse.Namespace) -> int:
