@@ -168,6 +168,11 @@ def sampson_distance(a: Array, p: Array) -> Array:
         return np.where(g > 0, np.abs(f) / g, np.inf)
 
 
+def robust_scale(r: Array) -> float:
+    """Standard deviation estimated from the median absolute residual (1.4826 MAD)."""
+    return float(1.4826 * np.median(np.abs(r)))
+
+
 def _median_distance(a: Array, p: Array) -> float:
     d = sampson_distance(a, p)
     return float(np.median(np.where(np.isfinite(d), d, np.inf)))
@@ -225,7 +230,7 @@ def robust_taubin(p: Array, start: Array | None = None, iterations: int = 8,
     a = least_median_start(p, a, seed)
     for _ in range(iterations):
         d = sampson_distance(a, p)
-        s = 1.4826 * np.median(d[np.isfinite(d)])
+        s = robust_scale(d[np.isfinite(d)])
         if not s > 1e-12:  # an exact fit of most points: the rest are outliers
             on = d <= 1e-9
             if np.count_nonzero(on) >= 10:

@@ -42,8 +42,8 @@ from meshmap.surface import AnalyticSurface
 
 from . import algebraic
 from .families import FAMILIES, Family, Model, families_for
-from .refine import (FLOOR, refine_trimmed, residuals, robust_scale, signed_distance,
-                     thickness)
+from .algebraic import robust_scale
+from .refine import FLOOR, refine_trimmed, residuals, signed_distance, thickness
 
 Array = np.ndarray
 
@@ -523,7 +523,8 @@ def fit(points: ArrayLike, type: str | None = None, *, seed: int = 0,
     tried = families if type in (None, "plane") or flat else (*families, *plane)
     # first guesses for all; the families whose guess is far worse than the best guesses are
     # not refined (a cylinder's guess on a sphere cap is off by a large factor)
-    guesses = {f: _first_guesses(f, q1[start], frames, cyclic) for f in tried}
+    q_start = q1[start]
+    guesses = {f: _first_guesses(f, q_start, frames, cyclic) for f in tried}
     guesses = {f: g for f, g in guesses.items() if g and math.isfinite(g[0][0])}
     ranked = sorted(guesses, key=lambda f: guesses[f][0][0])
     floor = guesses[ranked[0]][0][0] if ranked else math.inf

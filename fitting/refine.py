@@ -29,6 +29,7 @@ from meshmap.errors import ParameterError
 from meshmap.surface import Shape
 from meshmap.surfaces import shape_class
 
+from .algebraic import robust_scale
 from .families import Family, Model
 
 Array = np.ndarray
@@ -205,11 +206,6 @@ def refine(model: Model, q: Array, max_nfev: int = 40, exact: bool = True) -> Mo
     for _ in range(2 if exact else 1):  # the restart makes the rotation Jacobian exact
         model, _ = _lm(model, q, max_nfev, exact)
     return model
-
-
-def robust_scale(r: Array) -> float:
-    """Standard deviation estimated from the median absolute residual."""
-    return float(1.4826 * np.median(np.abs(r)))
 
 
 def refine_trimmed(model: Model, q: Array, start_mask: Array | None = None,
