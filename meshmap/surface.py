@@ -34,6 +34,11 @@ Array = NDArray[np.float64]
 #: The kinds of map, strongest first. ``auto`` picks the strongest a surface offers.
 MAP_KINDS = ("isometric", "conformal", "equiareal", "none")
 
+#: Relative tolerance of :meth:`Shape.support` on a direction's components: a component
+#: below ``SUPPORT_TOL * |d|`` that alone decides boundedness (e.g. ``d_z`` on a cylinder)
+#: is taken as zero.
+SUPPORT_TOL = 1e-12
+
 
 @dataclass(frozen=True)
 class ParamSpec:
@@ -180,6 +185,40 @@ class Shape(ABC):
     def quadric_matrix(self) -> Array | None:
         """4x4 symmetric matrix Q with ``[x, 1] Q [x, 1]^T = 0`` (eq. 1), or None."""
         return None
+
+    def support(self, d: Array) -> tuple[float, Array | None]:
+        """Support function: the supremum of ``d . x`` over the surface and a point attaining it.
+
+        The surface is the part the family's charts cover (e.g. the upper nappe ``z >= 0`` of
+        the cone, apex included; the upper sheet of the two-sheet hyperboloid). Every family
+        overrides this with a closed form.
+
+        Parameters
+        ----------
+        d : (3,) float
+            Direction in local coordinates (any length; ``d = 0`` gives ``(0, default centre)``).
+
+        Returns
+        -------
+        sup : float
+            ``sup d . x``; ``math.inf`` when unbounded above.
+        point : (3,) float or None
+            A local surface point with ``d . x = sup``. Where several tie (a line, a circle,
+            a whole generator) the one nearest :meth:`default_center` is returned. None when
+            the supremum is not attained: always when it is infinite, and on the two-sheet
+            hyperboloid for directions normal to an asymptote (within :data:`SUPPORT_TOL`).
+            Components of ``d`` below ``SUPPORT_TOL * |d|`` that alone decide boundedness are
+            taken as zero.
+        """
+        raise NotImplementedError(f"{self.name}: no support function")
+
+    @staticmethod
+    def _direction(d: ArrayLike) -> tuple[Array, float]:
+        """``d`` as a finite float (3,) array and its length; ``ValueError`` otherwise."""
+        arr = np.asarray(d, dtype=np.float64)
+        if arr.shape != (3,) or not np.all(np.isfinite(arr)):
+            raise ValueError(f"expected a finite direction of shape (3,), got {arr!r}")
+        return arr, float(np.linalg.norm(arr))
 
     # maps -------------------------------------------------------------------------------
     def available_maps(self) -> dict[str, str | None]:
@@ -469,6 +508,42 @@ class AnalyticSurface(Surface):
     def singular_points(self) -> Array:
         """(k, 3) world points where the chart is singular."""
         return self.to_world(self.chart.singular_points())
+
+    def support(self, direction: ArrayLike) -> tuple[float, Array | None]:
+        """Supremum of ``direction . X`` over the surface (world) and a world point attaining it.
+
+        ``direction . center + shape.support(rotation^T direction)``; see
+        :meth:`Shape.support` for the part of the surface covered and how ties are broken.
+
+        Parameters
+        ----------
+        direction : (3,) float
+            World direction, any length.
+
+        Returns
+        -------
+        sup : float
+            ``math.inf`` when unbounded above.
+        point : (3,) float or None
+            World point attaining ``sup``, None where it is not attained.
+        """
+        w, _ = Shape._direction(direction)
+        value, local = self.shape.support(self.rotation.T @ w)
+        if not math.isfinite(value):
+            return math.inf, None
+        value += float(w @ self.center)
+        return value, None if local is None else self.to_world(np.asarray(local, dtype=np.float64))
+
+    def coordinate_range(self, axis: int) -> tuple[float, float]:
+        """``(inf, sup)`` of world coordinate ``axis`` (0, 1 or 2) over the surface.
+
+        Either end may be infinite; ``(-support(-e)[0], support(e)[0])`` with ``e`` the axis.
+        """
+        if axis not in (0, 1, 2):
+            raise ValueError(f"axis must be 0, 1 or 2, got {axis!r}")
+        e = np.zeros(3)
+        e[axis] = 1.0
+        return -self.support(-e)[0], self.support(e)[0]
 
     @property
     def chart_center(self) -> Array:

@@ -27,7 +27,7 @@ from numpy.typing import NDArray
 
 from ..errors import ParameterError
 from ..numerics import PeriodicIntegral, PeriodicInverse, wrap_centered
-from ..surface import Array, Chart, Domain, ParamSpec
+from ..surface import SUPPORT_TOL, Array, Chart, Domain, ParamSpec
 from .quadric import QuadricShape
 
 
@@ -158,6 +158,30 @@ class Cone(QuadricShape):
     def default_center(self) -> Array:
         """The point (a, 0, 1) on the upper nappe."""
         return np.array([self.params["a"], 0.0, 1.0])
+
+    def support(self, d: Array) -> tuple[float, Array | None]:
+        """Support function of the upper nappe ``z >= 0`` (apex included), the one the charts
+        cover by default.
+
+        On the generator ``z g(t)``, ``g = (a cos t, b sin t, 1)``, ``d . x`` is ``z`` times
+        at most ``s = sqrt(a^2 d_x^2 + b^2 d_y^2) + d_z``. So ``s > 0`` is unbounded and
+        ``s < 0`` has ``sup = 0`` at the apex. For ``|s| <= SUPPORT_TOL |d|`` (``d`` normal to
+        a generator) the whole generator with ``(cos t, sin t) ~ (a d_x, b d_y)`` ties at 0 and
+        its point nearest the default centre is returned.
+        """
+        d, n = self._direction(d)
+        if n == 0:
+            return 0.0, self.default_center()
+        a, b = self.params["a"], self.params["b"]
+        h = math.hypot(a * d[0], b * d[1])
+        s = h + d[2]
+        if s > SUPPORT_TOL * n:
+            return math.inf, None
+        if s < -SUPPORT_TOL * n:
+            return 0.0, np.zeros(3)
+        g = np.array([a * a * d[0] / h, b * b * d[1] / h, 1.0])  # h > 0 here, as |d_z| ~ |d|
+        z = max(0.0, float(g @ self.default_center()) / float(g @ g))
+        return 0.0, z * g
 
     @property
     def size(self) -> float:

@@ -18,7 +18,7 @@ from functools import cached_property
 import numpy as np
 
 from ..numerics import PeriodicIntegral, PeriodicInverse, wrap_centered
-from ..surface import Array, Chart, Domain, ParamSpec
+from ..surface import SUPPORT_TOL, Array, Chart, Domain, ParamSpec
 from .quadric import QuadricShape
 
 
@@ -119,6 +119,22 @@ class Cylinder(QuadricShape):
     def default_center(self) -> Array:
         """The point (a, 0, 0)."""
         return np.array([self.params["a"], 0.0, 0.0])
+
+    def support(self, d: Array) -> tuple[float, Array | None]:
+        """``sup d . x = sqrt(a^2 d_x^2 + b^2 d_y^2)`` when ``d_z = 0``, else unbounded.
+
+        ``|d_z| <= SUPPORT_TOL |d|`` counts as zero. The maximisers form the generator through
+        ``(a^2 d_x, b^2 d_y) / sup``; its point at ``z = 0`` (nearest the default centre) is
+        returned.
+        """
+        d, n = self._direction(d)
+        if abs(d[2]) > SUPPORT_TOL * n:
+            return math.inf, None
+        if n == 0:
+            return 0.0, self.default_center()
+        a, b = self.params["a"], self.params["b"]
+        h = math.hypot(a * d[0], b * d[1])
+        return h, np.array([a * a * d[0] / h, b * b * d[1] / h, 0.0])
 
     @property
     def size(self) -> float:

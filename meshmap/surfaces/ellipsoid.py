@@ -173,6 +173,15 @@ class Ellipsoid(QuadricShape):
         """The top, (0, 0, c)."""
         return np.array([0.0, 0.0, self.params["c"]])
 
+    def support(self, d: Array) -> tuple[float, Array | None]:
+        """``sup d . x = |D d|`` at ``D^2 d / |D d|``, ``D = diag(a, b, c)``."""
+        d, n = self._direction(d)
+        if n == 0:
+            return 0.0, self.default_center()
+        dd = self.axes * d
+        h = float(np.linalg.norm(dd))
+        return h, self.axes * dd / h
+
     @property
     def size(self) -> float:
         """The largest semi-axis."""

@@ -83,6 +83,14 @@ class HyperbolicParaboloid(QuadricShape):
         """The saddle point, ``(0, 0, 0)``."""
         return np.zeros(3)
 
+    def support(self, d: Array) -> tuple[float, Array | None]:
+        """Unbounded for every ``d != 0``: along ``y = 0`` (``d_z > 0``) or ``x = 0``
+        (``d_z < 0``) ``d . x`` grows quadratically, and for ``d_z = 0`` linearly in ``x, y``."""
+        _, n = self._direction(d)
+        if n == 0:
+            return 0.0, self.default_center()
+        return math.inf, None
+
     @property
     def size(self) -> float:
         """``max(a, b)``."""

@@ -302,6 +302,18 @@ class HyperboloidOneSheet(Hyperboloid):
         """The point ``(a, 0, 0)`` on the waist."""
         return np.array([self.params["a"], 0.0, 0.0])
 
+    def support(self, d: Array) -> tuple[float, Array | None]:
+        """Unbounded for every ``d != 0``.
+
+        On ``(a cosh s cos t, b cosh s sin t, c sinh s)`` the best ``t`` gives
+        ``d . x = h cosh s + c d_z sinh s`` with ``h = sqrt(a^2 d_x^2 + b^2 d_y^2)``, which
+        grows without bound as ``s -> +inf`` (``d_z >= 0``) or ``s -> -inf`` (``d_z < 0``).
+        """
+        _, n = self._direction(d)
+        if n == 0:
+            return 0.0, self.default_center()
+        return math.inf, None
+
 
 # --- maps --------------------------------------------------------------------------------
 class HyperboloidConformal(Chart):

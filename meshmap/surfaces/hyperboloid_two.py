@@ -47,7 +47,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..surface import Array, Chart, Domain, ParamSpec
+from ..surface import SUPPORT_TOL, Array, Chart, Domain, ParamSpec
 from .hyperboloid import Hyperboloid
 
 _EPS = float(np.finfo(np.float64).eps)
@@ -192,6 +192,29 @@ class HyperboloidTwoSheets(Hyperboloid):
     def default_center(self) -> Array:
         """The vertex of the upper sheet, ``(0, 0, c)``."""
         return np.array([0.0, 0.0, self.params["c"]])
+
+    def support(self, d: Array) -> tuple[float, Array | None]:
+        """Support function of the upper sheet ``z >= c`` (the one the charts cover by default).
+
+        On ``(a sinh s cos t, b sinh s sin t, c cosh s)``, ``s >= 0``, the best ``t`` gives
+        ``h sinh s + c d_z cosh s`` with ``h = sqrt(a^2 d_x^2 + b^2 d_y^2)``. It is bounded
+        iff ``d_z < 0`` and ``h <= c |d_z|``: for ``h < c |d_z|`` (beyond ``SUPPORT_TOL``)
+        ``sup = -sqrt(q)``, ``q = c^2 d_z^2 - h^2``, at ``(a^2 d_x, b^2 d_y, -c^2 d_z) /
+        sqrt(q)``; for ``h = c |d_z|`` (``d`` normal to an asymptote) ``sup = 0`` is
+        approached at infinity but not attained, and ``(0.0, None)`` is returned.
+        """
+        d, n = self._direction(d)
+        if n == 0:
+            return 0.0, self.default_center()
+        a, b, c = self.params["a"], self.params["b"], self.params["c"]
+        h = math.hypot(a * d[0], b * d[1])
+        cz = -c * d[2]  # c |d_z| when pointing down
+        if not cz > 0 or h > cz * (1 + SUPPORT_TOL):
+            return math.inf, None
+        if h >= cz * (1 - SUPPORT_TOL):
+            return 0.0, None
+        r = math.sqrt((cz - h) * (cz + h))
+        return -r, np.array([a * a * d[0] / r, b * b * d[1] / r, c * cz / r])
 
 
 # --- maps --------------------------------------------------------------------------------

@@ -29,7 +29,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..surface import Array, Chart, Domain, ParamSpec
+from ..surface import SUPPORT_TOL, Array, Chart, Domain, ParamSpec
 from .quadric import QuadricShape
 
 
@@ -196,6 +196,19 @@ class Paraboloid(QuadricShape):
     def default_center(self) -> Array:
         """The vertex, ``(0, 0, 0)``."""
         return np.zeros(3)
+
+    def support(self, d: Array) -> tuple[float, Array | None]:
+        """Bounded only for ``d_z < -SUPPORT_TOL |d|``: ``sup = -(a^2 d_x^2 + b^2 d_y^2) / (4 d_z)``
+        at ``x = -a^2 d_x / (2 d_z)``, ``y = -b^2 d_y / (2 d_z)``."""
+        d, n = self._direction(d)
+        if n == 0:
+            return 0.0, self.default_center()
+        if not d[2] < -SUPPORT_TOL * n:
+            return math.inf, None
+        a, b = self.params["a"], self.params["b"]
+        x, y = -a * a * d[0] / (2 * d[2]), -b * b * d[1] / (2 * d[2])
+        z = (x / a) ** 2 + (y / b) ** 2
+        return float(d[0] * x + d[1] * y + d[2] * z), np.array([x, y, z])
 
     @property
     def size(self) -> float:

@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-from ..surface import Array, Chart, Domain
+from ..surface import SUPPORT_TOL, Array, Chart, Domain
 from .quadric import QuadricShape
 
 
@@ -42,6 +44,14 @@ class Plane(QuadricShape):
     def default_center(self) -> Array:
         """The origin."""
         return np.zeros(3)
+
+    def support(self, d: Array) -> tuple[float, Array | None]:
+        """``sup d . x = 0`` at the origin when ``d`` is along ``z`` (the whole plane ties and
+        the default centre is returned); unbounded otherwise (``|d_xy| > SUPPORT_TOL |d|``)."""
+        d, n = self._direction(d)
+        if math.hypot(d[0], d[1]) > SUPPORT_TOL * n:
+            return math.inf, None
+        return 0.0, self.default_center()
 
     @property
     def size(self) -> float:

@@ -69,6 +69,13 @@ class Sphere(QuadricShape):
         """The top, (0, 0, R)."""
         return np.array([0.0, 0.0, self.params["R"]])
 
+    def support(self, d: Array) -> tuple[float, Array | None]:
+        """``sup d . x = R |d|`` at ``R d / |d|``."""
+        d, n = self._direction(d)
+        if n == 0:
+            return 0.0, self.default_center()
+        return self.params["R"] * n, (self.params["R"] / n) * d
+
     @property
     def size(self) -> float:
         """The radius."""

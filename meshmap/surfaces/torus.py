@@ -139,6 +139,22 @@ class Torus(Shape):
         """The top of the tube above the positive x axis, ``(c, 0, a)``."""
         return np.array([self.params["c"], 0.0, self.params["a"]])
 
+    def support(self, d: Array) -> tuple[float, Array | None]:
+        """``sup d . x = c |d_xy| + a |d|`` at ``c e + a d / |d|``, ``e = d_xy / |d_xy|``.
+
+        (``d . x = (c + a cos v) |d_xy| cos(u - u_d) + a d_z sin v``: the best longitude is
+        ``u_d``, then the best tube angle gives ``a sqrt(|d_xy|^2 + d_z^2)``.) For ``d`` along
+        the axis the circle ``rho = c, z = a sign(d_z)`` ties; its point with ``y = 0, x > 0``
+        (nearest the default centre) is returned.
+        """
+        d, n = self._direction(d)
+        if n == 0:
+            return 0.0, self.default_center()
+        c, a = self.params["c"], self.params["a"]
+        h = math.hypot(d[0], d[1])
+        e = np.array([d[0] / h, d[1] / h, 0.0]) if h > 0 else np.array([1.0, 0.0, 0.0])
+        return c * h + a * n, c * e + (a / n) * d
+
     @property
     def size(self) -> float:
         """The outer radius ``c + a``."""
