@@ -21,8 +21,12 @@ from .surface import Surface
 Array = NDArray[np.float64]
 
 
-def check_K(K: ArrayLike | None) -> Array:
-    """Validate a planar transform ``K = [[M, T], [0, 1]]`` (eq. 9); identity when None."""
+def check_K(K: ArrayLike | None, allow_flat: bool = False) -> Array:
+    """Validate a planar transform ``K = [[M, T], [0, 1]]`` (eq. 9); identity when None.
+
+    ``allow_flat`` accepts an M of rank 1 (the pattern flattened onto a line), which a
+    placement's least ||K||^2 can be; an M of rank 0 is always refused.
+    """
     if K is None:
         return np.eye(3)
     k = np.asarray(K, dtype=np.float64)
@@ -30,7 +34,8 @@ def check_K(K: ArrayLike | None) -> Array:
         raise ParameterError(f"K must be a 3x3 matrix, got shape {k.shape}")
     if not np.allclose(k[2], [0.0, 0.0, 1.0]):
         raise ParameterError("K must have last row [0, 0, 1] (eq. 9)")
-    if abs(np.linalg.det(k[:2, :2])) < 1e-12:
+    sv = np.linalg.svd(k[:2, :2], compute_uv=False)
+    if sv[0] == 0 or (not allow_flat and abs(np.linalg.det(k[:2, :2])) < 1e-12):
         raise ParameterError("K's linear part M is singular: the pattern would collapse")
     return k
 
@@ -115,6 +120,8 @@ def map_pattern(
     samples: int = 130,
     K: ArrayLike | None = None,
     keep_corners: bool = True,
+    include_theta: ArrayLike | None = None,
+    allow_flat: bool = False,
 ) -> MappedPath:
     """Lay ``pattern`` onto ``surface`` through the planar transform ``K``.
 
@@ -133,6 +140,11 @@ def map_pattern(
     keep_corners : bool
         Add the pattern's corners (raster turns, polyline vertices) to the evenly spaced
         samples, so the sampled path does not cut them.
+    include_theta : (k,) float, optional
+        Thetas to sample as well (a placement's way points and bound extremes), so that the
+        exported points themselves meet the goals.
+    allow_flat : bool
+        Accept a K whose M has rank 1 (see :func:`check_K`).
 
     Returns
     -------
@@ -143,7 +155,7 @@ def map_pattern(
     ParameterError
         When the path leaves the map's domain (it would not be on the surface).
     """
-    k = check_K(K)
+    k = check_K(K, allow_flat)
     if theta_range is None:
         theta_range = pattern.default_theta
     if int(samples) != samples or samples < 2:
@@ -157,6 +169,9 @@ def map_pattern(
     theta, _ = sample_arclength(curve, (start, end), int(samples))
     if keep_corners:
         theta = np.union1d(theta, pattern.corners(start, end))
+    if include_theta is not None:
+        extra = np.asarray(include_theta, dtype=np.float64).ravel()
+        theta = np.union1d(theta, extra[(extra >= start) & (extra <= end)])
     uv_pattern = pattern(theta)
     uv = curve.flat(theta)
     points, normals, jac = surface.evaluate(uv)

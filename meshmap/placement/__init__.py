@@ -1,0 +1,12 @@
+"""Pattern placement: the planar transform K through way points and within bounds.
+
+The paper's eqs. (23), (25) and (26): :func:`place` finds K (eq. 9) so that the mapped
+pattern passes through way points and meets bounds on world coordinates, with the least
+||K||^2 (or the least change of shape), and reports each goal's miss.
+"""
+
+from .goals import Bound, parse_bound
+from .placing import Placement, place
+from .transforms import OBJECTIVES, TRANSFORMS, Transform
+
+__all__ = ["OBJECTIVES", "TRANSFORMS", "Bound", "Placement", "Transform", "parse_bound", "place"]

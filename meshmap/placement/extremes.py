@@ -1,0 +1,111 @@
+"""Extremes of a world coordinate along a continuous path, by root-finding, not on samples.
+
+The samples only bracket the extremes: each local maximum of ``side * x_axis(theta)`` lies
+where its derivative changes sign from + to - between two samples (or at an end of the range),
+and is then located by a vectorised Illinois (regula falsi) iteration on the analytic
+derivative to the last bit of theta. Corners of a pattern, where the derivative jumps, are
+found the same way: the bracket shrinks onto the corner.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+Array = NDArray[np.float64]
+
+#: ``coords(theta) -> (values (n, c), d values / d theta (n, c))``: functions along the path
+#: (world coordinates, flat coordinates), one column each.
+Coords = Callable[[Array], tuple[Array, Array]]
+
+
+@dataclass
+class Extremes:
+    """Local maxima of ``side * column`` along the path: their thetas and the column's values."""
+
+    theta: Array
+    value: Array
+    side: float
+
+    @property
+    def best(self) -> int:
+        """Index of the global extreme (largest ``side * value``)."""
+        return int(np.argmax(self.side * self.value))
+
+
+def locate_extremes(coords: Coords, theta: Array, sides: list[tuple[int, float]],
+                    points: Array | None = None, tangents: Array | None = None) -> list[Extremes]:
+    """Every local maximum of ``side * column(theta)`` over ``[theta[0], theta[-1]]``.
+
+    Parameters
+    ----------
+    coords : callable
+        The columns along the path and their theta-derivatives at given thetas.
+    theta : (n,) float
+        Increasing samples spanning the range (they bracket the extremes).
+    sides : list of (column, side)
+        Column index and +1 for maxima, -1 for minima.
+    points, tangents : (n, c) float, optional
+        ``coords(theta)`` when the caller has it already.
+    """
+    if points is None or tangents is None:
+        points, tangents = coords(theta)
+    axes = np.array([a for a, _ in sides], dtype=int)
+    signs = np.array([s for _, s in sides], dtype=np.float64)
+    slope = tangents[:, axes] * signs  # (n, k): d(side * x) / d theta
+    lo_idx, which = np.nonzero((slope[:-1] > 0) & (slope[1:] <= 0))
+    roots = _illinois(coords, axes[which], signs[which], theta[lo_idx], theta[lo_idx + 1],
+                      slope[lo_idx, which], slope[lo_idx + 1, which])
+    at_roots, _ = coords(roots) if len(roots) else (np.zeros((0, points.shape[1])), None)
+    out = []
+    for k, (axis, side) in enumerate(sides):
+        mine = which == k
+        ts = [roots[mine]]
+        vs = [at_roots[mine, axis]]
+        if slope[0, k] <= 0:  # decreasing from the start: the start is a local maximum
+            ts.append(theta[:1])
+            vs.append(points[:1, axis])
+        if slope[-1, k] >= 0:
+            ts.append(theta[-1:])
+            vs.append(points[-1:, axis])
+        out.append(Extremes(np.concatenate(ts), np.concatenate(vs), side))
+    return out
+
+
+def _illinois(coords: Coords, axes: Array, signs: Array, lo: Array, hi: Array,
+              glo: Array, ghi: Array, iterations: int = 100) -> Array:
+    """Roots of ``g = side * d column / d theta`` in brackets with ``g(lo) > 0 >= g(hi)``."""
+    lo, hi, glo, ghi = (np.array(x, dtype=np.float64) for x in (lo, hi, glo, ghi))
+    if lo.size == 0:
+        return lo
+    last = np.zeros(lo.shape, dtype=np.int8)  # which end moved last: +1 hi, -1 lo
+    active = np.ones(lo.shape, dtype=bool)
+    rows = np.arange(lo.size)
+    for _ in range(iterations):
+        idx = rows[active]
+        if idx.size == 0:
+            break
+        a, b, fa, fb = lo[idx], hi[idx], glo[idx], ghi[idx]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            x = b - fb * (b - a) / (fb - fa)
+        bad = ~((x > a) & (x < b))
+        x[bad] = 0.5 * (a[bad] + b[bad])
+        _, tangent = coords(x)
+        gx = tangent[np.arange(idx.size), axes[idx]] * signs[idx]
+        move_hi = gx <= 0
+        # Illinois: an end that stays put twice running has its value halved
+        glo[idx] = np.where(move_hi & (last[idx] == 1), 0.5 * fa, fa)
+        ghi[idx] = np.where(~move_hi & (last[idx] == -1), 0.5 * fb, fb)
+        hi[idx] = np.where(move_hi, x, b)
+        ghi[idx] = np.where(move_hi, gx, ghi[idx])
+        lo[idx] = np.where(move_hi, lo[idx], x)
+        glo[idx] = np.where(move_hi, glo[idx], gx)
+        last[idx] = np.where(move_hi, 1, -1)
+        width = hi[idx] - lo[idx]
+        done = (width <= 4 * np.finfo(float).eps * np.maximum(np.abs(hi[idx]), 1.0)) | (gx == 0)
+        hi[idx[gx == 0]] = x[gx == 0]
+        active[idx[done]] = False
+    return hi

@@ -1,0 +1,255 @@
+"""``place``: choose K so the mapped pattern meets way points and bounds (eqs. 23, 25, 26)."""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ..errors import ParameterError
+from ..mapping import MappedPath, map_pattern
+from ..patterns import Pattern
+from ..surface import Surface
+from .extremes import locate_extremes
+from .goals import AXES, Bound, BoundSide, Waypoint, bound_sides, project_waypoints
+from .solver import ExtremeGoal, FlatTarget, Problem, Solution, solve
+from .transforms import Transform
+
+Array = NDArray[np.float64]
+
+#: A goal counts as met when it is within this fraction of the surface's size.
+MET = 1e-9
+#: M counts as rank 1 (the pattern flattened onto a line) below this ratio of its singular values.
+FLAT = 1e-6
+
+
+@dataclass
+class Placement:
+    """A placed pattern and how well it meets its goals.
+
+    Attributes
+    ----------
+    K : (3, 3) float
+        The planar transform of eq. (9).
+    path : MappedPath
+        The placed pattern, sampled; the samples include each way point's theta and each
+        theta where a bound is attained.
+    waypoints : list of dict
+        Per way point: ``point``, ``projected``, ``offset``, ``theta``, ``distance`` (from the
+        path at ``theta`` to the projected point).
+    bounds : list of dict
+        Per bound side: ``axis``, ``side``, ``target``, ``achieved`` (the path's extreme, by
+        root-finding), ``error``, ``theta``, ``kind``.
+    verdict : str
+        ``feasible``, ``over-determined`` or ``infeasible``.
+    E_cd : float
+        The paper's condition error: the sum of squared goal errors.
+    """
+
+    K: Array
+    path: MappedPath
+    transform: str
+    objective: str
+    objective_value: float
+    norm2: float
+    waypoints: list[dict]
+    bounds: list[dict]
+    equations: int
+    dof: int
+    verdict: str
+    E_cd: float
+    max_error: float
+    solve_time: float
+    starts: int
+
+    def as_dict(self) -> dict:
+        """JSON-ready report (the path's own report is added by the caller)."""
+        return {
+            "K": self.K.tolist(),
+            "transform": self.transform,
+            "objective": self.objective,
+            "objective_value": self.objective_value,
+            "norm2": self.norm2,
+            "E_cd": self.E_cd,
+            "max_error": self.max_error,
+            "verdict": self.verdict,
+            "equations": self.equations,
+            "dof": self.dof,
+            "waypoints": self.waypoints,
+            "bounds": self.bounds,
+            "solve_time": self.solve_time,
+            "starts": self.starts,
+        }
+
+
+def place(
+    pattern: Pattern,
+    surface: Surface,
+    waypoints: ArrayLike | None = None,
+    bounds: list[Bound] | None = None,
+    *,
+    theta_range: tuple[float, float] | None = None,
+    bounds_mode: str = "exact",
+    transform: str = "affine",
+    objective: str = "paper",
+    ordered: bool = False,
+    waypoint_tolerance: float | None = None,
+    project_waypoints_: bool = False,
+    samples: int = 130,
+    solver_samples: int = 2000,
+    seed: int = 0,
+) -> Placement:
+    """Find K so that the mapped pattern passes through way points and meets bounds.
+
+    Parameters
+    ----------
+    pattern : Pattern
+    surface : Surface
+    waypoints : (n, 3) float, optional
+        World points the path must pass through (projected onto the surface first).
+    bounds : list of Bound, optional
+        Bounds on world coordinates (see :func:`~meshmap.placement.parse_bound`).
+    theta_range : (2,) float, optional
+        The pattern's range; its default when omitted.
+    bounds_mode : {"exact", "inside"}
+        ``exact`` (the paper): the path's extremes equal the bounds; ``inside``: stay within.
+    transform : {"affine", "similarity", "rigid"}
+        The family of K (6, 4 or 3 degrees of freedom).
+    objective : {"paper", "shape"}
+        ``paper``: min ||K||_F^2; ``shape``: least departure of M from a scaled rotation.
+    ordered : bool
+        Visit the way points in the given order along theta.
+    waypoint_tolerance : float, optional
+        Largest accepted way point offset from the surface (default 1e-3 of its size).
+    project_waypoints_ : bool
+        Accept way points farther off than the tolerance (they are projected).
+    samples : int
+        Samples of the exported path (evenly spaced by arc length, plus the goals' thetas).
+    solver_samples : int
+        Samples that bracket the extremes for root-finding.
+    seed : int
+        Seed of the starts (the result is deterministic for a seed).
+
+    Returns
+    -------
+    Placement
+
+    Raises
+    ------
+    ParameterError
+        Way points off the surface, bounds outside it, no goals, or a placement that would
+        collapse the pattern.
+    """
+    tr = Transform(transform)
+    Q, q0 = tr.objective(objective)
+    if theta_range is None:
+        theta_range = pattern.default_theta
+    theta_range = (float(theta_range[0]), float(theta_range[1]))
+    if not theta_range[1] > theta_range[0]:
+        raise ParameterError(f"theta range must increase, got {theta_range}")
+    wps = [] if waypoints is None else project_waypoints(
+        surface, waypoints, waypoint_tolerance, project_waypoints_)
+    sides = bound_sides(surface, list(bounds or []), bounds_mode)
+    if not wps and not any(s.kind != "always" for s in sides):
+        raise ParameterError("nothing to place: give way points or bounds the path must meet")
+    targets = [FlatTarget(w.uv, waypoint=w) for w in wps]
+    goals: list[ExtremeGoal] = []
+    across: list[Array] = []
+    dom = surface.domain() if hasattr(surface, "domain") else None
+    periods = dom.periods if dom is not None else (None, None)
+    for s in sides:
+        if s.kind == "level":
+            goals.append(ExtremeGoal(s.axis, s.side, s.value,
+                                     "equal" if bounds_mode == "exact" else "below", s))
+        elif s.kind == "rim-point":
+            targets.append(FlatTarget(s.ridge_uv, side=s))
+        elif s.kind == "rim-line":
+            column = 3 + len(across)
+            across.append(s.across)
+            value = float(s.across @ s.ridge_uv)
+            period = next((abs(per) for axis, per in enumerate(periods)
+                           if per and abs(abs(s.across[axis]) - 1) < 1e-9), None)
+            for which in (1.0, -1.0):  # the path's range across the line contains it
+                goals.append(ExtremeGoal(column, which, value, "reach", s, period))
+    equations = len(wps) + (sum(s.kind != "always" for s in sides) if bounds_mode == "exact"
+                            else 0)
+    over = equations > tr.dof
+    if over:
+        warnings.warn(
+            f"over-determined: {equations} equations (way points count 1 each, exact bounds 1"
+            f" each) for the {tr.dof} degrees of freedom of a {tr.name} K; solving in the"
+            " least-squares sense, each miss is reported", UserWarning, stacklevel=2)
+    problem = Problem(
+        pattern=pattern, surface=surface, transform=tr, Q=Q, q0=q0, theta_range=theta_range,
+        targets=targets, goals=goals, across=across, ordered=ordered, samples=solver_samples,
+        least_squares=over, periods=periods, scale=surface.size,
+    )
+    sol = solve(problem, seed=seed)
+    K = tr.K(sol.p)
+    flat = _check_not_collapsed(K)
+    extra = [sol.target_theta] + [e.theta[e.best: e.best + 1] for e in sol.extremes]
+    path = map_pattern(surface, pattern, theta_range, samples=samples, K=K,
+                       include_theta=np.concatenate(extra), allow_flat=flat)
+    return _report(problem, sol, K, path, wps, sides, bounds_mode, equations, over)
+
+
+def _check_not_collapsed(K: Array) -> bool:
+    """Refuse an M of rank 0; warn (and return True) when M has rank 1."""
+    sv = np.linalg.svd(K[:2, :2], compute_uv=False)
+    if sv[0] <= 1e-12:
+        raise ParameterError(
+            "the placement collapses the pattern to a point (M = 0): the goals do not fix its"
+            " size; add goals, use exact bounds, or --transform rigid"
+        )
+    if sv[1] > FLAT * sv[0]:
+        return False
+    warnings.warn(
+        f"the least ||K||^2 flattens the pattern onto a line (M has rank 1: singular values"
+        f" {sv[0]:.6g} and {sv[1]:.3g}); the path runs back and forth along one curve. To keep"
+        " the pattern's shape use --transform similarity or --objective shape",
+        UserWarning, stacklevel=3)
+    return True
+
+
+def _report(problem: Problem, sol: Solution, K: Array, path: MappedPath, wps: list[Waypoint],
+            sides: list[BoundSide], mode: str, equations: int, over: bool) -> Placement:
+    surface = problem.surface
+    wp_rows, bound_rows, errors = [], [], []
+    th = sol.target_theta
+    for i, w in enumerate(wps):
+        at = surface.point(problem.flat(sol.p, th[i: i + 1]))[0]
+        d = float(np.linalg.norm(at - w.projected))
+        errors.append(d)
+        wp_rows.append({"point": w.point.tolist(), "projected": w.projected.tolist(),
+                        "offset": w.offset, "theta": float(th[i]), "distance": d})
+    # every bound checked on the continuous path, independently of how it was solved
+    world = [(s.axis, s.side) for s in sides]
+    found = locate_extremes(problem.columns(sol.p), problem.theta, world) if world else []
+    for s, e in zip(sides, found):
+        achieved, theta = float(e.value[e.best]), float(e.theta[e.best])
+        if mode == "exact" and s.kind != "always":
+            err = abs(achieved - s.value)
+        else:
+            err = max(0.0, s.side * (achieved - s.value))
+        errors.append(err)
+        bound_rows.append({"axis": AXES[s.axis], "side": "max" if s.side > 0 else "min",
+                           "target": s.value, "kind": s.kind, "mode": mode,
+                           "achieved": achieved, "error": err, "theta": theta})
+    errors_arr = np.array(errors) if errors else np.zeros(1)
+    max_error = float(np.max(errors_arr))
+    if over:
+        verdict = "over-determined"
+    elif max_error <= MET * surface.size:
+        verdict = "feasible"
+    else:
+        verdict = "infeasible"
+    return Placement(
+        K=K, path=path, transform=problem.transform.name,
+        objective="paper" if problem.q0 == 1.0 else "shape",
+        objective_value=sol.objective, norm2=float(np.sum(K**2)),
+        waypoints=wp_rows, bounds=bound_rows, equations=equations, dof=problem.transform.dof,
+        verdict=verdict, E_cd=float(np.sum(errors_arr**2)), max_error=max_error,
+        solve_time=sol.seconds, starts=sol.starts,
+    )
