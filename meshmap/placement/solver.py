@@ -36,9 +36,11 @@ from .transforms import Transform
 
 Array = NDArray[np.float64]
 
-#: Starts for the screening, and how many of the best are polished.
+#: Starts for the screening, and how many of the best are polished (way points alone are
+#: cheap to polish, and their local optima many: more of them).
 STARTS = 32
 POLISHED = 3
+POLISHED_TARGETS_ONLY = 12
 SCREEN_SAMPLES = 384
 SCREEN_ITERATIONS = 25
 #: A polished candidate is feasible when every goal is met to this fraction of the size.
@@ -827,10 +829,12 @@ def _paired_values(problem: Problem, extremes: list[Extremes]) -> Array:
 
 
 def solve(problem: Problem, seed: int = 0, n_starts: int = STARTS,
-          n_polished: int = POLISHED) -> Solution:
+          n_polished: int | None = None) -> Solution:
     """Screen ``n_starts`` starts, polish the best ``n_polished`` distinct ones, refine the
     best of those (:func:`refine`) and return it."""
     t0 = time.perf_counter()
+    if n_polished is None:
+        n_polished = POLISHED if problem.goals else POLISHED_TARGETS_ONLY
     p, violation = screen(problem, starts(problem, n_starts, np.random.default_rng(seed)))
     objective = np.einsum("si,ij,sj->s", p, problem.Q, p)
     near = violation < 1e-3 * problem.scale

@@ -1,0 +1,206 @@
+"""Placement (eqs. 23, 25, 26): the paper's cases, the global optimum, properties, refusals."""
+
+from __future__ import annotations
+
+import math
+import sys
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from meshmap import ParameterError, make_surface
+from meshmap.patterns import make_pattern
+from meshmap.placement import Bound, parse_bound, place
+from meshmap.points_io import read_points
+
+DATA = Path(__file__).resolve().parent.parent / "data" / "waypoints"
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "benchmarks"))
+
+
+def _place(*args, **kwargs):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return place(*args, **kwargs)
+
+
+# --- Fig. 2: bounds on a cylinder, and the global optimum --------------------------------------
+@pytest.fixture(scope="module")
+def fig2():
+    surface = make_surface("cylinder", {"a": 1.0})
+    pattern = make_pattern("spiral", {"alpha": 1.0, "omega": 2.0})
+    with pytest.warns(UserWarning, match="flattens the pattern onto a line"):
+        placed = place(pattern, surface, bounds=[Bound("z", -1, 2), Bound("y", 0.5, 1)],
+                       theta_range=(0, 6 * math.pi))
+    return placed
+
+
+def test_fig2_bounds_met_on_the_continuous_path(fig2):
+    assert fig2.verdict == "feasible"
+    by_side = {(b["axis"], b["side"]): b for b in fig2.bounds}
+    for (axis, side), target in {("z", "min"): -1, ("z", "max"): 2, ("y", "min"): 0.5,
+                                 ("y", "max"): 1}.items():
+        assert abs(by_side[axis, side]["achieved"] - target) < 1e-9
+    # independently of the report: a dense sampling never leaves the box by more than 1e-9
+    theta = np.linspace(0, 6 * math.pi, 200001)
+    k = fig2.K
+    uv = make_pattern("spiral", {"omega": 2.0})(theta) @ k[:2, :2].T + k[:2, 2]
+    pts = make_surface("cylinder", {"a": 1.0}).point(uv)
+    assert pts[:, 2].min() > -1 - 1e-9 and pts[:, 2].max() < 2 + 1e-9
+    assert pts[:, 1].min() > 0.5 - 1e-9 and pts[:, 1].max() <= 1 + 1e-12
+    assert by_side["y", "max"]["kind"] == "rim-line"  # y = 1 is the cylinder's own extreme
+
+
+def test_fig2_is_the_global_optimum(fig2):
+    from fig2_reference import fig2_global
+
+    best = fig2_global(2.0, n_phi=20000, n_theta=4000)
+    assert abs(fig2.norm2 - best["norm2"]) < 1e-9 * best["norm2"]
+    assert fig2.norm2 == pytest.approx(2.2396276114, abs=1e-9)
+
+
+def test_fig2_exported_samples_attain_the_bounds(fig2):
+    pts = fig2.path.points
+    assert abs(pts[:, 2].min() + 1) < 1e-9 and abs(pts[:, 2].max() - 2) < 1e-9
+    assert abs(pts[:, 1].min() - 0.5) < 1e-9
+
+
+# --- Fig. 3: way points on a paraboloid ----------------------------------------------------------
+def test_fig3_waypoints_met_after_projection():
+    surface = make_surface("paraboloid", {"a": 1.0})
+    pattern = make_pattern("square_spiral", {"alpha": 1.0, "omega": 5.0})
+    points = read_points(DATA / "paper-fig3-paraboloid.csv")
+    with pytest.raises(ParameterError, match="off the surface"):
+        place(pattern, surface, points, theta_range=(0, 4 * math.pi))
+    placed = _place(pattern, surface, points, theta_range=(0, 4 * math.pi),
+                    project_waypoints_=True)
+    assert placed.verdict == "feasible"
+    offsets = [w["offset"] for w in placed.waypoints]
+    assert max(offsets) == pytest.approx(0.0344, abs=5e-4)  # (1, 0.28, 1), see MATH-NOTES
+    for w in placed.waypoints:
+        assert w["distance"] < 1e-9
+        # the exported samples contain the way point itself
+        gaps = np.linalg.norm(placed.path.points - np.array(w["projected"]), axis=1)
+        assert gaps.min() < 1e-9
+    assert placed.E_cd < 1e-18
+
+
+# --- Fig. 4: six way points and four bounds on a cone: over-determined ---------------------------
+def test_fig4_is_over_determined_and_reports_each_miss():
+    surface = make_surface("cone", {"a": 1.0})
+    pattern = make_pattern("square_spiral", {"alpha": 1.0, "omega": 5.0})
+    points = read_points(DATA / "paper-fig4-cone.csv")
+    with pytest.warns(UserWarning, match="over-determined: 10 equations"):
+        placed = place(pattern, surface, points, [Bound("z", 1.07, 2.8), Bound("y", -0.67, 1.4)],
+                       theta_range=(0, 4 * math.pi), project_waypoints_=True)
+    assert placed.verdict == "over-determined"
+    assert (placed.equations, placed.dof) == (10, 6)
+    misses = [w["distance"] for w in placed.waypoints] + [b["error"] for b in placed.bounds]
+    assert len(misses) == 10 and all(np.isfinite(misses))
+    assert placed.E_cd == pytest.approx(sum(m * m for m in misses), rel=1e-12)
+    assert 0 < placed.E_cd < 1e-2  # a compromise, not a failure (the paper: about 1e-3)
+
+
+# --- the sphere experiment (section V) -------------------------------------------------------------
+@pytest.mark.parametrize("name, file", [("spiral", "paper-sphere-spiral.csv"),
+                                        ("rose", "paper-sphere-rose.csv")])
+def test_sphere_experiment_on_the_top_hemisphere(name, file):
+    surface = make_surface("sphere", {"R": 38.1})
+    points = read_points(DATA / file)
+    placed = _place(make_pattern(name, {}), surface, points, project_waypoints_=True)
+    assert placed.verdict == "feasible"
+    assert max(w["distance"] for w in placed.waypoints) < 1e-9 * 38.1
+    assert placed.path.points[:, 2].min() > 0  # the whole path on the top hemisphere
+    if name == "rose":  # (1.78, -20.33, 31.18) lies 0.83 mm inside the sphere
+        assert placed.waypoints[0]["offset"] == pytest.approx(0.83, abs=0.01)
+
+
+# --- properties --------------------------------------------------------------------------------
+SURFACES = [("sphere", {"R": 2.0}), ("cylinder", {"a": 1.5}), ("cone", {"a": 0.7}),
+            ("paraboloid", {"a": 1.0}), ("torus", {"c": 3.0, "a": 1.0}), ("plane", {}),
+            ("ellipsoid", {"a": 3.0, "b": 2.0, "c": 1.5})]
+
+
+@settings(max_examples=8, deadline=None, derandomize=True)
+@given(which=st.integers(0, len(SURFACES) - 1), angle=st.floats(0, 2 * math.pi),
+       scale=st.floats(0.03, 0.08), count=st.integers(2, 4), seed=st.integers(0, 10**6))
+def test_waypoints_from_a_known_K_are_met(which, angle, scale, count, seed):
+    kind, params = SURFACES[which]
+    surface = make_surface(kind, params)
+    pattern = make_pattern("spiral", {"alpha": 1.0, "omega": 1.0})
+    c, s = math.cos(angle), math.sin(angle)
+    K = np.array([[scale * c, -scale * s, 0.05], [scale * s, scale * c, -0.03], [0, 0, 1]])
+    rng = np.random.default_rng(seed)
+    theta = np.sort(rng.uniform(0.5, 6 * math.pi - 0.5, count))
+    uv = pattern(theta) @ K[:2, :2].T + K[:2, 2]
+    points = surface.point(uv)
+    placed = _place(pattern, surface, points, theta_range=(0, 6 * math.pi),
+                    transform="similarity", solver_samples=800)
+    assert placed.verdict == "feasible"
+    assert max(w["distance"] for w in placed.waypoints) < 1e-9 * surface.size
+
+
+def test_similarity_and_rigid_keep_the_shape():
+    surface = make_surface("sphere", {"R": 38.1})
+    points = read_points(DATA / "paper-sphere-spiral.csv")[:2]
+    sim = _place(make_pattern("spiral", {}), surface, points, project_waypoints_=True,
+                 transform="similarity")
+    m = sim.K[:2, :2]
+    assert abs(m[0, 0] - m[1, 1]) < 1e-14 and abs(m[0, 1] + m[1, 0]) < 1e-14
+    rigid = _place(make_pattern("spiral", {}), surface, points[:1], project_waypoints_=True,
+                   transform="rigid")
+    assert np.allclose(np.linalg.svd(rigid.K[:2, :2], compute_uv=False), 1.0, atol=1e-12)
+    assert rigid.verdict == "feasible"
+
+
+def test_inside_bounds_keep_the_path_inside():
+    surface = make_surface("cylinder", {"a": 1.0})
+    pattern = make_pattern("spiral", {"alpha": 0.02, "omega": 2.0})  # 0.38 across: it fits
+    placed = _place(pattern, surface, [[1.0, 0.0, 0.5]], [Bound("z", -1, 2), Bound("y", -0.5, 0.5)],
+                    theta_range=(0, 6 * math.pi), bounds_mode="inside", transform="rigid")
+    assert placed.verdict == "feasible"
+    for b in placed.bounds:
+        assert b["error"] <= 1e-9
+    assert placed.path.points[:, 2].min() >= -1 - 1e-9 and placed.path.points[:, 2].max() <= 2 + 1e-9
+
+
+def test_ordered_waypoints_keep_their_order():
+    surface = make_surface("plane", {})
+    pattern = make_pattern("spiral", {"omega": 1.0})
+    pts = [[2.0, 0.0, 0.0], [0.0, 1.0, 0.0], [-1.0, -1.0, 0.0]]
+    placed = _place(pattern, surface, pts, theta_range=(0, 6 * math.pi), ordered=True)
+    thetas = [w["theta"] for w in placed.waypoints]
+    assert thetas == sorted(thetas)
+    assert placed.verdict == "feasible"
+
+
+# --- refusals ------------------------------------------------------------------------------------
+def test_bounds_outside_the_surface_are_refused():
+    cyl = make_surface("cylinder", {"a": 1.0})
+    with pytest.raises(ParameterError, match="outside the surface: its y range is"):
+        place(make_pattern("spiral", {}), cyl, bounds=[Bound("y", 0.5, 1.5)])
+    with pytest.raises(ParameterError, match="outside the surface"):
+        place(make_pattern("spiral", {}), make_surface("sphere", {"R": 1}),
+              bounds=[Bound("z", 2, 3)], bounds_mode="inside")
+
+
+def test_far_waypoints_and_no_goals_are_refused():
+    sphere = make_surface("sphere", {"R": 38.1})
+    with pytest.raises(ParameterError, match=r"way point 1 .* off the surface"):
+        place(make_pattern("spiral", {}), sphere, [[0, 0, 40.0]])
+    with pytest.raises(ParameterError, match="nothing to place"):
+        place(make_pattern("spiral", {}), sphere)
+
+
+@pytest.mark.parametrize("text", ["z=abc:1", "q=0:1", "z=2:1", "z=:", "z 0:1"])
+def test_malformed_bounds_are_refused(text):
+    with pytest.raises(ParameterError):
+        parse_bound(text)
+
+
+def test_parse_bound_open_sides():
+    assert parse_bound("y=0.5:") == Bound("y", 0.5, None)
+    assert parse_bound("Z=-1:2") == Bound("z", -1.0, 2.0)
