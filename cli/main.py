@@ -11,9 +11,9 @@ import argparse
 import sys
 import warnings
 
-from . import demo, fit_cmd, map_cmd, spline_cmd, surfaces_cmd
+from . import demo, fit_cmd, map_cmd, place_cmd, spline_cmd, surfaces_cmd
 
-COMMANDS = (fit_cmd, map_cmd, spline_cmd, surfaces_cmd, demo)
+COMMANDS = (fit_cmd, map_cmd, place_cmd, spline_cmd, surfaces_cmd, demo)
 
 EPILOG = """examples:
   meshmap demo                                  spiral on the paper's 38.1 mm hemisphere
@@ -23,6 +23,8 @@ EPILOG = """examples:
               --csv path.csv --ply path.ply
   meshmap map --surface cone --param a=1 --map develop --pattern rose \\
               --pattern-param alpha=0.5 --json
+  meshmap place --surface sphere --param R=38.1 --pattern spiral --transform similarity \\
+              --waypoints data/waypoints/paper-sphere-spiral.csv --project-waypoints
   meshmap spline points.csv --surface cone --csv path.csv
 """
 

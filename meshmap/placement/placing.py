@@ -188,17 +188,19 @@ def place(
     )
     sol = solve(problem, seed=seed)
     K = tr.K(sol.p)
-    flat = _check_not_collapsed(K)
+    extent = pattern(np.linspace(*theta_range, 257))
+    flat = _check_not_collapsed(K, float(np.ptp(extent, axis=0).max()), surface.size)
     extra = [sol.target_theta] + [e.theta[e.best: e.best + 1] for e in sol.extremes]
     path = map_pattern(surface, pattern, theta_range, samples=samples, K=K,
                        include_theta=np.concatenate(extra), allow_flat=flat)
     return _report(problem, sol, K, path, wps, sides, bounds_mode, equations, over)
 
 
-def _check_not_collapsed(K: Array) -> bool:
-    """Refuse an M of rank 0; warn (and return True) when M has rank 1."""
+def _check_not_collapsed(K: Array, pattern_size: float, surface_size: float) -> bool:
+    """Refuse an M of rank 0 (the placed pattern smaller than 1e-9 of the surface); warn
+    (and return True) when M has rank 1."""
     sv = np.linalg.svd(K[:2, :2], compute_uv=False)
-    if sv[0] <= 1e-12:
+    if sv[0] * pattern_size <= 1e-9 * surface_size:
         raise ParameterError(
             "the placement collapses the pattern to a point (M = 0): the goals do not fix its"
             " size; add goals, use exact bounds, or --transform rigid"

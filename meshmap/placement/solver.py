@@ -555,7 +555,9 @@ def _key(problem: Problem, sol: Solution) -> tuple:
     """Sort key of solutions: feasible first, then the objective (least squares: the SSE)."""
     if problem.least_squares:
         return (sol.sse, sol.objective)
-    return (sol.violation > FEASIBLE * problem.scale, sol.objective, sol.violation)
+    if sol.violation > FEASIBLE * problem.scale:  # infeasible: the smallest miss first
+        return (True, sol.violation, sol.objective)
+    return (False, sol.objective, sol.violation)
 
 
 class _Tracked:
