@@ -22,6 +22,7 @@ between rounds, then a Gauss-Newton projection puts the equalities at machine pr
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass, field
 
@@ -244,6 +245,7 @@ def screen(problem: Problem, p: Array) -> tuple[Array, Array]:
                 q[near] = np.einsum("ij,sjk,sk->si", W,
                                     np.linalg.pinv(rows[near] @ W, rcond=1e-10), rhs[near])
         q = np.where(np.all(np.isfinite(q), axis=1)[:, None], q, p)
+        q = problem.transform.feasible(q)
         new_rows, new_rhs, new_viol = _linearise(problem, q, theta, basis)
         better = new_viol < np.where(near, viol + 1e-9 * problem.scale, viol)
         mu = np.where(better, mu / 3, mu * 4)
@@ -528,6 +530,7 @@ def polish(problem: Problem, p: Array, rounds: int = 8) -> Solution:
         res = _slsqp(win, z0, len(p), (lo, hi), maxiter=100, ftol=1e-14)
         z = res.x if np.all(np.isfinite(res.x)) else z0
         z = _project(win, z, lo, hi)
+        z[: len(p)] = problem.transform.feasible(z[: len(p)])
         moved = np.linalg.norm(z[: len(p)] - p) / (1 + np.linalg.norm(p))
         p, th = z[: len(p)], z[len(p):]
         before = sol.objective
@@ -755,6 +758,7 @@ def _polish_tracked(problem: Problem, p: Array, th: Array, rounds: int = 8,
         z = res.x if np.all(np.isfinite(res.x)) else z0
         if not problem.least_squares:
             z = _project(exact, z, lo, hi)
+        z[: len(p)] = problem.transform.feasible(z[: len(p)])
         moved = np.linalg.norm(z[: len(p)] - p) / (1 + np.linalg.norm(p))
         p, th = z[: len(p)], z[len(p):]
         sol = evaluate(problem, p, th, it + 1)
@@ -858,6 +862,13 @@ def solve(problem: Problem, seed: int = 0, n_starts: int = STARTS,
         if problem.least_squares or solution.violation <= FEASIBLE * problem.scale:
             break
     assert solution is not None
+    if not problem.least_squares and solution.violation > FEASIBLE * problem.scale:
+        # no start meets every goal: the best compromise is the least-squares one
+        compromise = dataclasses.replace(problem, least_squares=True)
+        fallback = min((refine(compromise, polish(compromise, c.p)) for c in polished[:2]),
+                       key=lambda x: _key(compromise, x))
+        if fallback.sse < solution.sse:
+            solution = fallback
     solution.starts = n_starts
     solution.seconds = time.perf_counter() - t0
     return solution

@@ -128,6 +128,15 @@ class Transform:
                 q[j, i] += 0.5 * sign
         return q, SHAPE_TIE_BREAK
 
+    def feasible(self, p: Array) -> Array:
+        """``p`` moved onto the family: a rigid transform's ``(a, b)`` scaled to unit norm."""
+        if self.name != "rigid":
+            return p
+        out = np.array(p, dtype=np.float64, copy=True)
+        n = np.hypot(out[..., 0], out[..., 1])[..., None]
+        out[..., :2] = np.where(n > 0, out[..., :2] / np.where(n > 0, n, 1.0), [1.0, 0.0])
+        return out
+
     def norm_condition(self, p: Array) -> tuple[Array, Array] | None:
         """Rigid: ``(a^2 + b^2 - 1, its gradient)``; None for the other families."""
         if self.name != "rigid":
