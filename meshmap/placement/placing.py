@@ -14,7 +14,8 @@ from ..patterns import Pattern
 from ..surface import Surface
 from .extremes import locate_extremes
 from .goals import AXES, Bound, BoundSide, Waypoint, bound_sides, project_waypoints
-from .solver import ExtremeGoal, FlatTarget, Problem, Solution, solve
+from .problem import ExtremeGoal, FlatTarget, Problem, Solution
+from .solver import solve
 from .transforms import Transform
 
 Array = NDArray[np.float64]

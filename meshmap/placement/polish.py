@@ -1,0 +1,463 @@
+"""Polish: the exact problem from one start, by SLSQP with analytic Jacobians.
+
+:func:`polish` runs rounds on :class:`_Window` problems (every extreme fixed where
+root-finding put it, points either side of it that must stay inside), relocating the extremes
+and shrinking the window between rounds; :func:`refine` finishes with the extremes tracked
+inside SLSQP (:class:`_Tracked`), which reaches the exact optimum the windows only approach.
+Gauss-Newton projections put the equalities at machine precision.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .extremes import Extremes
+from .problem import (
+    Array,
+    ExtremeGoal,
+    Problem,
+    Solution,
+    evaluate,
+    rank_key,
+    target_shifts,
+    target_thetas,
+)
+
+
+class _Window:
+    """One round's problem for SLSQP, all thetas of the extremes fixed.
+
+    Variables are ``z = [p, thetas of the flat targets]``. Each exact bound's global extreme
+    (located by root-finding) is an equality; every local extreme of a bounded column, and
+    ``WINDOW`` points either side of it at spacing ``delta``, must stay inside the bound; a
+    ridge line's extreme must reach it. The window keeps the round from moving an extreme past
+    its neighbours unseen; each round relocates the extremes and shrinks ``delta``.
+    """
+
+    WINDOW = 3
+
+    def __init__(self, problem: Problem, sol: Solution, shifts: Array, delta: float) -> None:
+        pr = problem
+        self.pr, self.d, self.k = pr, pr.transform.size, len(pr.targets)
+        self.shifts = shifts
+        lo, hi = pr.theta_range
+        offsets = delta * np.arange(-self.WINDOW, self.WINDOW + 1)
+        theta, col, row_sign, value, is_eq = [], [], [], [], []
+
+        def add(t: Array, sign: float, equal: bool, goal: ExtremeGoal, v: float) -> None:
+            theta.append(t)
+            row_sign.append(np.full(len(t), sign))
+            is_eq.append(np.full(len(t), equal))
+            col.append(np.full(len(t), goal.column))
+            value.append(np.full(len(t), v))
+
+        for g, (goal, ext) in enumerate(zip(pr.goals, sol.extremes)):
+            v = sol.values[g]
+            best = ext.theta[ext.best: ext.best + 1]
+            if goal.mode == "reach":  # side * (f - value) >= 0 at the global extreme
+                add(best, -goal.side, False, goal, v)
+                continue
+            if goal.mode == "equal" and not pr.least_squares:
+                add(best, goal.side, True, goal, v)
+            if goal.mode == "below" or not pr.least_squares:
+                add(np.unique(np.clip((ext.theta[:, None] + offsets).ravel(), lo, hi)),
+                    goal.side, False, goal, v)
+        cat = (lambda x, dt=float: np.concatenate(x).astype(dt) if x else np.zeros(0, dt))
+        self.theta, self.col = cat(theta), cat(col, int)
+        self.sign, self.value, self.is_eq = cat(row_sign), cat(value), cat(is_eq, bool)
+        self.basis = pr.transform.basis(pr.pattern(self.theta))
+        self.touch_res = np.zeros(0)  # least squares: exact bounds' misses
+        self.ls_goals = [(g, e) for g, (goal, e) in enumerate(zip(pr.goals, sol.extremes))
+                         if goal.mode == "equal" and pr.least_squares]
+        self._key: bytes | None = None
+        self._state: dict = {}
+
+    def state(self, z: Array) -> dict:
+        key = z.tobytes()
+        if key != self._key:
+            self._state = self._compute(z)
+            self._key = key
+        return self._state
+
+    def _compute(self, z: Array) -> dict:
+        pr, d, k = self.pr, self.d, self.k
+        n = len(z)
+        p, th = z[:d], z[d:]
+        out: dict = {}
+        if k:
+            basis = pr.transform.basis(pr.pattern(th))
+            dr = pr.pattern.derivative(th) @ pr.transform.linear_part(p).T
+            out["t_val"] = (np.einsum("kjd,d->kj", basis, p)
+                            - np.array([t.target for t in pr.targets]) - self.shifts).ravel()
+            jac = np.zeros((2 * k, n))
+            jac[:, :d] = basis.reshape(2 * k, d)
+            jac[np.arange(2 * k), d + np.repeat(np.arange(k), 2)] = dr.ravel()
+            out["t_jac"] = jac
+        if len(self.theta):
+            rows = np.arange(len(self.theta))
+            vals, grad, _ = pr.path(p, self.theta)
+            f = vals[rows, self.col]
+            jac = np.zeros((len(f), n))
+            jac[:, :d] = np.einsum("mj,mjd->md", grad[rows, self.col, :], self.basis)
+            out["f"], out["f_jac"] = f, jac
+        return out
+
+    def objective(self, z: Array) -> tuple[float, Array]:
+        """``p^T Q p / 2`` scaled to a Hessian of at most I; least squares: the goals' SSE."""
+        d, Q = self.d, self.pr.Q
+        p = z[:d]
+        scale = float(np.max(np.linalg.eigvalsh(Q)))
+        g = np.zeros_like(z)
+        if self.pr.least_squares:
+            res, jac = self.residuals(z)
+            reg = 1e-9
+            g = 2 * res @ jac
+            g[:d] += reg * Q @ p / scale
+            return float(res @ res) + 0.5 * reg * float(p @ Q @ p) / scale, g
+        g[:d] = Q @ p / scale
+        return 0.5 * float(p @ Q @ p) / scale, g
+
+    def residuals(self, z: Array) -> tuple[Array, Array]:
+        """Least squares: the flat targets' misses and the exact bounds' misses."""
+        st = self.state(z)
+        vals = [st.get("t_val", np.zeros(0))]
+        jacs = [st.get("t_jac", np.zeros((0, len(z))))]
+        if self.ls_goals:
+            pr, d = self.pr, self.d
+            theta = np.array([e.theta[e.best] for _, e in self.ls_goals])
+            col = np.array([pr.goals[g].column for g, _ in self.ls_goals])
+            rows = np.arange(len(theta))
+            v, grad, _ = pr.path(z[:d], theta)
+            jac = np.zeros((len(theta), len(z)))
+            jac[:, :d] = np.einsum("mj,mjd->md", grad[rows, col, :],
+                                   pr.transform.basis(pr.pattern(theta)))
+            vals.append(v[rows, col] - np.array([pr.goals[g].value for g, _ in self.ls_goals]))
+            jacs.append(jac)
+        return np.concatenate(vals), np.concatenate(jacs)
+
+    def equalities(self, z: Array) -> tuple[Array, Array]:
+        """Flat targets, exact bounds at their global extremes, the rigid norm."""
+        st = self.state(z)
+        vals, jacs = [], []
+        if not self.pr.least_squares:
+            if "t_val" in st:
+                vals.append(st["t_val"])
+                jacs.append(st["t_jac"])
+            if np.any(self.is_eq):
+                vals.append(st["f"][self.is_eq] - self.value[self.is_eq])
+                jacs.append(st["f_jac"][self.is_eq])
+        norm = self.pr.transform.norm_condition(z[: self.d])
+        if norm is not None:
+            row = np.zeros((1, len(z)))
+            row[0, : self.d] = norm[1]
+            vals.append(np.atleast_1d(norm[0]))
+            jacs.append(row)
+        return _stack(vals, jacs, len(z))
+
+    def inequalities(self, z: Array) -> tuple[Array, Array]:
+        """``sign * (value - f) >= 0`` at the window points; ordered way points."""
+        st = self.state(z)
+        vals, jacs = [], []
+        ineq = ~self.is_eq
+        if np.any(ineq):
+            s = self.sign[ineq]
+            vals.append(s * (self.value[ineq] - st["f"][ineq]))
+            jacs.append(-s[:, None] * st["f_jac"][ineq])
+        if self.pr.ordered and self.k > 1:
+            d, k = self.d, self.k
+            rows = np.zeros((k - 1, len(z)))
+            rows[np.arange(k - 1), d + np.arange(k - 1)] = -1.0
+            rows[np.arange(k - 1), d + np.arange(1, k)] = 1.0
+            vals.append(np.diff(z[d: d + k]))
+            jacs.append(rows)
+        return _stack(vals, jacs, len(z))
+
+
+def _slsqp(task, z0: Array, d: int, theta_range: tuple[float, float], maxiter: int,
+           ftol: float):
+    """Run SLSQP on ``task`` (``objective``, ``equalities``, ``inequalities`` with
+    Jacobians); the first ``d`` variables are free, the rest thetas within the range."""
+    from scipy.optimize import minimize
+
+    cons = []
+    if task.equalities(z0)[0].size:
+        cons.append({"type": "eq", "fun": lambda z: task.equalities(z)[0],
+                     "jac": lambda z: task.equalities(z)[1]})
+    if task.inequalities(z0)[0].size:
+        cons.append({"type": "ineq", "fun": lambda z: task.inequalities(z)[0],
+                     "jac": lambda z: task.inequalities(z)[1]})
+    return minimize(task.objective, z0, jac=True, method="SLSQP",
+                    bounds=[(None, None)] * d + [theta_range] * (len(z0) - d),
+                    constraints=cons, options={"maxiter": maxiter, "ftol": ftol})
+
+
+def _stack(vals: list[Array], jacs: list[Array], n: int) -> tuple[Array, Array]:
+    if not vals:
+        return np.zeros(0), np.zeros((0, n))
+    return np.concatenate(vals), np.concatenate(jacs)
+
+
+def polish(problem: Problem, p: Array, rounds: int = 8) -> Solution:
+    """Solve the exact problem from ``p`` with rounds of SLSQP on :class:`_Window` problems
+    (fixed extremes: fast and steady), relocating every extreme and shrinking the window
+    between rounds, each round ending with a Gauss-Newton projection onto the equalities."""
+    th = target_thetas(problem, p)
+    lo, hi = problem.theta_range
+    delta = 8 * (hi - lo) / max(problem.samples - 1, 1)
+    floor = 1e-9 * (hi - lo)
+    sol = evaluate(problem, p, th, 0)
+    for it in range(rounds):
+        touches = _touches(sol)
+        win = _Window(problem, sol, target_shifts(problem, p, th), delta)
+        z0 = np.r_[p, th]
+        res = _slsqp(win, z0, len(p), (lo, hi), maxiter=100, ftol=1e-14)
+        z = res.x if np.all(np.isfinite(res.x)) else z0
+        z = _project(win, z, lo, hi)
+        z[: len(p)] = problem.transform.feasible(z[: len(p)])
+        moved = np.linalg.norm(z[: len(p)] - p) / (1 + np.linalg.norm(p))
+        p, th = z[: len(p)], z[len(p):]
+        before = sol.objective
+        sol = evaluate(problem, p, th, it + 1)
+        shift = np.max(np.abs(_touches(sol) - touches), initial=0.0)
+        settled = abs(before - sol.objective) <= 1e-9 * abs(before) and shift < 0.5 * delta
+        if settled:  # the extremes and the objective have settled: tighten the window
+            delta = max(0.25 * delta, floor)
+        if problem.least_squares:
+            if moved < 1e-10:
+                break
+        elif moved < 1e-11 and delta == floor and sol.violation <= 1e-12 * problem.scale:
+            break
+    return sol
+
+
+def refine(problem: Problem, sol: Solution) -> Solution:
+    """Finish a polished solution with the extremes tracked inside SLSQP (:class:`_Tracked`),
+    which reaches the exact optimum the windows only approach; the better of the two."""
+    refined = _polish_tracked(problem, sol.p, sol.target_theta)
+    return refined if rank_key(problem, refined) < rank_key(problem, sol) else sol
+
+
+class _Tracked:
+    """The exact problem for SLSQP, extremes tracked; variables ``z = [p, thetas of the flat targets]``.
+
+    Each goal's local extremes, located once per round, are *tracked* as ``p`` moves: Newton
+    steps on the analytic derivative along the path (its own derivative by central
+    differences) keep each at its stationary point. Extremes at corners of the pattern and at
+    the ends of the range stay where they are.
+    """
+
+    def __init__(self, problem: Problem, extremes: list[Extremes], values: Array,
+                 shifts: Array, p_ref: float) -> None:
+        self.pr = problem
+        self.d = problem.transform.size
+        self.shifts = shifts
+        self.norm = p_ref
+        lo, hi = problem.theta_range
+        theta, owner, touch = [], [], []
+        for k, (g, ext) in enumerate(zip(problem.goals, extremes)):
+            keep = np.ones(len(ext.theta), bool)
+            if g.mode == "reach":  # only the global extreme matters
+                keep[:] = False
+                keep[ext.best] = True
+            theta.append(ext.theta[keep])
+            owner.append(np.full(int(keep.sum()), k))
+            flag = np.zeros(len(ext.theta), bool)
+            if g.mode in ("equal", "reach"):
+                flag[ext.best] = True
+            touch.append(flag[keep])
+        self.theta0 = np.concatenate(theta) if theta else np.zeros(0)
+        self.owner = np.concatenate(owner).astype(int) if owner else np.zeros(0, int)
+        self.touch = np.concatenate(touch) if touch else np.zeros(0, bool)
+        self.mode = np.array([problem.goals[k].mode for k in self.owner])
+        self.column = np.array([problem.goals[k].column for k in self.owner], dtype=int)
+        self.sign = np.array([problem.goals[k].side for k in self.owner])
+        self.value = values[self.owner] if len(self.owner) else np.zeros(0)
+        ends = np.r_[lo, hi, problem.pattern.breakpoints(lo, hi)]
+        self.fixed = np.any(np.abs(self.theta0[:, None] - ends[None, :])
+                            <= 1e-9 * (1 + abs(hi)), axis=1)
+        # exact bounds: equality at the touch point, inequalities at the others
+        self.is_eq = self.touch & (self.mode == "equal")
+        if problem.least_squares:
+            self.is_ineq = self.mode == "below"
+        else:
+            self.is_ineq = ~self.is_eq
+        self.step = 1e-6 * (hi - lo)
+        self.max_move = 10 * (hi - lo) / max(problem.samples, 2)
+        self.last = self.theta0.copy()
+        self._key: bytes | None = None
+        self._state: tuple = ()
+
+    def state(self, z: Array) -> tuple:
+        """Everything at ``z``, computed once for SLSQP's separate calls."""
+        key = z.tobytes()
+        if key != self._key:
+            self._state = self._compute(z)
+            self._key = key
+        return self._state
+
+    def _compute(self, z: Array) -> tuple:
+        pr, d = self.pr, self.d
+        p, th = z[:d], z[d:]
+        t_val = t_jac = None
+        if pr.targets:
+            basis = pr.transform.basis(pr.pattern(th))  # (k, 2, d)
+            dr = pr.pattern.derivative(th) @ pr.transform.linear_part(p).T
+            k = len(th)
+            t_val = (np.einsum("kjd,d->kj", basis, p) - np.array([t.target for t in pr.targets])
+                     - self.shifts).ravel()
+            t_jac = np.zeros((2 * k, len(z)))
+            t_jac[:, :d] = basis.reshape(2 * k, d)
+            t_jac[np.arange(2 * k), d + np.repeat(np.arange(k), 2)] = dr.ravel()
+        e_val = e_jac = None
+        if len(self.theta0):
+            theta = self._track(p)
+            basis = pr.transform.basis(pr.pattern(theta))
+            vals, grad, _ = pr.path(p, theta)
+            rows = np.arange(len(theta))
+            e_val = vals[rows, self.column]
+            e_jac = np.einsum("nj,njd->nd", grad[rows, self.column, :], basis)
+        return t_val, t_jac, e_val, e_jac
+
+    def _track(self, p: Array) -> Array:
+        """The tracked extremes at ``p``: Newton steps on the derivative along the path
+        from where they were last, the second derivative by central differences."""
+        theta = self.last.copy()
+        free = ~self.fixed
+        if not np.any(free):
+            return theta
+        lo, hi = self.pr.theta_range
+        columns = self.pr.columns(p)
+        t, h = theta[free], self.step
+        col, sign = self.column[free], self.sign[free]
+        n = len(t)
+        idx = np.arange(3 * n)
+        for _ in range(8):
+            _, slope = columns(np.concatenate([t, t + h, t - h]))
+            g = slope[idx, np.tile(col, 3)] * np.tile(sign, 3)
+            curv = (g[n: 2 * n] - g[2 * n:]) / (2 * h)
+            ok = curv < 0
+            step = np.clip(np.where(ok, -g[:n] / np.where(ok, curv, -1.0), 0.0),
+                           -self.max_move, self.max_move)
+            t = np.clip(t + step, lo, hi)
+            if np.max(np.abs(step)) < 1e-12 * (1 + abs(hi)):
+                break
+        theta[free] = t
+        self.last = theta
+        return theta
+
+    def _pieces(self, z: Array, which: str) -> tuple[list[Array], list[Array]]:
+        t_val, t_jac, e_val, e_jac = self.state(z)
+        vals, jacs = [], []
+        if which == "targets" and t_val is not None:
+            vals.append(t_val)
+            jacs.append(t_jac)
+        if e_val is None:
+            return vals, jacs
+        if which in ("equal", "targets"):
+            sel = self.is_eq
+            if which == "equal" and np.any(sel):
+                rows = np.zeros((int(sel.sum()), len(z)))
+                rows[:, : self.d] = e_jac[sel]
+                vals.append(e_val[sel] - self.value[sel])
+                jacs.append(rows)
+        else:
+            sel = self.is_ineq
+            if np.any(sel):
+                # equal/below: side * (value - f) >= 0; reach: side * (f - value) >= 0
+                s = np.where(self.mode[sel] == "reach", -1.0, 1.0) * self.sign[sel]
+                rows = np.zeros((int(sel.sum()), len(z)))
+                rows[:, : self.d] = -s[:, None] * e_jac[sel]
+                vals.append(s * (self.value[sel] - e_val[sel]))
+                jacs.append(rows)
+        return vals, jacs
+
+    # what SLSQP asks for -----------------------------------------------------------------
+    def objective(self, z: Array) -> tuple[float, Array]:
+        d, Q = self.d, self.pr.Q
+        p = z[:d]
+        if self.pr.least_squares:
+            v1, j1 = self._pieces(z, "targets")
+            v2, j2 = self._pieces(z, "equal")
+            res, jac = np.concatenate(v1 + v2), np.concatenate(j1 + j2)
+            reg = 1e-9 * self.norm
+            g = 2 * res @ jac
+            g[:d] += 2 * reg * Q @ p
+            return float(res @ res) + reg * float(p @ Q @ p), g
+        g = np.zeros_like(z)
+        # scaled so its Hessian is Q / max eig(Q): SLSQP's first quasi-Newton matrix is I
+        g[:d] = Q @ p / self.norm
+        return 0.5 * float(p @ Q @ p) / self.norm, g
+
+    def equalities(self, z: Array) -> tuple[Array, Array]:
+        """Flat targets, exact bounds at their tracked extremes, the rigid norm."""
+        vals, jacs = [], []
+        if not self.pr.least_squares:
+            v1, j1 = self._pieces(z, "targets")
+            v2, j2 = self._pieces(z, "equal")
+            vals, jacs = v1 + v2, j1 + j2
+        norm = self.pr.transform.norm_condition(z[: self.d])
+        if norm is not None:
+            row = np.zeros((1, len(z)))
+            row[0, : self.d] = norm[1]
+            vals.append(np.atleast_1d(norm[0]))
+            jacs.append(row)
+        return _stack(vals, jacs, len(z))
+
+    def inequalities(self, z: Array) -> tuple[Array, Array]:
+        """Other extremes inside their bounds, ridge lines reached, ordered way points."""
+        vals, jacs = self._pieces(z, "ineq")
+        if self.pr.ordered and len(z) > self.d + 1:
+            th = z[self.d:]
+            k = len(th)
+            rows = np.zeros((k - 1, len(z)))
+            rows[np.arange(k - 1), self.d + np.arange(k - 1)] = -1.0
+            rows[np.arange(k - 1), self.d + np.arange(1, k)] = 1.0
+            vals.append(np.diff(th))
+            jacs.append(rows)
+        return _stack(vals, jacs, len(z))
+
+
+def _polish_tracked(problem: Problem, p: Array, th: Array, rounds: int = 8,
+                    maxiter: int = 200) -> Solution:
+    """Solve the exact problem from ``p``: SLSQP with tracked extremes; relocate every
+    extreme and repeat until a round changes nothing and every goal is met."""
+    lo, hi = problem.theta_range
+    p_ref = float(np.max(np.linalg.eigvalsh(problem.Q)))
+    sol = evaluate(problem, p, th, 0)
+    for it in range(rounds):
+        shifts = target_shifts(problem, p, th)
+        exact = _Tracked(problem, sol.extremes, sol.values, shifts, p_ref)
+        z0 = np.r_[p, th]
+        res = _slsqp(exact, z0, len(p), (lo, hi), maxiter=maxiter, ftol=1e-12)
+        z = res.x if np.all(np.isfinite(res.x)) else z0
+        if not problem.least_squares:
+            z = _project(exact, z, lo, hi)
+        z[: len(p)] = problem.transform.feasible(z[: len(p)])
+        moved = np.linalg.norm(z[: len(p)] - p) / (1 + np.linalg.norm(p))
+        p, th = z[: len(p)], z[len(p):]
+        sol = evaluate(problem, p, th, it + 1)
+        if problem.least_squares:
+            if moved < 1e-10:
+                break
+        elif res.status == 0 and moved < 1e-9 and sol.violation <= 1e-12 * problem.scale:
+            break
+    return sol
+
+
+def _touches(sol: Solution) -> Array:
+    """Thetas of each goal's global extreme."""
+    return np.array([e.theta[e.best] for e in sol.extremes])
+
+
+def _project(win: _Window | _Tracked, z: Array, lo: float, hi: float,
+             steps: int = 4) -> Array:
+    """Gauss-Newton steps onto the equalities (minimum-norm corrections)."""
+    if win.pr.least_squares:
+        return z
+    for _ in range(steps):
+        c, jac = win.equalities(z)
+        if c.size == 0 or np.max(np.abs(c)) < 1e-15 * win.pr.scale:
+            break
+        z = z + np.linalg.lstsq(jac, -c, rcond=None)[0]
+        z[win.d:] = np.clip(z[win.d:], lo, hi)
+    return z

@@ -1,0 +1,239 @@
+"""The placement problem: its goals, the path's columns, and how far a K is from meeting them.
+
+Unknowns are the transform's parameters ``p`` (see :mod:`.transforms`) and one theta per flat
+target (a way point, or a point-shaped rim). Goals are:
+
+* **flat targets**: ``uv(theta_i) = target_i`` (modulo the chart's periods), linear in ``p`` for
+  a fixed theta;
+* **extreme goals** on a column along the path (a world coordinate, or the flat coordinate
+  across a ridge line): ``equal`` (exact bounds: the global extreme equals the value, every
+  other local extreme stays inside), ``below`` (inside bounds: every local extreme stays
+  inside) and ``reach`` (a ridge line: the path's range across it contains the line).
+
+:func:`evaluate` measures every goal on the continuous path, extremes located by root-finding
+(:mod:`.extremes`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..patterns import Pattern
+from ..surface import Surface
+from .extremes import Extremes, locate_extremes
+from .goals import BoundSide, Waypoint
+from .transforms import Transform
+
+Array = NDArray[np.float64]
+
+#: A solution is feasible when every goal is met to this fraction of the surface's size.
+FEASIBLE = 1e-9
+
+
+@dataclass
+class FlatTarget:
+    """``uv(theta) = target`` modulo the periods: a way point or a point-shaped rim."""
+
+    target: Array  # (2,)
+    waypoint: Waypoint | None = None
+    side: BoundSide | None = None
+
+
+@dataclass
+class ExtremeGoal:
+    """A goal on the extreme of one column along the path (see the module docstring)."""
+
+    column: int
+    side: float  # +1: the path's maximum, -1: its minimum
+    value: float
+    mode: str  # "equal", "below" or "reach"
+    bound: BoundSide
+    #: The value repeats with this period (a ridge line on a periodic chart).
+    period: float | None = None
+
+
+@dataclass
+class Problem:
+    """Everything the solver needs, in one place."""
+
+    pattern: Pattern
+    surface: Surface
+    transform: Transform
+    Q: Array
+    q0: float
+    theta_range: tuple[float, float]
+    targets: list[FlatTarget]
+    goals: list[ExtremeGoal]
+    #: Unit flat directions: column ``3 + j`` is ``across[j] . uv`` (ridge lines).
+    across: list[Array] = field(default_factory=list)
+    ordered: bool = False
+    samples: int = 2000
+    least_squares: bool = False
+    periods: tuple[float | None, float | None] = (None, None)
+    scale: float = 1.0
+    theta: Array = field(init=False)
+
+    def __post_init__(self) -> None:
+        lo, hi = self.theta_range
+        self.theta = np.union1d(np.linspace(lo, hi, self.samples),
+                                self.pattern.breakpoints(lo, hi))
+        self._across = np.array(self.across).reshape(-1, 2)
+
+    # the path ----------------------------------------------------------------------------
+    def flat(self, p: Array, theta: Array) -> Array:
+        """(..., n) thetas -> (..., n, 2) placed pattern for parameters (..., size)."""
+        m = self.transform.linear_part(p)
+        t = self.transform.translation(p)
+        return np.einsum("...ij,...nj->...ni", m, self.pattern(theta)) + t[..., None, :]
+
+    def path(self, p: Array, theta: Array) -> tuple[Array, Array, Array]:
+        """Columns along the path, their flat gradients, and ``d uv / d theta``.
+
+        Returns ``values (..., n, c)``, ``d values / d uv (..., n, c, 2)`` and
+        ``d uv / d theta (..., n, 2)`` for parameters ``p`` of shape ``(..., size)``.
+        """
+        m = self.transform.linear_part(p)
+        uv = self.flat(p, theta)
+        pts, _, jac = self.surface.evaluate(uv)
+        duv = np.einsum("...ij,...nj->...ni", m, self.pattern.derivative(theta))
+        if len(self._across):
+            flat_cols = uv @ self._across.T
+            pts = np.concatenate([pts, flat_cols], axis=-1)
+            grads = np.broadcast_to(self._across, jac.shape[:-2] + self._across.shape)
+            jac = np.concatenate([jac, grads], axis=-2)
+        return pts, jac, duv
+
+    def columns(self, p: Array):
+        """``theta -> (values, d values / d theta)`` for one parameter vector."""
+
+        def f(theta: Array) -> tuple[Array, Array]:
+            vals, grad, duv = self.path(p, theta)
+            return vals, np.einsum("...cj,...j->...c", grad, duv)
+
+        return f
+
+    def shift(self, delta: Array) -> Array:
+        """Multiples of the periods nearest ``delta`` (..., 2)."""
+        out = np.zeros_like(delta)
+        for axis, period in enumerate(self.periods):
+            if period:
+                out[..., axis] = period * np.round(delta[..., axis] / period)
+        return out
+
+    def goal_values(self, low: Array, high: Array) -> Array:
+        """Each goal's value, a periodic one moved to the copy nearest the path's range
+        ``[low, high]`` of its column (arrays of shape (..., goals))."""
+        out = np.array([g.value for g in self.goals], dtype=np.float64) + 0 * low
+        for k, g in enumerate(self.goals):
+            if g.period:
+                mid = 0.5 * (low[..., k] + high[..., k])
+                out[..., k] = g.value + g.period * np.round((mid - g.value) / g.period)
+        return out
+
+
+@dataclass
+class Solution:
+    """Parameters, target thetas, the goals' extremes and the worst miss."""
+
+    p: Array
+    target_theta: Array
+    extremes: list[Extremes]
+    values: Array
+    objective: float
+    violation: float
+    sse: float
+    iterations: int
+    total: float = 0.0  # sum of the goals' misses (the penalty of the merit function)
+    starts: int = 0
+    seconds: float = 0.0
+
+
+# ---------------------------------------------------------------------------------------------
+# starts and screening: many starts at once
+# ---------------------------------------------------------------------------------------------
+
+
+def target_thetas(problem: Problem, p: Array) -> Array:
+    """Each flat target's theta: its nearest sample (in order along theta if ``ordered``,
+    by dynamic programming over the samples)."""
+    if not problem.targets:
+        return np.zeros(0)
+    theta = problem.theta
+    flat = problem.flat(p, theta)
+    cost = []
+    for t in problem.targets:
+        delta = flat - t.target
+        cost.append(np.sum((delta - problem.shift(delta)) ** 2, axis=-1))
+    cost = np.array(cost)
+    if not problem.ordered:
+        return theta[np.argmin(cost, axis=1)]
+    total, choices = cost[0].copy(), []
+    for row in cost[1:]:
+        best = np.minimum.accumulate(total)
+        arg = np.maximum.accumulate(np.where(total == best, np.arange(len(total)), 0))
+        choices.append(arg)
+        total = best + row
+    j = int(np.argmin(total))
+    picks = [j]
+    for arg in reversed(choices):
+        j = int(arg[j])
+        picks.append(j)
+    return theta[np.array(picks[::-1])]
+
+
+def target_shifts(problem: Problem, p: Array, th: Array) -> Array:
+    """Each flat target's period shift nearest the path at its theta."""
+    if not problem.targets:
+        return np.zeros((0, 2))
+    flat = problem.flat(p, th)
+    return np.array([problem.shift(flat[i] - t.target) for i, t in enumerate(problem.targets)])
+
+
+def evaluate(problem: Problem, p: Array, th: Array, iterations: int = 0) -> Solution:
+    """Every goal's miss for ``p`` and target thetas ``th``, with the extremes relocated."""
+    misses = []
+    if problem.targets:
+        flat = problem.flat(p, th)
+        for i, t in enumerate(problem.targets):
+            delta = flat[i] - t.target
+            misses.append(float(np.linalg.norm(delta - problem.shift(delta))))
+    extremes: list[Extremes] = []
+    values = np.zeros(0)
+    if problem.goals:
+        sides = [(g.column, g.side) for g in problem.goals]
+        extremes = locate_extremes(problem.columns(p), problem.theta, sides)
+        values = paired_values(problem, extremes)
+        for g, e, v in zip(problem.goals, extremes, values):
+            miss = e.value[e.best] - v
+            misses.append(abs(miss) if g.mode == "equal"
+                          else max(0.0, (g.side if g.mode == "below" else -g.side) * miss))
+    norm = problem.transform.norm_condition(p)
+    if norm is not None:
+        misses.append(abs(float(norm[0])) * problem.scale)
+    misses_arr = np.array(misses) if misses else np.zeros(1)
+    return Solution(p=p, target_theta=th, extremes=extremes, values=values,
+                    objective=float(p @ problem.Q @ p) + problem.q0,
+                    violation=float(np.max(misses_arr)), sse=float(misses_arr @ misses_arr),
+                    iterations=iterations, total=float(np.sum(misses_arr)))
+
+
+def paired_values(problem: Problem, extremes: list[Extremes]) -> Array:
+    """Goal values; the two sides of a ridge line share the copy nearest the path's range."""
+    by_column: dict[int, list[float]] = {}
+    for g, e in zip(problem.goals, extremes):
+        by_column.setdefault(g.column, []).append(float(e.value[e.best]))
+    low = np.array([min(by_column[g.column]) for g in problem.goals])
+    high = np.array([max(by_column[g.column]) for g in problem.goals])
+    return problem.goal_values(low, high)
+
+
+def rank_key(problem: Problem, sol: Solution) -> tuple:
+    """Sort key of solutions: feasible first, then the objective (least squares: the SSE)."""
+    if problem.least_squares:
+        return (sol.sse, sol.objective)
+    if sol.violation > FEASIBLE * problem.scale:  # infeasible: the smallest miss first
+        return (True, sol.violation, sol.objective)
+    return (False, sol.objective, sol.violation)
