@@ -38,8 +38,7 @@ class Extremes:
 
 def locate_extremes(coords: Coords, theta: Array, sides: list[tuple[int, float]],
                     points: Array | None = None, tangents: Array | None = None) -> list[Extremes]:
-    """Every local maximum of ``side * column(theta)`` over ``[theta[0], theta[-1]]``, and
-    the two ends of the range (so the global maximum is always among them).
+    """Every local maximum of ``side * column(theta)`` over ``[theta[0], theta[-1]]``.
 
     Parameters
     ----------
@@ -66,10 +65,12 @@ def locate_extremes(coords: Coords, theta: Array, sides: list[tuple[int, float]]
         mine = which == k
         ts = [roots[mine]]
         vs = [at_roots[mine, axis]]
-        # the ends of the range always count: one that is not a maximum now may become one
-        # as the path moves (an interior maximum leaving the range)
-        ts.append(theta[[0, -1]])
-        vs.append(points[[0, -1], axis])
+        if slope[0, k] <= 0:  # decreasing from the start: the start is a local maximum
+            ts.append(theta[:1])
+            vs.append(points[:1, axis])
+        if slope[-1, k] >= 0:
+            ts.append(theta[-1:])
+            vs.append(points[-1:, axis])
         out.append(Extremes(np.concatenate(ts), np.concatenate(vs), side))
     return out
 
