@@ -204,3 +204,17 @@ def test_malformed_bounds_are_refused(text):
 def test_parse_bound_open_sides():
     assert parse_bound("y=0.5:") == Bound("y", 0.5, None)
     assert parse_bound("Z=-1:2") == Bound("z", -1.0, 2.0)
+
+
+@pytest.mark.parametrize("kind, params, bound, rim", [
+    ("sphere", {"R": 38.1}, Bound("z", 30, 38.1), "rim-point"),  # the top: a way point
+    ("torus", {"c": 3.0, "a": 1.0}, Bound("z", 0.5, 1.0), "rim-line"),  # the top circle
+    ("paraboloid", {"a": 1.0}, Bound("z", 0, 2), "rim-point"),  # the vertex
+])
+def test_bounds_at_the_surface_extreme_are_rims_and_met(kind, params, bound, rim):
+    placed = _place(make_pattern("spiral", {}), make_surface(kind, params), bounds=[bound],
+                    transform="similarity")
+    assert placed.verdict == "feasible"
+    assert rim in [b["kind"] for b in placed.bounds]
+    for b in placed.bounds:
+        assert b["error"] < 1e-9 * make_surface(kind, params).size
