@@ -19,6 +19,7 @@ from .problem import (
     Solution,
     evaluate,
     rank_key,
+    target_residuals,
     target_shifts,
     target_thetas,
 )
@@ -66,7 +67,6 @@ class _Window:
         self.theta, self.col = cat(theta), cat(col, int)
         self.sign, self.value, self.is_eq = cat(row_sign), cat(value), cat(is_eq, bool)
         self.basis = pr.transform.basis(pr.pattern(self.theta))
-        self.touch_res = np.zeros(0)  # least squares: exact bounds' misses
         self.ls_goals = [(g, e) for g, (goal, e) in enumerate(zip(pr.goals, sol.extremes))
                          if goal.mode == "equal" and pr.least_squares]
         self._key: bytes | None = None
@@ -82,17 +82,10 @@ class _Window:
     def _compute(self, z: Array) -> dict:
         pr, d, k = self.pr, self.d, self.k
         n = len(z)
-        p, th = z[:d], z[d:]
+        p = z[:d]
         out: dict = {}
         if k:
-            basis = pr.transform.basis(pr.pattern(th))
-            dr = pr.pattern.derivative(th) @ pr.transform.linear_part(p).T
-            out["t_val"] = (np.einsum("kjd,d->kj", basis, p)
-                            - np.array([t.target for t in pr.targets]) - self.shifts).ravel()
-            jac = np.zeros((2 * k, n))
-            jac[:, :d] = basis.reshape(2 * k, d)
-            jac[np.arange(2 * k), d + np.repeat(np.arange(k), 2)] = dr.ravel()
-            out["t_jac"] = jac
+            out["t_val"], out["t_jac"] = target_residuals(pr, z, self.shifts)
         if len(self.theta):
             rows = np.arange(len(self.theta))
             vals, grad, _ = pr.path(p, self.theta)
@@ -297,17 +290,10 @@ class _Tracked:
 
     def _compute(self, z: Array) -> tuple:
         pr, d = self.pr, self.d
-        p, th = z[:d], z[d:]
+        p = z[:d]
         t_val = t_jac = None
         if pr.targets:
-            basis = pr.transform.basis(pr.pattern(th))  # (k, 2, d)
-            dr = pr.pattern.derivative(th) @ pr.transform.linear_part(p).T
-            k = len(th)
-            t_val = (np.einsum("kjd,d->kj", basis, p) - np.array([t.target for t in pr.targets])
-                     - self.shifts).ravel()
-            t_jac = np.zeros((2 * k, len(z)))
-            t_jac[:, :d] = basis.reshape(2 * k, d)
-            t_jac[np.arange(2 * k), d + np.repeat(np.arange(k), 2)] = dr.ravel()
+            t_val, t_jac = target_residuals(pr, z, self.shifts)
         e_val = e_jac = None
         if len(self.theta0):
             theta = self._track(p)

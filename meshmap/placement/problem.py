@@ -146,7 +146,6 @@ class Solution:
     violation: float
     sse: float
     iterations: int
-    total: float = 0.0  # sum of the goals' misses (the penalty of the merit function)
     starts: int = 0
     seconds: float = 0.0
 
@@ -184,6 +183,21 @@ def target_thetas(problem: Problem, p: Array) -> Array:
     return theta[np.array(picks[::-1])]
 
 
+def target_residuals(problem: Problem, z: Array, shifts: Array) -> tuple[Array, Array]:
+    """The flat targets' residuals ``uv(theta_i) - target_i - shift_i`` (2 per target) and
+    their Jacobian in ``z = [p, target thetas, ...]``."""
+    d, k = problem.transform.size, len(problem.targets)
+    p, th = z[:d], z[d: d + k]
+    basis = problem.transform.basis(problem.pattern(th))
+    dr = problem.pattern.derivative(th) @ problem.transform.linear_part(p).T
+    val = (np.einsum("kjd,d->kj", basis, p) - np.array([t.target for t in problem.targets])
+           - shifts).ravel()
+    jac = np.zeros((2 * k, len(z)))
+    jac[:, :d] = basis.reshape(2 * k, d)
+    jac[np.arange(2 * k), d + np.repeat(np.arange(k), 2)] = dr.ravel()
+    return val, jac
+
+
 def target_shifts(problem: Problem, p: Array, th: Array) -> Array:
     """Each flat target's period shift nearest the path at its theta."""
     if not problem.targets:
@@ -217,7 +231,7 @@ def evaluate(problem: Problem, p: Array, th: Array, iterations: int = 0) -> Solu
     return Solution(p=p, target_theta=th, extremes=extremes, values=values,
                     objective=float(p @ problem.Q @ p) + problem.q0,
                     violation=float(np.max(misses_arr)), sse=float(misses_arr @ misses_arr),
-                    iterations=iterations, total=float(np.sum(misses_arr)))
+                    iterations=iterations)
 
 
 def paired_values(problem: Problem, extremes: list[Extremes]) -> Array:
