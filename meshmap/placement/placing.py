@@ -155,25 +155,10 @@ def place(
     sides = bound_sides(surface, list(bounds or []), bounds_mode)
     if not wps and not any(s.kind != "always" for s in sides):
         raise ParameterError("nothing to place: give way points or bounds the path must meet")
-    targets = [FlatTarget(w.uv, waypoint=w) for w in wps]
-    goals: list[ExtremeGoal] = []
-    across: list[Array] = []
     dom = surface.domain() if hasattr(surface, "domain") else None
     periods = dom.periods if dom is not None else (None, None)
-    for s in sides:
-        if s.kind == "level":
-            goals.append(ExtremeGoal(s.axis, s.side, s.value,
-                                     "equal" if bounds_mode == "exact" else "below", s))
-        elif s.kind == "rim-point":
-            targets.append(FlatTarget(s.ridge_uv, side=s))
-        elif s.kind == "rim-line":
-            column = 3 + len(across)
-            across.append(s.across)
-            value = float(s.across @ s.ridge_uv)
-            period = next((abs(per) for axis, per in enumerate(periods)
-                           if per and abs(abs(s.across[axis]) - 1) < 1e-9), None)
-            for which in (1.0, -1.0):  # the path's range across the line contains it
-                goals.append(ExtremeGoal(column, which, value, "reach", s, period))
+    rims, goals, across = _side_goals(sides, bounds_mode, periods)
+    targets = [FlatTarget(w.uv, waypoint=w) for w in wps] + rims
     equations = len(wps) + (sum(s.kind != "always" for s in sides) if bounds_mode == "exact"
                             else 0)
     over = equations > tr.dof
@@ -194,7 +179,31 @@ def place(
     extra = [sol.target_theta] + [e.theta[e.best: e.best + 1] for e in sol.extremes]
     path = map_pattern(surface, pattern, theta_range, samples=samples, K=K,
                        include_theta=np.concatenate(extra), allow_flat=flat)
-    return _report(problem, sol, K, path, wps, sides, bounds_mode, equations, over)
+    return _report(problem, sol, K, path, wps, sides, bounds_mode, objective, equations, over)
+
+
+def _side_goals(sides: list[BoundSide], mode: str, periods: tuple[float | None, float | None]
+                ) -> tuple[list[FlatTarget], list[ExtremeGoal], list[Array]]:
+    """The solver's goals for the bound sides: point rims as flat targets, the others as
+    goals on an extreme (a line rim on the flat coordinate across its ridge)."""
+    rims: list[FlatTarget] = []
+    goals: list[ExtremeGoal] = []
+    across: list[Array] = []
+    for s in sides:
+        if s.kind == "level":
+            goals.append(ExtremeGoal(s.axis, s.side, s.value,
+                                     "equal" if mode == "exact" else "below", s))
+        elif s.kind == "rim-point":
+            rims.append(FlatTarget(s.ridge_uv, side=s))
+        elif s.kind == "rim-line":
+            column = 3 + len(across)
+            across.append(s.across)
+            value = float(s.across @ s.ridge_uv)
+            period = next((abs(per) for axis, per in enumerate(periods)
+                           if per and abs(abs(s.across[axis]) - 1) < 1e-9), None)
+            for which in (1.0, -1.0):  # the path's range across the line contains it
+                goals.append(ExtremeGoal(column, which, value, "reach", s, period))
+    return rims, goals, across
 
 
 def _check_not_collapsed(K: Array, pattern_size: float, surface_size: float) -> bool:
@@ -217,7 +226,8 @@ def _check_not_collapsed(K: Array, pattern_size: float, surface_size: float) -> 
 
 
 def _report(problem: Problem, sol: Solution, K: Array, path: MappedPath, wps: list[Waypoint],
-            sides: list[BoundSide], mode: str, equations: int, over: bool) -> Placement:
+            sides: list[BoundSide], mode: str, objective: str, equations: int,
+            over: bool) -> Placement:
     surface = problem.surface
     wp_rows, bound_rows, errors = [], [], []
     th = sol.target_theta
@@ -250,7 +260,7 @@ def _report(problem: Problem, sol: Solution, K: Array, path: MappedPath, wps: li
         verdict = "infeasible"
     return Placement(
         K=K, path=path, transform=problem.transform.name,
-        objective="paper" if problem.q0 == 1.0 else "shape",
+        objective=objective,
         objective_value=sol.objective, norm2=float(np.sum(K**2)),
         waypoints=wp_rows, bounds=bound_rows, equations=equations, dof=problem.transform.dof,
         verdict=verdict, E_cd=float(np.sum(errors_arr**2)), max_error=max_error,
