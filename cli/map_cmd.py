@@ -25,15 +25,22 @@ surfaces` lists the surfaces, their parameters and maps.
 def add_args(p: argparse.ArgumentParser) -> None:
     """Options of ``meshmap map``."""
     add_surface_args(p)
+    add_pattern_args(p)
+    add_output_args(p)
+
+
+def add_pattern_args(
+    p: argparse.ArgumentParser,
+    samples_help: str = "samples, evenly spaced along the path on the surface (default 130)",
+) -> None:
+    """``--pattern``, ``--pattern-param``, ``--theta``, ``--samples``."""
     p.add_argument("--pattern", required=True, metavar="NAME|FILE",
                    help="spiral, square_spiral, boustrophedon, raster, rose, or a CSV of u,v")
     p.add_argument("--pattern-param", action="append", metavar="NAME=VALUE",
                    help="pattern parameter, e.g. alpha=1, omega=2 (repeatable)")
     p.add_argument("--theta", metavar="START:END",
                    help="parameter range, e.g. 0:6pi (default: the pattern's own)")
-    p.add_argument("--samples", type=int, default=130,
-                   help="samples, evenly spaced along the path on the surface (default 130)")
-    add_output_args(p)
+    p.add_argument("--samples", type=int, default=130, help=samples_help)
 
 
 def add_surface_args(

@@ -6,7 +6,14 @@ from __future__ import annotations
 import argparse
 import sys
 
-from .map_cmd import add_output_args, add_surface_args, build_surface, outputs, write_outputs
+from .map_cmd import (
+    add_output_args,
+    add_pattern_args,
+    add_surface_args,
+    build_surface,
+    outputs,
+    write_outputs,
+)
 from .options import parse_assignments
 
 NAME = "place"
@@ -38,14 +45,7 @@ infeasible, or over-determined (more equations than K's degrees of freedom: a wa
 def add_args(p: argparse.ArgumentParser) -> None:
     """Options of ``meshmap place``."""
     add_surface_args(p)
-    p.add_argument("--pattern", required=True, metavar="NAME|FILE",
-                   help="spiral, square_spiral, boustrophedon, raster, rose, or a CSV of u,v")
-    p.add_argument("--pattern-param", action="append", metavar="NAME=VALUE",
-                   help="pattern parameter, e.g. alpha=1, omega=2 (repeatable)")
-    p.add_argument("--theta", metavar="START:END",
-                   help="parameter range, e.g. 0:6pi (default: the pattern's own)")
-    p.add_argument("--samples", type=int, default=130,
-                   help="samples of the written path, evenly spaced along it on the surface,"
+    add_pattern_args(p, "samples of the written path, evenly spaced along it on the surface,"
                         " plus each goal's theta (default 130)")
     goals = p.add_argument_group("goals")
     goals.add_argument("--waypoints", metavar="FILE",

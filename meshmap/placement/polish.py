@@ -139,12 +139,7 @@ class _Window:
             if np.any(self.is_eq):
                 vals.append(st["f"][self.is_eq] - self.value[self.is_eq])
                 jacs.append(st["f_jac"][self.is_eq])
-        norm = self.pr.transform.norm_condition(z[: self.d])
-        if norm is not None:
-            row = np.zeros((1, len(z)))
-            row[0, : self.d] = norm[1]
-            vals.append(np.atleast_1d(norm[0]))
-            jacs.append(row)
+        _add_norm_row(self.pr, z, vals, jacs)
         return _stack(vals, jacs, len(z))
 
     def inequalities(self, z: Array) -> tuple[Array, Array]:
@@ -156,13 +151,7 @@ class _Window:
             s = self.sign[ineq]
             vals.append(s * (self.value[ineq] - st["f"][ineq]))
             jacs.append(-s[:, None] * st["f_jac"][ineq])
-        if self.pr.ordered and self.k > 1:
-            d, k = self.d, self.k
-            rows = np.zeros((k - 1, len(z)))
-            rows[np.arange(k - 1), d + np.arange(k - 1)] = -1.0
-            rows[np.arange(k - 1), d + np.arange(1, k)] = 1.0
-            vals.append(np.diff(z[d: d + k]))
-            jacs.append(rows)
+        _add_order_rows(self.pr, z, vals, jacs)
         return _stack(vals, jacs, len(z))
 
 
@@ -182,6 +171,30 @@ def _slsqp(task, z0: Array, d: int, theta_range: tuple[float, float], maxiter: i
     return minimize(task.objective, z0, jac=True, method="SLSQP",
                     bounds=[(None, None)] * d + [theta_range] * (len(z0) - d),
                     constraints=cons, options={"maxiter": maxiter, "ftol": ftol})
+
+
+def _add_norm_row(pr: Problem, z: Array, vals: list[Array], jacs: list[Array]) -> None:
+    """Append the rigid family's ``a^2 + b^2 - 1 = 0`` (nothing for the other families)."""
+    d = pr.transform.size
+    norm = pr.transform.norm_condition(z[:d])
+    if norm is not None:
+        row = np.zeros((1, len(z)))
+        row[0, :d] = norm[1]
+        vals.append(np.atleast_1d(norm[0]))
+        jacs.append(row)
+
+
+def _add_order_rows(pr: Problem, z: Array, vals: list[Array], jacs: list[Array]) -> None:
+    """With ``ordered``, append ``theta_{i+1} - theta_i >= 0`` for the way points' thetas."""
+    k = pr.waypoint_count
+    if not pr.ordered or k < 2:
+        return
+    d = pr.transform.size
+    rows = np.zeros((k - 1, len(z)))
+    rows[np.arange(k - 1), d + np.arange(k - 1)] = -1.0
+    rows[np.arange(k - 1), d + np.arange(1, k)] = 1.0
+    vals.append(np.diff(z[d: d + k]))
+    jacs.append(rows)
 
 
 def _stack(vals: list[Array], jacs: list[Array], n: int) -> tuple[Array, Array]:
@@ -381,25 +394,13 @@ class _Tracked:
             v1, j1 = self._pieces(z, "targets")
             v2, j2 = self._pieces(z, "equal")
             vals, jacs = v1 + v2, j1 + j2
-        norm = self.pr.transform.norm_condition(z[: self.d])
-        if norm is not None:
-            row = np.zeros((1, len(z)))
-            row[0, : self.d] = norm[1]
-            vals.append(np.atleast_1d(norm[0]))
-            jacs.append(row)
+        _add_norm_row(self.pr, z, vals, jacs)
         return _stack(vals, jacs, len(z))
 
     def inequalities(self, z: Array) -> tuple[Array, Array]:
         """Other extremes inside their bounds, ridge lines reached, ordered way points."""
         vals, jacs = self._pieces(z, "ineq")
-        if self.pr.ordered and len(z) > self.d + 1:
-            th = z[self.d:]
-            k = len(th)
-            rows = np.zeros((k - 1, len(z)))
-            rows[np.arange(k - 1), self.d + np.arange(k - 1)] = -1.0
-            rows[np.arange(k - 1), self.d + np.arange(1, k)] = 1.0
-            vals.append(np.diff(th))
-            jacs.append(rows)
+        _add_order_rows(self.pr, z, vals, jacs)
         return _stack(vals, jacs, len(z))
 
 

@@ -115,6 +115,11 @@ class Problem:
 
         return f
 
+    @property
+    def waypoint_count(self) -> int:
+        """How many flat targets are way points (they come first; point rims follow)."""
+        return sum(t.waypoint is not None for t in self.targets)
+
     def shift(self, delta: Array) -> Array:
         """Multiples of the periods nearest ``delta`` (..., 2)."""
         out = np.zeros_like(delta)
@@ -156,8 +161,8 @@ class Solution:
 
 
 def target_thetas(problem: Problem, p: Array) -> Array:
-    """Each flat target's theta: its nearest sample (in order along theta if ``ordered``,
-    by dynamic programming over the samples)."""
+    """Each flat target's theta: its nearest sample (the way points in order along theta if
+    ``ordered``, by dynamic programming over the samples)."""
     if not problem.targets:
         return np.zeros(0)
     theta = problem.theta
@@ -167,10 +172,12 @@ def target_thetas(problem: Problem, p: Array) -> Array:
         delta = flat - t.target
         cost.append(np.sum((delta - problem.shift(delta)) ** 2, axis=-1))
     cost = np.array(cost)
-    if not problem.ordered:
-        return theta[np.argmin(cost, axis=1)]
+    out = theta[np.argmin(cost, axis=1)]
+    k = problem.waypoint_count
+    if not problem.ordered or k < 2:
+        return out
     total, choices = cost[0].copy(), []
-    for row in cost[1:]:
+    for row in cost[1:k]:
         best = np.minimum.accumulate(total)
         arg = np.maximum.accumulate(np.where(total == best, np.arange(len(total)), 0))
         choices.append(arg)
@@ -180,7 +187,8 @@ def target_thetas(problem: Problem, p: Array) -> Array:
     for arg in reversed(choices):
         j = int(arg[j])
         picks.append(j)
-    return theta[np.array(picks[::-1])]
+    out[:k] = theta[np.array(picks[::-1])]
+    return out
 
 
 def target_residuals(problem: Problem, z: Array, shifts: Array) -> tuple[Array, Array]:
