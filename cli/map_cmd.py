@@ -124,18 +124,24 @@ def write_outputs(targets: list[tuple[str, str]], render: dict) -> list[str]:
     return out.commit()
 
 
-def write_and_report(path, targets: list[tuple[str, str]], as_json: bool) -> None:
-    """Write every output atomically, then print the summary or JSON."""
+def write_and_report(path, targets: list[tuple[str, str]], as_json: bool,
+                     extra: dict | None = None, summarize=None) -> None:
+    """Write every output atomically, then print the summary or JSON.
+
+    ``extra`` adds entries to the path's report (``place`` adds its ``placement``);
+    ``summarize`` turns the report into the human summary (``summary`` by default).
+    """
     from meshmap.export import dumps, path_csv, path_ply, path_report
 
     report = path_report(path)
+    report.update(extra or {})
     render = {"csv": lambda: path_csv(path), "ply": lambda: path_ply(path),
               "json": lambda: dumps(report)}
     report["outputs"] = write_outputs(targets, render)
     if as_json:
         sys.stdout.write(dumps(report))
     else:
-        sys.stdout.write(summary(report))
+        sys.stdout.write((summarize or summary)(report))
 
 
 def summary(r: dict) -> str:

@@ -4,7 +4,6 @@ bounds (the paper's eqs. 23, 25 and 26), then write the path like ``meshmap map`
 from __future__ import annotations
 
 import argparse
-import sys
 
 from .map_cmd import (
     add_output_args,
@@ -12,7 +11,7 @@ from .map_cmd import (
     add_surface_args,
     build_surface,
     outputs,
-    write_outputs,
+    write_and_report,
 )
 from .options import parse_assignments
 
@@ -102,24 +101,9 @@ def run(args: argparse.Namespace) -> int:
         project_waypoints_=args.project_waypoints, samples=args.samples,
         solver_samples=args.solver_samples, seed=args.seed,
     )
-    write_and_report(placement, targets, args.json)
+    write_and_report(placement.path, targets, args.json,
+                     extra={"placement": placement.as_dict()}, summarize=summary)
     return 0
-
-
-def write_and_report(placement, targets: list[tuple[str, str]], as_json: bool) -> None:
-    """Write every output atomically, then print the summary or JSON."""
-    from meshmap.export import dumps, path_csv, path_ply, path_report
-
-    path = placement.path
-    report = path_report(path)
-    report["placement"] = placement.as_dict()
-    render = {"csv": lambda: path_csv(path), "ply": lambda: path_ply(path),
-              "json": lambda: dumps(report)}
-    report["outputs"] = write_outputs(targets, render)
-    if as_json:
-        sys.stdout.write(dumps(report))
-    else:
-        sys.stdout.write(summary(report))
 
 
 def _g(x: float | None, fmt: str = ".6g") -> str:

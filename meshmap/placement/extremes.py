@@ -36,8 +36,8 @@ class Extremes:
         return int(np.argmax(self.side * self.value))
 
 
-def locate_extremes(coords: Coords, theta: Array, sides: list[tuple[int, float]],
-                    points: Array | None = None, tangents: Array | None = None) -> list[Extremes]:
+def locate_extremes(coords: Coords, theta: Array, sides: list[tuple[int, float]]
+                    ) -> list[Extremes]:
     """Every local maximum of ``side * column(theta)`` over ``[theta[0], theta[-1]]``.
 
     Parameters
@@ -48,11 +48,8 @@ def locate_extremes(coords: Coords, theta: Array, sides: list[tuple[int, float]]
         Increasing samples spanning the range (they bracket the extremes).
     sides : list of (column, side)
         Column index and +1 for maxima, -1 for minima.
-    points, tangents : (n, c) float, optional
-        ``coords(theta)`` when the caller has it already.
     """
-    if points is None or tangents is None:
-        points, tangents = coords(theta)
+    points, tangents = coords(theta)
     axes = np.array([a for a, _ in sides], dtype=int)
     signs = np.array([s for _, s in sides], dtype=np.float64)
     slope = tangents[:, axes] * signs  # (n, k): d(side * x) / d theta

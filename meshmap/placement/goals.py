@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import math
 import re
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -139,13 +139,6 @@ class BoundSide:
     ridge_uv: Array | None = None
     #: Unit flat direction across a ridge line (rim-line).
     across: Array | None = None
-    #: The way point that stands for a point rim.
-    waypoint: Waypoint | None = field(default=None, repr=False)
-
-    @property
-    def label(self) -> str:
-        """E.g. ``z max``."""
-        return f"{AXES[self.axis]} {'max' if self.side > 0 else 'min'}"
 
 
 def bound_sides(surface: Surface, bounds: list[Bound], mode: str) -> list[BoundSide]:
