@@ -25,7 +25,22 @@ from .problem import (
 )
 
 
-class _Window:
+class _Cached:
+    """``state(z)``: everything at ``z``, computed once for SLSQP's separate calls to the
+    objective, the constraints and their Jacobians (subclasses define ``_compute``)."""
+
+    _key: bytes | None = None
+    _state: object = None
+
+    def state(self, z: Array):
+        key = z.tobytes()
+        if key != self._key:
+            self._state = self._compute(z)
+            self._key = key
+        return self._state
+
+
+class _Window(_Cached):
     """One round's problem for SLSQP, all thetas of the extremes fixed.
 
     Variables are ``z = [p, thetas of the flat targets]``. Each exact bound's global extreme
@@ -69,15 +84,6 @@ class _Window:
         self.basis = pr.transform.basis(pr.pattern(self.theta))
         self.ls_goals = [(g, e) for g, (goal, e) in enumerate(zip(pr.goals, sol.extremes))
                          if goal.mode == "equal" and pr.least_squares]
-        self._key: bytes | None = None
-        self._state: dict = {}
-
-    def state(self, z: Array) -> dict:
-        key = z.tobytes()
-        if key != self._key:
-            self._state = self._compute(z)
-            self._key = key
-        return self._state
 
     def _compute(self, z: Array) -> dict:
         pr, d, k = self.pr, self.d, self.k
@@ -244,7 +250,7 @@ def refine(problem: Problem, sol: Solution) -> Solution:
     return refined if rank_key(problem, refined) < rank_key(problem, sol) else sol
 
 
-class _Tracked:
+class _Tracked(_Cached):
     """The exact problem for SLSQP, extremes tracked; variables ``z = [p, thetas of the flat targets]``.
 
     Each goal's local extremes, located once per round, are *tracked* as ``p`` moves: Newton
@@ -291,16 +297,6 @@ class _Tracked:
         self.step = 1e-6 * (hi - lo)
         self.max_move = 10 * (hi - lo) / max(problem.samples, 2)
         self.last = self.theta0.copy()
-        self._key: bytes | None = None
-        self._state: tuple = ()
-
-    def state(self, z: Array) -> tuple:
-        """Everything at ``z``, computed once for SLSQP's separate calls."""
-        key = z.tobytes()
-        if key != self._key:
-            self._state = self._compute(z)
-            self._key = key
-        return self._state
 
     def _compute(self, z: Array) -> tuple:
         pr, d = self.pr, self.d
