@@ -23,10 +23,9 @@ from collections.abc import Callable
 
 import numpy as np
 
-Array = np.ndarray
+from .chunks import over_chunks
 
-#: Points per chunk of the accumulation (10 monomials x 8 bytes: 20 MB).
-CHUNK = 262_144
+Array = np.ndarray
 
 
 def monomials(p: Array) -> Array:
@@ -65,12 +64,9 @@ def _taubin_N(M: Array) -> Array:
     ``M[i, 9] = sum 2 m_i`` gives ``sum x^2, sum xy, ..., sum x, n``; each gradient is
     ``2 A_k (x, y, z, 1)``, so ``N = 4 sum_k A_k S A_k^T`` with ``S`` the 4x4 moments.
     """
-    c = M[:, 9]
-    sxx, syy, szz = c[0] / 2, c[1] / 2, c[2] / 2
-    sxy, sxz, syz = c[3] / 4, c[4] / 4, c[5] / 4
-    sx, sy, sz, n = c[6] / 4, c[7] / 4, c[8] / 4, c[9] / 4
-    S = np.array([[sxx, sxy, sxz, sx], [sxy, syy, syz, sy], [sxz, syz, szz, sz],
-                  [sx, sy, sz, n]])
+    first, second, n = _sums(M)
+    S = np.zeros((4, 4))
+    S[:3, :3], S[:3, 3], S[3, :3], S[3, 3] = second, first, first, n
     N = np.zeros((10, 10))
     for rows in _GRADIENT_ROWS:
         A = np.zeros((10, 4))
@@ -78,6 +74,28 @@ def _taubin_N(M: Array) -> Array:
             A[i, j] = 1.0
         N += A @ S @ A.T
     return 4.0 * N
+
+
+def _sums(M: Array) -> tuple[Array, Array, float]:
+    """``sum p``, ``sum p p^T`` and ``n`` from ``M[:, 9] = sum 2 m`` (see :func:`monomials`)."""
+    c = M[:, 9]
+    first = c[6:9] / 4
+    second = np.array([[c[0] / 2, c[3] / 4, c[4] / 4],
+                       [c[3] / 4, c[1] / 2, c[5] / 4],
+                       [c[4] / 4, c[5] / 4, c[2] / 2]])
+    return first, second, float(c[9] / 4)
+
+
+def moments(M: Array) -> tuple[Array, Array]:
+    """Mean and covariance of the points behind a scatter matrix (in its coordinates).
+
+    The monomials hold ``x, ..., x^2, xy, ...`` and the constant, so ``M`` carries every first
+    and second moment: no pass over the points is needed for them. Accurate when the
+    coordinates are roughly centred (the covariance is ``sum p p^T / n - mean mean^T``).
+    """
+    first, second, n = _sums(M)
+    mean = first / n
+    return mean, second / n - np.outer(mean, mean)
 
 
 def scatter(
@@ -108,22 +126,21 @@ def scatter(
         ``N`` comes from the second moments inside ``M`` (see :func:`_taubin_N`), so one
         product per chunk is all the work.
     """
-    n = len(points)
-    M = np.zeros((10, 10))
-    for start in range(0, n, CHUNK):
-        p = np.asarray(points[start:start + CHUNK], dtype=np.float64)
+    def chunk(start: int, stop: int) -> Array:
+        p = np.asarray(points[start:stop], dtype=np.float64)
         if center is not None:
             p = p - center
         if scale != 1.0:
             p = p / scale
         m = monomials(p)
         if weights is None:
-            M += m.T @ m
-        else:
-            w = np.asarray(weights[start:start + CHUNK], dtype=np.float64)[:, None]
-            M += (m * w).T @ m
-        if progress is not None:
-            progress(min(start + CHUNK, n), n)
+            return m.T @ m
+        w = np.asarray(weights[start:stop], dtype=np.float64)[:, None]
+        return (m * w).T @ m
+
+    M = np.zeros((10, 10))
+    for part in over_chunks(len(points), chunk, progress=progress):
+        M += part
     return M, _taubin_N(M)
 
 

@@ -38,11 +38,13 @@ from numpy.typing import ArrayLike
 
 from meshmap.build import make_surface
 from meshmap.errors import InputError, ParameterError
+from meshmap.numerics import finite_rows
 from meshmap.surface import AnalyticSurface
 
 from . import algebraic
 from .families import FAMILIES, Family, Model, families_for
 from .algebraic import robust_scale
+from .chunks import over_chunks
 from .refine import FLOOR, refine_trimmed, residuals, signed_distance, thickness
 
 Array = np.ndarray
@@ -62,13 +64,18 @@ RESCORE_MARGIN = 20.0
 #: again closer than this many robust standard deviations along the normal.
 FOLD_SIGMAS = 6.0
 FOLD_FRACTION = 0.02
-#: Fits whose robust residual scale is within this factor of the best one's are "good".
+#: Fits whose robust residual scale is within this factor of the best one's are "good";
+#: beyond PLAUSIBLE times the least scale a fit does not count as keeping the points.
 GOOD_FIT = 1.5
+PLAUSIBLE = 10.0
 #: A score difference below this is not evidence for the more complex family.
 EVIDENCE = 10.0
 #: Largest ratio between the lengths of one fitted surface (semi-axes, radii).
 MAX_ASPECT = 300.0
+#: Rows per chunk of the exact two-pass moments (near-degenerate clouds only).
 CHUNK = 1_000_000
+#: Spreads from the scatter matrix are trusted down to this ratio of the largest one.
+TRUST_SPREADS = 1e-4
 
 
 @dataclass
@@ -163,14 +170,16 @@ class Fit:
 
 def surface_distances(surface: AnalyticSurface, points: Array,
                       progress: Callable[[int, int], None] | None = None) -> Array:
-    """Signed orthogonal distances of (n, 3) world points, in chunks of a million."""
+    """Signed orthogonal distances of (n, 3) world points, chunk by chunk on every core."""
     out = np.empty(len(points))
-    shape = surface.shape
-    for start in range(0, len(points), CHUNK):
-        local = surface.to_local(points[start:start + CHUNK])
-        out[start:start + CHUNK] = signed_distance(shape, local)[0]
-        if progress is not None:
-            progress(min(start + CHUNK, len(points)), len(points))
+    shape, rotation, center = surface.shape, surface.rotation, surface.center
+
+    def chunk(start: int, stop: int) -> None:
+        local = (points[start:stop] - center) @ rotation
+        out[start:stop] = signed_distance(shape, local)[0]
+
+    for _ in over_chunks(len(points), chunk, progress=progress):
+        pass
     return out
 
 
@@ -179,8 +188,8 @@ def _finite(points: ArrayLike) -> Array:
     p = np.asarray(points, dtype=np.float64)
     if p.ndim != 2 or p.shape[1] != 3:
         raise InputError(f"points must be an (n, 3) array, got shape {p.shape}")
-    ok = np.all(np.isfinite(p), axis=1)
-    if not ok.all():
+    ok = finite_rows(p)
+    if ok is not None and not ok.all():
         bad = int(len(p) - np.count_nonzero(ok))
         warnings.warn(f"dropped {bad} point(s) with NaN or infinite coordinates;"
                       f" {len(p) - bad} left", stacklevel=3)
@@ -189,7 +198,7 @@ def _finite(points: ArrayLike) -> Array:
 
 
 def _moments(p: Array) -> tuple[Array, float, Array]:
-    """Centroid, RMS radius and principal spreads (singular values / sqrt(n)), chunked."""
+    """Centroid, RMS radius and principal spreads (singular values / sqrt(n)), two passes."""
     n = len(p)
     c = np.zeros(3)
     for s in range(0, n, CHUNK):
@@ -200,8 +209,22 @@ def _moments(p: Array) -> tuple[Array, float, Array]:
         d = p[s:s + CHUNK] - c
         cov += d.T @ d
     cov /= n
-    spreads = np.sqrt(np.maximum(np.linalg.eigvalsh(cov)[::-1], 0.0))
-    return c, float(np.sqrt(np.trace(cov))), spreads
+    return c, float(np.sqrt(np.trace(cov))), _spreads(cov)
+
+
+def _spreads(cov: Array) -> Array:
+    return np.sqrt(np.maximum(np.linalg.eigvalsh(cov)[::-1], 0.0))
+
+
+def _normalise(p: Array, sample: Array) -> tuple[Array, float]:
+    """Centre and scale of the normalised frame: the sample's centroid and RMS radius.
+
+    Any centre near the data and scale near its size make the fit well conditioned; the
+    sample's (the whole cloud when it is small) cost no pass over a large cloud.
+    """
+    q = p[sample] if len(sample) < len(p) else p
+    c = q.mean(axis=0)
+    return c, float(np.sqrt(np.mean(np.sum((q - c) ** 2, axis=1))))
 
 
 def _check_shape_of_cloud(n: int, spreads: Array, kind: str | None,
@@ -362,8 +385,9 @@ def _score(fits: dict[Family, tuple[Model, Array, Array]], q: Array, s: float,
            stage: str) -> list[Candidate]:
     """BIC of every fit on one common set of points: those all good fits call inliers.
 
-    A good fit keeps at least 90% as many inliers as the fit keeping most, and its robust
-    scale is within :data:`GOOD_FIT` of the best such fit's. Taking the
+    A good fit keeps at least 90% as many inliers as the plausible fit (robust scale within
+    :data:`PLAUSIBLE` of the least) keeping most, and its robust scale is within
+    :data:`GOOD_FIT` of the best such fit's. Taking the
     points every good fit accepts keeps a flexible family from scoring on outliers that only
     its extra parts pass near (the second plane of a saddle gone flat).
 
@@ -375,8 +399,12 @@ def _score(fits: dict[Family, tuple[Model, Array, Array]], q: Array, s: float,
               for f in fits}
     counts = {f: int(np.count_nonzero(fits[f][2])) if math.isfinite(scales[f]) else 0
               for f in fits}
-    most = max(counts.values())
-    eligible = [f for f in fits if counts[f] >= 0.9 * most and math.isfinite(scales[f])]
+    # the fit keeping most points is taken among the plausible ones: a plane through a curved
+    # part and its table keeps nearly everything, at a hundred times the noise
+    least = min(scales.values())
+    plausible = [f for f in fits if scales[f] <= PLAUSIBLE * least]
+    most = max((counts[f] for f in plausible), default=0)
+    eligible = [f for f in plausible if counts[f] >= 0.9 * most]
     best_scale = min((scales[f] for f in eligible), default=math.inf)
     common = np.ones(len(q), bool)
     for f in eligible:
@@ -497,17 +525,26 @@ def fit(points: ArrayLike, type: str | None = None, *, seed: int = 0,
     if not families:
         raise ParameterError(f"meshmap cannot fit a {type} yet")
     n = len(p)
-    centre, scale, spreads = _moments(p)
-    flat = _check_shape_of_cloud(n, spreads, type, families)
     report = progress or (lambda stage, done, total: None)
-
     rng = np.random.default_rng(seed)
-    order = rng.permutation(n) if n > screen_points else np.arange(n)
-    q1, q2, q3 = ((p[np.sort(order[:k])] - centre) / scale
-                  for k in (screen_points, refine_points, final_points))
+    largest = min(n, max(screen_points, refine_points, final_points))
+    order = rng.choice(n, size=largest, replace=False) if n > screen_points else np.arange(n)
+    centre, scale = _normalise(p, order)
+    if not scale > 0:  # the sample is one point: the whole cloud decides
+        centre, scale, spreads = _moments(p)
+        _check_shape_of_cloud(n, spreads, type, families)
 
     M, N = algebraic.scatter(p, center=centre, scale=scale,
                              progress=lambda d, t: report("algebraic fit", d, t))
+    # the cloud's spreads come with M; a near-degenerate cloud (flat, a line) is measured
+    # again exactly, as rounding in M leaves ~1e-8 of the largest spread
+    spreads = scale * _spreads(algebraic.moments(M)[1])
+    if not spreads[2] > TRUST_SPREADS * spreads[0]:
+        spreads = _moments(p)[2]
+    flat = _check_shape_of_cloud(n, spreads, type, families)
+    q1, q2, q3 = ((p[np.sort(order[:k])] - centre) / scale
+                  for k in (screen_points, refine_points, final_points))
+
     a_all = algebraic.taubin(M, N)
     a, w = algebraic.robust_taubin(q1, start=a_all, seed=seed)
     start = w > 0

@@ -54,6 +54,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import InputError, ParameterError
+from ..numerics import finite_rows
 from ..points_io import _existing_file, _read_text, _show
 
 if TYPE_CHECKING:
@@ -259,9 +260,9 @@ def _finite(points: Array, label: str, where: _Where) -> Array:
     n = len(points)
     if n == 0:
         raise InputError(f"{label} has no points")
-    finite = np.isfinite(points).all(axis=1)
-    kept = int(np.count_nonzero(finite))
-    if kept == n:
+    finite = finite_rows(points)
+    kept = n if finite is None else int(np.count_nonzero(finite))
+    if finite is None or kept == n:
         return np.ascontiguousarray(points, dtype=np.float64)
     if kept == 0:
         raise InputError(f"{label} has no usable points: all {n} have NaN or infinite coordinates")

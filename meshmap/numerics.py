@@ -11,6 +11,19 @@ from numpy.typing import NDArray
 Array = NDArray[np.float64]
 
 
+def finite_rows(a: Array) -> Array | None:
+    """Which rows of a 2-D array hold only finite values; None when every row does.
+
+    One sum answers for a clean array (NaN and inf propagate through it), so the usual case
+    costs a fraction of the elementwise test, which runs only when the sum is not finite (a
+    bad row, or finite values so large that their sum overflows).
+    """
+    with np.errstate(over="ignore", invalid="ignore"):
+        if np.isfinite(np.sum(a)):
+            return None
+    return np.isfinite(a).all(axis=1)
+
+
 def tangent_frame(n: Array) -> Array:
     """Right-handed orthonormal frame ``[e1, e2, n]`` (columns) for a unit vector ``n``.
 

@@ -225,6 +225,40 @@ def test_degenerate_input_refused(points, kind, match):
         fit(points, type=kind)
 
 
+def _large_degenerate(which: str) -> np.ndarray:
+    """Clouds larger than the subsamples, so the spreads come from the scatter matrix."""
+    rng = np.random.default_rng(1)
+    n = 60_000
+    if which == "one point in a sample":
+        p = np.tile([1.0, 2.0, 3.0], (n, 1))
+        p[-1] = [1.0, 2.0, 4.0]  # a line of two points; half the seeds sample only the first
+        return p
+    rot = random_rotation(rng)
+    if which == "line":
+        return np.outer(rng.uniform(-1, 1, n), rot[:, 0]) + [5.0, -3.0, 100.0]
+    flat = np.column_stack([rng.uniform(-1, 1, (n, 2)), np.zeros(n)])
+    return flat @ rot.T + [5.0, -3.0, 100.0]
+
+
+@pytest.mark.parametrize("seed", range(4))
+@pytest.mark.parametrize("which,kind,match", [
+    ("one point in a sample", None, "on a line"),
+    ("line", None, "on a line"),
+    ("plane", "sphere", "lie on a plane"),
+])
+def test_large_degenerate_input_refused(which, kind, match, seed):
+    """The exact two-pass moments take over where the scatter matrix's rounding would hide a
+    degenerate cloud, and where the subsample is a single point."""
+    with pytest.raises(InputError, match=match):
+        fit(_large_degenerate(which), type=kind, seed=seed)
+
+
+def test_large_exact_plane_is_a_plane():
+    f = fit(_large_degenerate("plane"))
+    assert f.family == "plane"
+    assert f.rms < 1e-9
+
+
 def test_noisy_plane_is_not_a_sphere():
     cloud = _cloud("plane", {}, {}, noise=0.01)
     with pytest.raises(ParameterError, match="do not determine a sphere.*flat"):
@@ -243,13 +277,19 @@ def test_deterministic_for_a_seed():
     assert np.array_equal(a.surface.rotation, b.surface.rotation)
 
 
-def test_part_on_its_table():
-    """20% of the scan on a plane beside the part (structured outliers): least median start."""
+@pytest.mark.parametrize("seed", range(6))
+def test_part_on_its_table(seed):
+    """20% of the scan on a plane beside the part (structured outliers): least median start.
+
+    Every subsample seed: a plane through part and table keeps nearly every point at a
+    hundred times the noise, and must not decide which points the families are scored on
+    (seeds 0 and 3 once gave a paraboloid).
+    """
     rng = np.random.default_rng(0)
     cyl = sample_cloud("cylinder", {"a": 20.0}, 8000, coverage=180, noise=0.002, seed=1)
     table = np.column_stack([rng.uniform(-40, 40, 2000), rng.uniform(-20, 20, 2000),
                              -25.0 + 0.05 * rng.normal(size=2000)])
-    f = fit(np.vstack([cyl.points, table]))
+    f = fit(np.vstack([cyl.points, table]), seed=seed)
     assert f.family == "circular cylinder"
     assert f.params["a"] == pytest.approx(20.0, rel=1e-3)
     assert f.rms == pytest.approx(0.002 * 20.0, rel=0.1)
