@@ -12,7 +12,7 @@ theorem gives
 * rotation ``R = R0 exp([w]x)``: ``dr/dw = n x q`` (``q`` the point in local coordinates);
 * translation of the centre by ``R0 tau``: ``dr/dtau = -n``.
 
-Levenberg-Marquardt (scipy's MINPACK) minimises the sum of squares, restarted once from the
+Levenberg-Marquardt (:mod:`~meshmap.fitting.lm`) minimises the sum of squares, restarted once from the
 solution so the rotation Jacobian is exact at the end. Outliers are handled by trimming:
 after each solve the points farther than three robust standard deviations are dropped and
 the fit repeated until the inlier set settles.
@@ -23,7 +23,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.optimize import least_squares
 
 from meshmap.errors import ParameterError
 from meshmap.surface import Shape
@@ -31,6 +30,7 @@ from meshmap.surfaces import shape_class
 
 from .algebraic import robust_scale
 from .families import Family, Model
+from .lm import levenberg_marquardt
 
 Array = np.ndarray
 
@@ -190,8 +190,7 @@ def _lm(model: Model, q: Array, max_nfev: int, exact: bool) -> tuple[Model, floa
 
     if len(theta0) == 0 or len(q) < len(theta0):
         return model, float(np.sqrt(np.mean(fun(theta0) ** 2)))
-    sol = least_squares(fun, theta0, jac=jac, method="lm", xtol=1e-10, ftol=1e-10,
-                        gtol=1e-10, max_nfev=max_nfev, x_scale="jac")
+    sol = levenberg_marquardt(fun, theta0, jac, max_nfev=max_nfev)
     params, R, c = unpack(sol.x)
     out = Model(fam, params, R, c)
     return out, float(np.sqrt(np.mean(sol.fun ** 2)))
