@@ -20,15 +20,22 @@ class QuadricShape(Shape):
         raise NotImplementedError
 
     def _g(self, p: Array) -> tuple[Array, Array]:
+        """``g(p)`` and ``w = D p + b`` (half the gradient), written out by components: a
+        reduction over a last axis of length 3 costs more than the arithmetic."""
         d, b, c = self.coefficients_local()
         w = d * p + b
-        g = np.sum(p * (d * p + 2 * b), axis=-1) + c
+        x, y, z = p[..., 0], p[..., 1], p[..., 2]
+        g = (w[..., 0] + b[0]) * x + (w[..., 1] + b[1]) * y + (w[..., 2] + b[2]) * z + c
         return g, w
+
+    @staticmethod
+    def _norm(w: Array) -> Array:
+        return np.sqrt(w[..., 0] ** 2 + w[..., 1] ** 2 + w[..., 2] ** 2)
 
     def implicit(self, p: Array) -> Array:
         """Scaled implicit value ``g / |grad g|`` (0 where the gradient vanishes)."""
         g, w = self._g(p)
-        h = 2 * np.linalg.norm(w, axis=-1)
+        h = 2 * self._norm(w)
         with np.errstate(divide="ignore", invalid="ignore"):
             return np.where(h > 0, g / h, g)
 
@@ -36,12 +43,11 @@ class QuadricShape(Shape):
         """Gradient of :meth:`implicit` (unit length on the surface)."""
         d, _, _ = self.coefficients_local()
         g, w = self._g(p)
-        nw = np.linalg.norm(w, axis=-1, keepdims=True)
-        h = 2 * nw
+        nw = self._norm(w)[..., None]
         with np.errstate(divide="ignore", invalid="ignore"):
-            grad_h = 2 * d * w / nw
-            out = 2 * w / h - g[..., None] * grad_h / h**2
-        return np.where(h > 0, out, 0.0)
+            # grad (g / 2|w|) = w / |w| - g D w / (2 |w|^3)
+            out = w / nw - (g[..., None] / (2 * nw**3)) * (d * w)
+        return np.where(nw > 0, out, 0.0)
 
     def nearest(self, p: Array) -> Array:
         """Exact nearest points (Lagrange root, see :func:`meshmap.numerics.quadric_nearest`)."""
