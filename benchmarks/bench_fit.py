@@ -21,7 +21,8 @@ Two commands are then run on each file, each as its own process:
 
 How
 ---
-* **Time**: wall time of the whole process (interpreter start and imports included), the
+* **Time**: wall time of the whole process (interpreter start and imports included, with
+  meshmap's bytecode compiled first as an installed copy has it: :func:`compile_bytecode`), the
   median of ``--repeat`` (3) runs, the two commands interleaved so that both see the same
   machine load; the ratio meshmap / floor is from the same run. Goal: within 3x at 5M points.
 * **Memory**: each command is run once more inside a small wrapper interpreter that executes
@@ -260,6 +261,7 @@ def main(argv: list[str] | None = None) -> int:
         if c not in CASES:
             ap.error(f"unknown case {c!r} (cases: {', '.join(CASES)})")
 
+    compile_bytecode()
     with tempfile.TemporaryDirectory(prefix="meshmap-bench-fit-") as tmpdir:
         tmp = Path(tmpdir)
         where = Path(args.keep) if args.keep else tmp
@@ -278,6 +280,21 @@ def main(argv: list[str] | None = None) -> int:
                     path.unlink()
         print_report(rows, args)
     return 0
+
+
+def compile_bytecode() -> None:
+    """Compile meshmap's modules to bytecode first, as ``pip install`` does.
+
+    An editable install, or a machine with ``PYTHONDONTWRITEBYTECODE`` set (as here), would
+    otherwise recompile every module in every timed process (0.1-0.2 s), which no installed
+    copy does. Python reads bytecode that exists whatever that variable says.
+    """
+    import compileall
+    import importlib
+
+    for name in ("meshmap", "meshmap.fitting", "meshmap.cli"):
+        for folder in importlib.import_module(name).__path__:
+            compileall.compile_dir(folder, quiet=1)
 
 
 def bench_file(args, case: str, n: int, path: Path, tmp: Path) -> dict:

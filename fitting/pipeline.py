@@ -1,6 +1,7 @@
 """Fit a surface to a point cloud: type, parameters, pose, map (``meshmap fit``).
 
-The pipeline, in normalised coordinates (centroid at the origin, unit RMS radius):
+The pipeline, in normalised coordinates (the centroid of the largest subsample at the origin,
+its RMS radius 1; the whole cloud's when it is small):
 
 1. **Algebraic estimate.** Taubin's fit of eq. (1), accumulated over every point in chunks,
    then reweighted (Tukey's biweight on the first-order distance) on a random subsample so
@@ -42,9 +43,9 @@ from meshmap.numerics import finite_rows
 from meshmap.surface import AnalyticSurface
 
 from . import algebraic
-from .families import FAMILIES, Family, Model, families_for
 from .algebraic import robust_scale
 from .chunks import over_chunks
+from .families import FAMILIES, Family, Model, families_for
 from .refine import FLOOR, refine_trimmed, residuals, signed_distance, thickness
 
 Array = np.ndarray

@@ -9,11 +9,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from scipy.optimize import least_squares
-
 from meshmap.fitting import algebraic
 from meshmap.fitting.chunks import over_chunks, workers
 from meshmap.fitting.lm import levenberg_marquardt
+from scipy.optimize import least_squares
+
 from meshmap.numerics import finite_rows
 
 
@@ -101,7 +101,7 @@ def test_chunked_scatter_equals_one_shot_and_is_deterministic():
     rng = np.random.default_rng(0)
     p = rng.normal(size=(300_000, 3))
     c, s = np.array([0.1, 0.2, 0.3]), 1.3
-    M, N = algebraic.scatter(p, center=c, scale=s)
+    M, _ = algebraic.scatter(p, center=c, scale=s)
     m = algebraic.monomials((p - c) / s)
     ref = m.T @ m
     assert np.max(np.abs(M - ref)) < 1e-12 * np.max(np.abs(ref))
