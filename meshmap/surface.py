@@ -357,6 +357,11 @@ class Surface(ABC):
     def point(self, uv: ArrayLike) -> Array:
         """(..., 2) flat coordinates -> (..., 3) world points."""
 
+    def point_and_jacobian(self, uv: ArrayLike) -> tuple[Array, Array]:
+        """Points (..., 3) and Jacobians (..., 3, 2), for callers that need no normals."""
+        p, _, jac = self.evaluate(uv)
+        return p, jac
+
     @abstractmethod
     def jacobian(self, uv: ArrayLike) -> Array:
         """(..., 2) -> (..., 3, 2); columns are d point / du and d point / dv."""
@@ -430,6 +435,9 @@ class AnalyticSurface(Surface):
     rotation: Array = field(default_factory=lambda: np.eye(3))
     center: Array = field(default_factory=lambda: np.zeros(3))
 
+    _pose_key: tuple = field(default=(), init=False, repr=False, compare=False)
+    _pose_moves: bool = field(default=True, init=False, repr=False, compare=False)
+
     def __post_init__(self) -> None:
         self.rotation = _check_rotation(self.rotation)
         self.center = np.asarray(self.center, dtype=np.float64).reshape(3)
@@ -439,8 +447,16 @@ class AnalyticSurface(Surface):
     # frames ----------------------------------------------------------------------------
     @property
     def _posed(self) -> bool:
-        """False in standard position, where the pose transforms are skipped."""
-        return not (np.array_equal(self.rotation, np.eye(3)) and not np.any(self.center))
+        """False in standard position, where the pose transforms are skipped.
+
+        Decided once per pose (a solver asks on every evaluation of a handful of points).
+        """
+        key = (id(self.rotation), id(self.center))
+        if key != self._pose_key:
+            self._pose_moves = not (np.array_equal(self.rotation, np.eye(3))
+                                    and not np.any(self.center))
+            self._pose_key = key
+        return self._pose_moves
 
     def to_local(self, xyz: ArrayLike) -> Array:
         """World points -> local (standard-form) points."""
@@ -459,6 +475,13 @@ class AnalyticSurface(Surface):
             r = self.rotation
             return self.to_world(p), rotate(r, n), rotate_jacobian(r, jac)
         return p, n, jac
+
+    def point_and_jacobian(self, uv: ArrayLike) -> tuple[Array, Array]:
+        """Points and Jacobians without the normals (what a solver needs)."""
+        p, jac = self.chart.evaluate(as_points(uv, "uv", 2), jacobian=True)
+        if self._posed:
+            return self.to_world(p), rotate_jacobian(self.rotation, jac)
+        return p, jac
 
     def point(self, uv: ArrayLike) -> Array:
         """(..., 2) flat coordinates -> (..., 3) world points."""

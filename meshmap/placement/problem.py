@@ -83,11 +83,13 @@ class Problem:
         self._across = np.array(self.across).reshape(-1, 2)
 
     # the path ----------------------------------------------------------------------------
-    def flat(self, p: Array, theta: Array) -> Array:
-        """(..., n) thetas -> (..., n, 2) placed pattern for parameters (..., size)."""
-        m = self.transform.linear_part(p)
+    def flat(self, p: Array, theta: Array, mt: Array | None = None) -> Array:
+        """(..., n) thetas -> (..., n, 2) placed pattern for parameters (..., size)
+        (``mt``: M transposed, when the caller has it)."""
+        if mt is None:
+            mt = np.swapaxes(self.transform.linear_part(p), -1, -2)
         t = self.transform.translation(p)
-        return np.einsum("...ij,...nj->...ni", m, self.pattern(theta)) + t[..., None, :]
+        return self.pattern(theta) @ mt + t[..., None, :]
 
     def path(self, p: Array, theta: Array) -> tuple[Array, Array, Array]:
         """Columns along the path, their flat gradients, and ``d uv / d theta``.
@@ -95,10 +97,10 @@ class Problem:
         Returns ``values (..., n, c)``, ``d values / d uv (..., n, c, 2)`` and
         ``d uv / d theta (..., n, 2)`` for parameters ``p`` of shape ``(..., size)``.
         """
-        m = self.transform.linear_part(p)
-        uv = self.flat(p, theta)
-        pts, _, jac = self.surface.evaluate(uv)
-        duv = np.einsum("...ij,...nj->...ni", m, self.pattern.derivative(theta))
+        mt = np.swapaxes(self.transform.linear_part(p), -1, -2)
+        uv = self.flat(p, theta, mt)
+        pts, jac = self.surface.point_and_jacobian(uv)
+        duv = self.pattern.derivative(theta) @ mt
         if len(self._across):
             flat_cols = uv @ self._across.T
             pts = np.concatenate([pts, flat_cols], axis=-1)

@@ -31,6 +31,10 @@ from ..errors import UnknownNameError
 
 Array = NDArray[np.float64]
 
+#: Where M's entries (row-major) and T's sit in the affine parameters.
+_AFFINE_M = np.array([0, 1, 3, 4])
+_AFFINE_T = np.array([2, 5])
+
 TRANSFORMS = ("affine", "similarity", "rigid")
 OBJECTIVES = ("paper", "shape")
 #: Weight of ||K||^2 in the ``shape`` objective (breaks ties; the shape term dominates).
@@ -75,14 +79,17 @@ class Transform:
         """(..., size) -> (..., 2, 2) the matrix M."""
         p = np.asarray(p, dtype=np.float64)
         if self.name == "affine":
-            return np.stack([p[..., 0:2], p[..., 3:5]], axis=-2)
-        a, b = p[..., 0], p[..., 1]
-        return np.stack([np.stack([a, -b], -1), np.stack([b, a], -1)], axis=-2)
+            return p[..., _AFFINE_M].reshape(p.shape[:-1] + (2, 2))
+        out = np.empty(p.shape[:-1] + (2, 2))
+        out[..., 0, 0] = out[..., 1, 1] = p[..., 0]
+        out[..., 1, 0] = p[..., 1]
+        np.negative(p[..., 1], out=out[..., 0, 1])
+        return out
 
     def translation(self, p: Array) -> Array:
         """(..., size) -> (..., 2) the vector T."""
         p = np.asarray(p, dtype=np.float64)
-        return np.stack([p[..., 2], p[..., 5]], -1) if self.name == "affine" else p[..., 2:4]
+        return p[..., _AFFINE_T] if self.name == "affine" else p[..., 2:4]
 
     def K(self, p: ArrayLike) -> Array:
         """The 3x3 matrix of eq. (9)."""
