@@ -246,8 +246,7 @@ def polish(problem: Problem, p: Array, rounds: int = 8) -> Solution:
 def refine(problem: Problem, sol: Solution) -> Solution:
     """Finish a polished solution with the extremes tracked inside SLSQP (:class:`_Tracked`),
     which reaches the exact optimum the windows only approach; the better of the two."""
-    hopeless = not problem.least_squares and sol.violation > HOPELESS * problem.scale
-    refined = _polish_tracked(problem, sol.p, sol.target_theta, stop_stalled=hopeless)
+    refined = _polish_tracked(problem, sol.p, sol.target_theta)
     return refined if rank_key(problem, refined) < rank_key(problem, sol) else sol
 
 
@@ -402,17 +401,10 @@ class _Tracked(_Cached):
         return _stack(vals, jacs, len(z))
 
 
-#: A polished solution missing a goal by more than this (of the size) is far from feasible:
-#: the windows leave feasible problems much nearer. Its refinement ends at the first round
-#: that brings the miss no nearer (by 1%), as infeasible goals would take every round.
-HOPELESS = 1e-3
-
-
 def _polish_tracked(problem: Problem, p: Array, th: Array, rounds: int = 8,
-                    maxiter: int = 200, stop_stalled: bool = False) -> Solution:
+                    maxiter: int = 200) -> Solution:
     """Solve the exact problem from ``p``: SLSQP with tracked extremes; relocate every
-    extreme and repeat until a round changes nothing and every goal is met (or, with
-    ``stop_stalled``, until a round brings a missed goal no nearer)."""
+    extreme and repeat until a round changes nothing and every goal is met."""
     lo, hi = problem.theta_range
     p_ref = float(np.max(np.linalg.eigvalsh(problem.Q)))
     sol = evaluate(problem, p, th, 0)
@@ -427,14 +419,11 @@ def _polish_tracked(problem: Problem, p: Array, th: Array, rounds: int = 8,
         z[: len(p)] = problem.transform.feasible(z[: len(p)])
         moved = np.linalg.norm(z[: len(p)] - p) / (1 + np.linalg.norm(p))
         p, th = z[: len(p)], z[len(p):]
-        before = sol.violation
         sol = evaluate(problem, p, th, it + 1)
         if problem.least_squares:
             if moved < 1e-10:
                 break
         elif res.status == 0 and moved < 1e-9 and sol.violation <= 1e-12 * problem.scale:
-            break
-        elif stop_stalled and sol.violation >= 0.99 * before:
             break
     return sol
 

@@ -10,7 +10,7 @@ import time
 
 import numpy as np
 
-from .polish import HOPELESS, polish, refine
+from .polish import polish, refine
 from .problem import FEASIBLE, Array, Problem, Solution, rank_key
 from .screening import screen, starts
 
@@ -40,12 +40,9 @@ def solve(problem: Problem, seed: int = 0, n_starts: int = STARTS,
                 np.linalg.norm(p[i] - c) > 1e-6 * (1 + np.linalg.norm(c)) for c in chosen):
             chosen.append(p[i])
     polished = sorted((polish(problem, c) for c in chosen), key=lambda x: rank_key(problem, x))
-    # refine the best; while the result misses a goal, the next best too (unless they all
-    # miss by far: the goals then cannot all hold, and the compromise below is the answer)
+    # refine the best; while the result misses a goal, the next best too
     solution = None
     for candidate in polished:
-        if solution is not None and candidate.violation > HOPELESS * problem.scale:
-            break
         refined = refine(problem, candidate)
         if solution is None or rank_key(problem, refined) < rank_key(problem, solution):
             solution = refined
