@@ -120,6 +120,25 @@ def test_batched_shapes(kind, params, map_name):
     assert s.inverse(p).shape == (3, 4, 2)
 
 
+@pytest.mark.parametrize("posed", [True, False])
+@pytest.mark.parametrize("kind,params,map_name", CASES)
+def test_point_and_jacobian_agree_with_evaluate(kind, params, map_name, posed):
+    s = build(kind, params, map_name, posed=posed)
+    uv = samples(s, 50)
+    p, _, jac = s.evaluate(uv)
+    q, qjac = s.point_and_jacobian(uv)
+    assert np.array_equal(p, q) and np.array_equal(jac, qjac)
+
+
+def test_pose_change_is_seen():
+    """The pose test is cached per pose; a new rotation or centre is a new pose."""
+    s = make_surface("sphere", {"R": 1.0})
+    uv = np.array([[0.1, 0.2]])
+    before = s.point(uv)
+    s.center = np.array([0.0, 0.0, 5.0])
+    assert np.allclose(s.point(uv), before + [0.0, 0.0, 5.0], rtol=0, atol=1e-15)
+
+
 @pytest.mark.parametrize("kind,params,map_name", [c for c in CASES if c.values[2] != "paper" and "paper" not in c.values[2]])
 def test_chart_centre_moves(kind, params, map_name):
     """--center puts flat (0, 0) at the projection of the given point."""
