@@ -12,8 +12,8 @@ theorem gives
 * rotation ``R = R0 exp([w]x)``: ``dr/dw = n x q`` (``q`` the point in local coordinates);
 * translation of the centre by ``R0 tau``: ``dr/dtau = -n``.
 
-Levenberg-Marquardt (:mod:`~meshmap.fitting.lm`) minimises the sum of squares, restarted once from the
-solution so the rotation Jacobian is exact at the end. Outliers are handled by trimming:
+Levenberg-Marquardt (:mod:`~meshmap.fitting.lm`) minimises the sum of squares, restarted
+once from the solution so the rotation Jacobian is exact at the end. Outliers are handled by trimming:
 after each solve the points farther than three robust standard deviations are dropped and
 the fit repeated until the inlier set settles.
 """

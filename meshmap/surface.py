@@ -435,7 +435,7 @@ class AnalyticSurface(Surface):
     rotation: Array = field(default_factory=lambda: np.eye(3))
     center: Array = field(default_factory=lambda: np.zeros(3))
 
-    _pose_key: tuple = field(default=(), init=False, repr=False, compare=False)
+    _pose_of: tuple = field(default=(None, None), init=False, repr=False, compare=False)
     _pose_moves: bool = field(default=True, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -449,13 +449,15 @@ class AnalyticSurface(Surface):
     def _posed(self) -> bool:
         """False in standard position, where the pose transforms are skipped.
 
-        Decided once per pose (a solver asks on every evaluation of a handful of points).
+        Decided once per pose, that is per pair of rotation and centre arrays assigned (a
+        solver asks on every evaluation of a handful of points); the arrays are kept, so a
+        new one is always seen as new.
         """
-        key = (id(self.rotation), id(self.center))
-        if key != self._pose_key:
+        rotation, center = self._pose_of
+        if rotation is not self.rotation or center is not self.center:
             self._pose_moves = not (np.array_equal(self.rotation, np.eye(3))
                                     and not np.any(self.center))
-            self._pose_key = key
+            self._pose_of = (self.rotation, self.center)
         return self._pose_moves
 
     def to_local(self, xyz: ArrayLike) -> Array:
