@@ -451,13 +451,21 @@ class Spiral(_AlphaOmega):
     def _evaluate(self, theta: Array) -> Array:
         a, w = self.params["alpha"], self.params["omega"]
         wt = w * theta
-        return a * theta[..., None] * np.stack([np.cos(wt), np.sin(wt)], axis=-1)
+        out = np.empty(theta.shape + (2,))  # filled in place: solvers call this on few points
+        np.cos(wt, out=out[..., 0])
+        np.sin(wt, out=out[..., 1])
+        out *= (a * theta)[..., None]
+        return out
 
     def _derivative(self, theta: Array) -> Array:
         a, w = self.params["alpha"], self.params["omega"]
         wt = w * theta
         c, s = np.cos(wt), np.sin(wt)
-        return a * np.stack([c - wt * s, s + wt * c], axis=-1)
+        out = np.empty(theta.shape + (2,))
+        np.subtract(c, wt * s, out=out[..., 0])
+        np.add(s, wt * c, out=out[..., 1])
+        out *= a
+        return out
 
     def speed(self, theta: ArrayLike) -> Array:
         """``|alpha| sqrt(1 + omega^2 theta^2)``."""

@@ -326,10 +326,10 @@ class _Tracked(_Cached):
         t, h = theta[free], self.step
         col, sign = self.column[free], self.sign[free]
         n = len(t)
-        idx = np.arange(3 * n)
+        idx, col3, sign3 = np.arange(3 * n), np.tile(col, 3), np.tile(sign, 3)
         for _ in range(8):
             _, slope = columns(np.concatenate([t, t + h, t - h]))
-            g = slope[idx, np.tile(col, 3)] * np.tile(sign, 3)
+            g = slope[idx, col3] * sign3
             curv = (g[n: 2 * n] - g[2 * n:]) / (2 * h)
             ok = curv < 0
             step = np.clip(np.where(ok, -g[:n] / np.where(ok, curv, -1.0), 0.0),
