@@ -54,7 +54,7 @@ from numpy.typing import ArrayLike
 
 from ..numerics import wrap_centered
 from ..surface import Array, Chart, Domain, ParamSpec
-from .quadric import QuadricShape
+from .quadric import QuadricShape, StretchedMap
 
 
 # --- the isothermal height of r(z) = a sqrt(1 + z^2 / c^2) ----------------------------------
@@ -427,7 +427,7 @@ class HyperboloidConformal(Chart):
         return (-h, h), (-w, w)
 
 
-class HyperboloidStretched(HyperboloidConformal):
+class HyperboloidStretched(StretchedMap, HyperboloidConformal):
     """Any hyperboloid of one sheet: the conformal map of the circular one with waist radius
     ``m = sqrt(a b)``, stretched by ``x *= a / m, y *= b / m``.
 
@@ -439,22 +439,11 @@ class HyperboloidStretched(HyperboloidConformal):
     is the conformal map (and declares so), but ``auto`` then prefers ``conformal``.
     """
 
-    name = "stretched"
-    kind = "none"
     source = "conformal map of the hyperboloid of waist sqrt(ab), stretched onto this one"
     description = (
         "not conformal unless a = b: the circular hyperboloid's conformal map, stretched by"
         " (a, b)/sqrt(ab); angle distortion up to max(a, b)/min(a, b)"
     )
-    auto_rank = 1
-
-    @classmethod
-    def unavailable_reason(cls, shape: HyperboloidOneSheet) -> str | None:
-        return None
-
-    @classmethod
-    def kind_for(cls, shape: HyperboloidOneSheet) -> str:
-        return "conformal" if shape.circular else "none"
 
 
 HyperboloidOneSheet.CHARTS = {

@@ -49,6 +49,7 @@ from numpy.typing import ArrayLike
 
 from ..surface import SUPPORT_TOL, Array, Chart, Domain, ParamSpec
 from .hyperboloid import Hyperboloid
+from .quadric import StretchedMap
 
 _EPS = float(np.finfo(np.float64).eps)
 
@@ -326,7 +327,7 @@ class HyperboloidTwoConformal(Chart):
         return (-h, h), (-h, h)
 
 
-class HyperboloidTwoStretched(HyperboloidTwoConformal):
+class HyperboloidTwoStretched(StretchedMap, HyperboloidTwoConformal):
     """Any two-sheet hyperboloid: the conformal map of the circular one with ``m = sqrt(a b)``,
     stretched by ``x *= a / m, y *= b / m``.
 
@@ -337,22 +338,11 @@ class HyperboloidTwoStretched(HyperboloidTwoConformal):
     ``conformal``.
     """
 
-    name = "stretched"
-    kind = "none"
     source = "conformal map of the two-sheet hyperboloid with a = b = sqrt(ab), stretched"
     description = (
         "not conformal unless a = b: the circular hyperboloid's conformal map, stretched by"
         " (a, b)/sqrt(ab); angle distortion up to max(a, b)/min(a, b)"
     )
-    auto_rank = 1
-
-    @classmethod
-    def unavailable_reason(cls, shape: HyperboloidTwoSheets) -> str | None:
-        return None
-
-    @classmethod
-    def kind_for(cls, shape: HyperboloidTwoSheets) -> str:
-        return "conformal" if shape.circular else "none"
 
 
 HyperboloidTwoSheets.CHARTS = {

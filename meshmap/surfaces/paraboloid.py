@@ -30,7 +30,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..surface import SUPPORT_TOL, Array, Chart, Domain, ParamSpec
-from .quadric import QuadricShape
+from .quadric import QuadricShape, StretchedMap
 
 
 # --- the conformal radius of z = r^2 / A ---------------------------------------------------
@@ -372,7 +372,7 @@ class ParaboloidConformal(Chart):
         return (-h, h), (-h, h)
 
 
-class ParaboloidStretched(ParaboloidConformal):
+class ParaboloidStretched(StretchedMap, ParaboloidConformal):
     """Any paraboloid: the conformal map of the circular one of radius ``m = sqrt(a b)``,
     stretched by ``x *= a / m, y *= b / m``.
 
@@ -384,22 +384,11 @@ class ParaboloidStretched(ParaboloidConformal):
     then prefers ``conformal``.
     """
 
-    name = "stretched"
-    kind = "none"
     source = "conformal map of z = r^2/(ab), stretched onto the elliptic paraboloid"
     description = (
         "not conformal unless a = b: the circular paraboloid's conformal map, stretched by"
         " (a, b)/sqrt(ab); angle distortion up to max(a, b)/min(a, b)"
     )
-    auto_rank = 1
-
-    @classmethod
-    def unavailable_reason(cls, shape: Paraboloid) -> str | None:
-        return None
-
-    @classmethod
-    def kind_for(cls, shape: Paraboloid) -> str:
-        return "conformal" if shape.circular else "none"
 
 
 Paraboloid.CHARTS = {

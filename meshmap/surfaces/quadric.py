@@ -62,3 +62,24 @@ class QuadricShape(Shape):
         q[:3, 3] = q[3, :3] = b
         q[3, 3] = c
         return q
+
+
+class StretchedMap:
+    """What the ``stretched`` maps share (put before the conformal chart they stretch).
+
+    Each is the conformal map of the circular surface of radius ``sqrt(a b)``, stretched by
+    ``(a, b) / sqrt(a b)``: available for every ``a, b``, conformal exactly when ``a == b``
+    (``auto`` then prefers the ``conformal`` map itself), of no kind otherwise.
+    """
+
+    name = "stretched"
+    kind = "none"
+    auto_rank = 1
+
+    @classmethod
+    def unavailable_reason(cls, shape: Shape) -> str | None:
+        return None
+
+    @classmethod
+    def kind_for(cls, shape: Shape) -> str:
+        return "conformal" if shape.circular else "none"
