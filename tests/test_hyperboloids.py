@@ -14,10 +14,11 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from meshmap.cli.main import main
+from recentred import recentred_surface
 from scipy.integrate import quad
 
 from meshmap import SURFACES, make_surface, singular_values
-from meshmap.cli.main import main
 from meshmap.errors import ParameterError
 from meshmap.surfaces.hyperboloid import isothermal_height, isothermal_height_inverse
 from meshmap.surfaces.hyperboloid_two import conformal_radius, conformal_radius_inverse
@@ -451,17 +452,26 @@ def _cases(draw):
     return kind, params, _rotation(seed), rng.normal(size=3) * s, rng
 
 
+def _least_radius(surface, uv, normals):
+    """Smallest principal radius of curvature at flat points: the shape operator from the
+    analytic Jacobian and its central differences (second fundamental form)."""
+    h = 1e-5 * max(1.0, np.max(np.abs(uv)))
+    jac = surface.jacobian(uv)
+    first = np.einsum("nki,nkj->nij", jac, jac)
+    second = np.empty_like(first)
+    for j, e in enumerate(np.eye(2)):
+        djac = (surface.jacobian(uv + h * e) - surface.jacobian(uv - h * e)) / (2 * h)
+        second[:, :, j] = np.einsum("nk,nki->ni", normals, djac)
+    second = 0.5 * (second + np.swapaxes(second, 1, 2))
+    kappa = np.linalg.eigvals(np.linalg.solve(first, second)).real
+    return 1.0 / np.max(np.abs(kappa), axis=1)
+
+
 @settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(_cases())
 def test_random_hyperboloids_keep_the_contract(case):
     kind, params, rotation, centre, rng = case
-    base = make_surface(kind, params, rotation=rotation, center=centre)
-    (u0, u1), (v0, v1) = base.chart.sample_box()
-    uv_c = np.array([rng.uniform(u0, u1), rng.uniform(v0, v1)]) * 0.5
-    surface = make_surface(kind, params, rotation=rotation, center=centre,
-                           chart_center=base.point(uv_c))
-    (u0, u1), (v0, v1) = surface.chart.sample_box()
-    uv = np.stack([rng.uniform(u0, u1, 64), rng.uniform(v0, v1, 64)], -1)
+    surface, uv = recentred_surface(kind, params, rotation, centre, rng)
     pts, normals, jac = surface.evaluate(uv)
     tol = 1e-12 * surface.size + 1e-12 * np.max(np.abs(centre))
     assert np.max(np.abs(surface.implicit(pts))) <= tol
@@ -472,7 +482,10 @@ def test_random_hyperboloids_keep_the_contract(case):
     s1, s2 = singular_values(jac)
     if surface.map_kind == "conformal":
         assert np.max(s1 / s2 - 1) < 1e-9
-    # points pushed off along the normal come back to where they were
-    off = pts + 0.01 * surface.size * normals
+    # points pushed off along the normal, by 1% of the size or of the local radius of
+    # curvature if smaller (beyond it, on the concave side, another point is nearer: a
+    # saddle of a = 0.125 curves with radius b^2 / 2 = 8e-4 against a size of 0.125)
+    step = 0.01 * np.minimum(surface.size, _least_radius(surface, uv, normals))
+    off = pts + step[:, None] * normals
     near, _ = surface.project(off)
     np.testing.assert_allclose(near, pts, atol=1e-9 * (surface.size + np.max(np.abs(centre))))

@@ -10,8 +10,9 @@ from __future__ import annotations
 import numpy as np
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from recentred import recentred_surface
 
-from meshmap import make_surface, singular_values
+from meshmap import singular_values
 
 size = st.floats(0.01, 1000.0)
 ratio = st.floats(0.3, 3.0)
@@ -48,14 +49,7 @@ def surfaces(draw):
 @given(surfaces())
 def test_random_surfaces_keep_the_contract(case):
     kind, params, rotation, centre, rng = case
-    base = make_surface(kind, params, rotation=rotation, center=centre)
-    # a chart centre somewhere in the default chart's regular region
-    (u0, u1), (v0, v1) = base.chart.sample_box()
-    uv_c = np.array([rng.uniform(u0, u1), rng.uniform(v0, v1)]) * 0.5
-    surface = make_surface(kind, params, rotation=rotation, center=centre,
-                           chart_center=base.point(uv_c))
-    (u0, u1), (v0, v1) = surface.chart.sample_box()
-    uv = np.stack([rng.uniform(u0, u1, 64), rng.uniform(v0, v1, 64)], -1)
+    surface, uv = recentred_surface(kind, params, rotation, centre, rng)
     pts = surface.point(uv)
     assert np.max(np.abs(surface.implicit(pts))) <= 1e-12 * surface.size + 1e-12 * np.max(
         np.abs(centre))
