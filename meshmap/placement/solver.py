@@ -13,6 +13,7 @@ import numpy as np
 from .polish import polish, refine
 from .problem import FEASIBLE, Array, Problem, Solution, rank_key
 from .screening import screen, starts
+from .separable import reaim, separable_rows
 
 #: Starts for the screening, and how many of the best are polished (way points alone are
 #: cheap to polish, and their local optima many: more of them).
@@ -29,6 +30,9 @@ def solve(problem: Problem, seed: int = 0, n_starts: int = STARTS,
     if n_polished is None:
         n_polished = POLISHED if problem.goals else POLISHED_TARGETS_ONLY
     p, violation = screen(problem, starts(problem, n_starts, np.random.default_rng(seed)))
+    rows = separable_rows(problem, p)
+    if rows:
+        p = reaim(problem, p, rows)
     objective = np.einsum("si,ij,sj->s", p, problem.Q, p)
     near = violation < 1e-3 * problem.scale
     rank = np.lexsort((objective, np.where(near, 0.0, violation)))

@@ -1,0 +1,93 @@
+"""Separable goals: re-aim each row of K by a global search over its direction.
+
+When every goal's column depends on one flat coordinate only (on the unit cylinder ``z = u``
+and ``y = sin v``; on a plane ``x = u``, ``y = v``), there are no way points, and the objective
+does not couple the rows of an affine K, each row ``(m, t)`` of K is a problem of its own: the
+goals see the row only through the range ``[low, low + width]`` of its flat coordinate
+``w(theta) = m . r(theta) + t`` along the path (the path is continuous, so its image is that
+whole interval). Writing ``m = s (cos phi, sin phi)``, the range is
+``[s g(phi) + t, s h(phi) + t]`` with ``h`` and ``g`` the support values of the pattern,
+``max`` and ``min`` of ``(cos phi, sin phi) . r``; so for a given range
+
+    s = width / (h - g),    t = low - s g,
+
+and the row's cost is a function of ``phi`` alone. :func:`reaim` keeps each start's ranges
+(its goals are then met exactly as before) and gives each row the direction of least cost, by a
+dense search over ``phi``: the local solver would otherwise have to walk there along ridges
+where the path's extremes trade places, which is slow. The search is global in ``phi``; the
+ranges themselves are refined afterwards by the local solver.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .problem import Array, Problem
+
+#: Directions of the dense search, and of the coarser pass that finds the support points.
+DIRECTIONS = 4096
+COARSE_DIRECTIONS = 512
+
+
+def separable_rows(problem: Problem, p: Array) -> list[int] | None:
+    """The rows of K that carry goals when the problem is separable (see the module
+    docstring), else None. ``p`` are starts whose paths sample where the columns are tested:
+    a column depends on one flat coordinate when its derivative in the other is exactly zero
+    there (a structural zero of an analytic chart; a posed surface mixes the coordinates)."""
+    pr = problem
+    if pr.transform.name != "affine" or pr.targets or not pr.goals:
+        return None
+    rows_q = np.abs(pr.Q[np.ix_([0, 1, 2], [3, 4, 5])])
+    if np.any(rows_q > 0):
+        return None
+    theta = pr.theta[:: max(1, len(pr.theta) // 64)]
+    _, grad, _ = pr.path(p, theta)  # (s, n, c, 2)
+    rows = set()
+    for g in pr.goals:
+        d = grad[..., g.column, :]
+        on_u, on_v = np.all(d[..., 1] == 0), np.all(d[..., 0] == 0)
+        if on_u == on_v:  # both (a constant column) or neither (coupled)
+            return None
+        rows.add(0 if on_u else 1)
+    return sorted(rows)
+
+
+def reaim(problem: Problem, p: Array, rows: list[int]) -> Array:
+    """Starts ``p`` (s, 6) with each listed row of K turned to the direction of least cost
+    that keeps its flat range along the path (on the problem's samples)."""
+    r = problem.pattern(problem.theta)  # (n, 2)
+    support = _support_points(r)
+    phi = np.linspace(0.0, 2 * np.pi, DIRECTIONS, endpoint=False)
+    u = np.stack([np.cos(phi), np.sin(phi)], axis=1)  # (D, 2)
+    proj = u @ support.T
+    h, g = proj.max(axis=1), proj.min(axis=1)  # (D,)
+    spread = h - g
+    ok = spread > 1e-12 * max(float(spread.max()), 1e-300)
+    out = np.array(p, dtype=np.float64, copy=True)
+    for row in rows:
+        cols = slice(3 * row, 3 * row + 3)
+        m, t = out[:, cols][:, :2], out[:, cols][:, 2]
+        w = r @ m.T + t  # (n, s)
+        low, width = w.min(axis=0), np.ptp(w, axis=0)
+        s = width[:, None] / np.where(ok, spread, np.inf)[None, :]  # (s, D)
+        shift = low[:, None] - s * g[None, :]
+        v = np.stack([s * u[None, :, 0], s * u[None, :, 1], shift], axis=-1)  # (s, D, 3)
+        Qr = problem.Q[cols, cols]
+        cost = np.einsum("sdi,ij,sdj->sd", v, Qr, v)
+        cost[:, ~ok] = np.inf
+        best = np.argmin(cost, axis=1)
+        pick = np.arange(len(out))
+        better = cost[pick, best] < np.einsum("si,ij,sj->s", out[:, cols], Qr, out[:, cols])
+        out[better, cols] = v[pick, best][better]
+    return out
+
+
+def _support_points(r: Array) -> Array:
+    """The samples that are the farthest along some direction (the convex hull's vertices,
+    as far as ``COARSE_DIRECTIONS`` directions and their neighbours find them)."""
+    phi = np.linspace(0.0, 2 * np.pi, COARSE_DIRECTIONS, endpoint=False)
+    proj = np.stack([np.cos(phi), np.sin(phi)], axis=1) @ r.T  # (C, n)
+    idx = np.unique(np.argmax(proj, axis=1))
+    # neighbours along the pattern: a support point between two coarse directions
+    idx = np.unique(np.clip((idx[:, None] + np.arange(-3, 4)).ravel(), 0, len(r) - 1))
+    return r[idx]
