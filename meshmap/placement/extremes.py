@@ -21,6 +21,9 @@ Array = NDArray[np.float64]
 #: (world coordinates, flat coordinates), one column each.
 Coords = Callable[[Array], tuple[Array, Array]]
 
+#: Root-finding stops when the estimate moves less than this (relative to max(|theta|, 1)).
+STEP = 1e-13
+
 
 @dataclass
 class Extremes:
@@ -80,6 +83,7 @@ def _illinois(coords: Coords, axes: Array, signs: Array, lo: Array, hi: Array,
         return lo
     last = np.zeros(lo.shape, dtype=np.int8)  # which end moved last: +1 hi, -1 lo
     active = np.ones(lo.shape, dtype=bool)
+    previous = np.full(lo.shape, np.nan)
     rows = np.arange(lo.size)
     for _ in range(iterations):
         idx = rows[active]
@@ -88,7 +92,16 @@ def _illinois(coords: Coords, axes: Array, signs: Array, lo: Array, hi: Array,
         a, b, fa, fb = lo[idx], hi[idx], glo[idx], ghi[idx]
         with np.errstate(invalid="ignore", divide="ignore"):
             x = b - fb * (b - a) / (fb - fa)
-        bad = ~((x > a) & (x < b))
+        # a secant landing on an end: that end's derivative is zero to rounding, the root
+        on_end = (x == a) | (x == b)
+        if np.any(on_end):
+            hi[idx[on_end]] = x[on_end]
+            active[idx[on_end]] = False
+            keep = ~on_end
+            idx, a, b, fa, fb, x = idx[keep], a[keep], b[keep], fa[keep], fb[keep], x[keep]
+            if idx.size == 0:
+                break
+        bad = ~((x > a) & (x < b))  # outside the bracket, or not a number: bisect
         x[bad] = 0.5 * (a[bad] + b[bad])
         _, tangent = coords(x)
         gx = tangent[np.arange(idx.size), axes[idx]] * signs[idx]
@@ -101,8 +114,12 @@ def _illinois(coords: Coords, axes: Array, signs: Array, lo: Array, hi: Array,
         lo[idx] = np.where(move_hi, lo[idx], x)
         glo[idx] = np.where(move_hi, glo[idx], gx)
         last[idx] = np.where(move_hi, 1, -1)
-        width = hi[idx] - lo[idx]
-        done = (width <= 4 * np.finfo(float).eps * np.maximum(np.abs(hi[idx]), 1.0)) | (gx == 0)
-        hi[idx[gx == 0]] = x[gx == 0]
-        active[idx[done]] = False
+        scale = np.maximum(np.abs(x), 1.0)
+        # Illinois converges superlinearly: a step this small is the error left (an
+        # extreme's value is off by its square; a corner sits on a sample)
+        settled = np.abs(x - previous[idx]) <= STEP * scale
+        previous[idx] = x
+        found = (gx == 0) | settled
+        hi[idx[found]] = x[found]
+        active[idx[found | (hi[idx] - lo[idx] <= 4 * np.finfo(float).eps * scale)]] = False
     return hi
