@@ -237,8 +237,7 @@ def polish(problem: Problem, p: Array, rounds: int = 8) -> Solution:
         if problem.least_squares:
             if moved < 1e-10:
                 break
-        elif (moved < 1e-11 and (delta == floor or not problem.goals)
-              and sol.violation <= 1e-12 * problem.scale):
+        elif moved < 1e-11 and sol.violation <= 1e-12 * problem.scale:
             break
     return sol
 

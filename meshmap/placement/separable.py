@@ -61,24 +61,29 @@ def reaim(problem: Problem, p: Array, rows: list[int]) -> Array:
     u = np.stack([np.cos(phi), np.sin(phi)], axis=1)  # (D, 2)
     proj = u @ support.T
     h, g = proj.max(axis=1), proj.min(axis=1)  # (D,)
-    spread = h - g
-    ok = spread > 1e-12 * max(float(spread.max()), 1e-300)
+    ok = (h - g) > 1e-12 * max(float(np.max(h - g)), 1e-300)
+    spread = np.where(ok, h - g, np.inf)
     out = np.array(p, dtype=np.float64, copy=True)
+    pick = np.arange(len(out))
     for row in rows:
         cols = slice(3 * row, 3 * row + 3)
         m, t = out[:, cols][:, :2], out[:, cols][:, 2]
         w = r @ m.T + t  # (n, s)
         low, width = w.min(axis=0), np.ptp(w, axis=0)
-        s = width[:, None] / np.where(ok, spread, np.inf)[None, :]  # (s, D)
-        shift = low[:, None] - s * g[None, :]
-        v = np.stack([s * u[None, :, 0], s * u[None, :, 1], shift], axis=-1)  # (s, D, 3)
+        # the row's cost v^T Q_r v for v = (s cos phi, s sin phi, shift), term by term
         Qr = problem.Q[cols, cols]
-        cost = np.einsum("sdi,ij,sdj->sd", v, Qr, v)
+        qmm = np.einsum("di,ij,dj->d", u, Qr[:2, :2], u)
+        qmt = u @ Qr[:2, 2]
+        s = width[:, None] / spread[None, :]  # (s, D)
+        shift = low[:, None] - s * g[None, :]
+        cost = s * s * qmm + 2 * s * shift * qmt + shift * shift * Qr[2, 2]
         cost[:, ~ok] = np.inf
         best = np.argmin(cost, axis=1)
-        pick = np.arange(len(out))
-        better = cost[pick, best] < np.einsum("si,ij,sj->s", out[:, cols], Qr, out[:, cols])
-        out[better, cols] = v[pick, best][better]
+        before = np.einsum("si,ij,sj->s", out[:, cols], Qr, out[:, cols])
+        better = cost[pick, best] < before
+        sb = s[pick, best]
+        aimed = np.stack([sb * u[best, 0], sb * u[best, 1], shift[pick, best]], axis=1)
+        out[better, cols] = aimed[better]
     return out
 
 
