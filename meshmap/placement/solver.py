@@ -20,6 +20,8 @@ from .separable import reaim, separable_rows
 STARTS = 32
 POLISHED = 3
 POLISHED_TARGETS_ONLY = 12
+#: Separable goals: every start is aimed by a global search, so the best ones suffice.
+POLISHED_SEPARABLE = 1
 
 
 def solve(problem: Problem, seed: int = 0, n_starts: int = STARTS,
@@ -33,6 +35,7 @@ def solve(problem: Problem, seed: int = 0, n_starts: int = STARTS,
     rows = separable_rows(problem, p)
     if rows:
         p = reaim(problem, p, rows)
+        n_polished = min(n_polished, POLISHED_SEPARABLE)
     objective = np.einsum("si,ij,sj->s", p, problem.Q, p)
     near = violation < 1e-3 * problem.scale
     rank = np.lexsort((objective, np.where(near, 0.0, violation)))
