@@ -99,14 +99,18 @@ class Problem:
         """
         mt = np.swapaxes(self.transform.linear_part(p), -1, -2)
         uv = self.flat(p, theta, mt)
+        pts, jac = self.at(uv)
+        return pts, jac, self.pattern.derivative(theta) @ mt
+
+    def at(self, uv: Array) -> tuple[Array, Array]:
+        """Columns at flat points ``uv`` (..., 2) and their flat gradients (..., c, 2)."""
         pts, jac = self.surface.point_and_jacobian(uv)
-        duv = self.pattern.derivative(theta) @ mt
         if len(self._across):
             flat_cols = uv @ self._across.T
             pts = np.concatenate([pts, flat_cols], axis=-1)
             grads = np.broadcast_to(self._across, jac.shape[:-2] + self._across.shape)
             jac = np.concatenate([jac, grads], axis=-2)
-        return pts, jac, duv
+        return pts, jac
 
     def columns(self, p: Array):
         """``theta -> (values, d values / d theta)`` for one parameter vector."""

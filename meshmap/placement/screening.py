@@ -116,8 +116,8 @@ def _linearise(problem: Problem, p: Array, theta: Array, basis: Array):
     """
     s = len(p)
     pick = np.arange(s)
-    vals, grad, _ = problem.path(p, theta)  # (s, n, c), (s, n, c, 2)
-    flat = problem.flat(p, theta)
+    flat = (p @ basis.reshape(-1, basis.shape[-1]).T).reshape(s, -1, 2)  # (s, n, 2)
+    vals, grad = problem.at(flat)  # (s, n, c), (s, n, c, 2)
     rows, rhs, viol = [], [], np.zeros(s)
     for t in problem.targets:
         delta = flat - t.target

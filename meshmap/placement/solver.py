@@ -11,7 +11,7 @@ import time
 import numpy as np
 
 from .polish import polish, refine
-from .problem import FEASIBLE, Array, Problem, Solution, rank_key
+from .problem import FEASIBLE, Array, Problem, Solution, evaluate, rank_key, target_thetas
 from .screening import screen, starts
 from .separable import reaim, separable_rows
 
@@ -20,14 +20,16 @@ from .separable import reaim, separable_rows
 STARTS = 32
 POLISHED = 3
 POLISHED_TARGETS_ONLY = 12
-#: Separable goals: every start is aimed by a global search, so the best ones suffice.
-POLISHED_SEPARABLE = 1
 
 
 def solve(problem: Problem, seed: int = 0, n_starts: int = STARTS,
           n_polished: int | None = None) -> Solution:
     """Screen ``n_starts`` starts, polish the best ``n_polished`` distinct ones, refine the
-    best of those (:func:`refine`) and return it."""
+    best of those (:func:`refine`) and return it.
+
+    Separable goals (:mod:`.separable`): every start is re-aimed by a global search over the
+    rows' directions, and the best is refined directly (polished first only if that fails).
+    """
     t0 = time.perf_counter()
     if n_polished is None:
         n_polished = POLISHED if problem.goals else POLISHED_TARGETS_ONLY
@@ -35,7 +37,6 @@ def solve(problem: Problem, seed: int = 0, n_starts: int = STARTS,
     rows = separable_rows(problem, p)
     if rows:
         p = reaim(problem, p, rows)
-        n_polished = min(n_polished, POLISHED_SEPARABLE)
     objective = np.einsum("si,ij,sj->s", p, problem.Q, p)
     near = violation < 1e-3 * problem.scale
     rank = np.lexsort((objective, np.where(near, 0.0, violation)))
@@ -46,9 +47,16 @@ def solve(problem: Problem, seed: int = 0, n_starts: int = STARTS,
         if np.all(np.isfinite(p[i])) and all(
                 np.linalg.norm(p[i] - c) > 1e-6 * (1 + np.linalg.norm(c)) for c in chosen):
             chosen.append(p[i])
-    polished = sorted((polish(problem, c) for c in chosen), key=lambda x: rank_key(problem, x))
-    # refine the best; while the result misses a goal, the next best too
     solution = None
+    if rows:
+        # re-aimed starts are at the best orientation for their ranges with every goal
+        # nearly met: the windows' careful walk is not needed, the tracked solve finishes
+        direct = refine(problem, evaluate(problem, chosen[0], target_thetas(problem, chosen[0])))
+        if direct.violation <= FEASIBLE * problem.scale:
+            solution = direct
+    polished = [] if solution is not None else sorted(
+        (polish(problem, c) for c in chosen), key=lambda x: rank_key(problem, x))
+    # refine the best; while the result misses a goal, the next best too
     for candidate in polished:
         refined = refine(problem, candidate)
         if solution is None or rank_key(problem, refined) < rank_key(problem, solution):
