@@ -143,6 +143,23 @@ def test_waypoints_from_a_known_K_are_met(which, angle, scale, count, seed):
     assert max(w["distance"] for w in placed.waypoints) < 1e-9 * surface.size
 
 
+@pytest.mark.parametrize("transform", ["affine", "similarity", "rigid"])
+def test_one_waypoint_goes_where_the_least_norm_puts_it(transform):
+    """One way point w on the plane, a spiral of outer radius rho: the least ||K||^2 puts w
+    at the spiral's far end (theta = 6 pi), with M r aligned to w. In closed form:
+    affine 1 + |w|^2 / (1 + rho^2), similarity 1 + 2 |w|^2 / (2 + rho^2) (M = s R),
+    rigid 3 + (|w| - rho)^2. Starts centred on w alone all stop at the spiral's centre."""
+    pattern = make_pattern("spiral", {"alpha": 0.02, "omega": 2.0})
+    w, rho = 0.5, 0.02 * 6 * math.pi
+    best = {"affine": 1 + w**2 / (1 + rho**2), "similarity": 1 + 2 * w**2 / (2 + rho**2),
+            "rigid": 3 + (w - rho) ** 2}[transform]
+    placed = _place(pattern, make_surface("plane", {}), [[w, 0.0, 0.0]],
+                    theta_range=(0, 6 * math.pi), transform=transform)
+    assert placed.waypoints[0]["distance"] < 1e-12
+    assert placed.waypoints[0]["theta"] == pytest.approx(6 * math.pi, abs=1e-9)
+    assert abs(placed.norm2 - best) < 1e-12 * best
+
+
 def test_similarity_and_rigid_keep_the_shape():
     surface = make_surface("sphere", {"R": 38.1})
     points = read_points(DATA / "paper-sphere-spiral.csv")[:2]

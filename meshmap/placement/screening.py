@@ -27,6 +27,11 @@ def starts(problem: Problem, count: int, rng: np.random.Generator) -> Array:
     scale = goal_radius / radius
     n_angles = count // 2 if tr.name == "affine" else count
     angles = np.linspace(0, 2 * np.pi, n_angles, endpoint=False)
+    # one way point: it may sit anywhere along the pattern (the least ||K|| usually puts it
+    # far from the pattern's centre), so each start puts it at its own theta
+    lo, hi = problem.theta_range
+    single = problem.waypoint_count == 1
+    at = problem.pattern(lo + (hi - lo) * (np.arange(count) + rng.uniform(size=count)) / count)
     out = []
     for k in range(count):
         angle = angles[k % n_angles] + 0.1 * rng.standard_normal()
@@ -36,7 +41,7 @@ def starts(problem: Problem, count: int, rng: np.random.Generator) -> Array:
         if tr.name == "affine":  # tilt the second row on its own: the rows may differ
             tilt = rng.uniform(-0.6, 0.6)
             m[1] = np.array([[np.cos(tilt), -np.sin(tilt)], [np.sin(tilt), np.cos(tilt)]]) @ m[1]
-        out.append(tr.params(m, goal_uv - m @ centre))
+        out.append(tr.params(m, goal_uv - m @ (at[k] if single else centre)))
     return np.array(out)
 
 
