@@ -10,6 +10,7 @@ import time
 
 import numpy as np
 
+from . import targets
 from .polish import polish, refine
 from .problem import FEASIBLE, Array, Problem, Solution, evaluate, rank_key, target_thetas
 from .screening import screen, starts
@@ -29,6 +30,8 @@ def solve(problem: Problem, seed: int = 0, n_starts: int = STARTS,
 
     Separable goals (:mod:`.separable`): every start is re-aimed by a global search over the
     rows' directions, and the best is refined directly (polished first only if that fails).
+    Way points alone with a linear K (:mod:`.targets`): K is eliminated in closed form and
+    the way points' thetas are searched.
     """
     t0 = time.perf_counter()
     if n_polished is None:
@@ -48,6 +51,11 @@ def solve(problem: Problem, seed: int = 0, n_starts: int = STARTS,
                 np.linalg.norm(p[i] - c) > 1e-6 * (1 + np.linalg.norm(c)) for c in chosen):
             chosen.append(p[i])
     solution = None
+    if targets.applies(problem):
+        # way points alone: K in closed form, the thetas searched (see .targets)
+        direct = targets.solve_targets(problem, chosen)
+        if direct.violation <= FEASIBLE * problem.scale:
+            solution = direct
     if rows:
         # re-aimed starts are at the best orientation for their ranges with every goal
         # nearly met: the windows' careful walk is not needed, the tracked solve finishes

@@ -1,0 +1,138 @@
+"""Way points alone: K eliminated in closed form, the thetas searched (variable projection).
+
+With flat targets only (way points, point rims) and a linear family of K (affine, similarity),
+the goals ``B(r(theta_i)) p = y_i`` are linear in ``p`` for fixed thetas. When they number no
+more than the parameters (``2 k <= size``), the least ``p^T Q p`` meeting them is
+
+    p(theta) = Q^-1 B^T S^-1 y,   S = B Q^-1 B^T,   F(theta) = p^T Q p = y^T S^-1 y,
+
+with ``dF / d theta_i = -2 w_i . M r'(theta_i)`` (``w = S^-1 y``). So the problem is a smooth
+one in the k thetas alone. Solved in ``(p, theta)`` together, it is a long curved valley (way
+points sliding along the pattern while K turns), where SLSQP crawls. Here one or two way
+points are searched densely over the samples (all pairs on a coarser grid), which makes the
+result global up to the samples' spacing, and every start is then finished by SLSQP in theta.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .problem import Array, Problem, Solution, evaluate, rank_key, target_shifts
+
+#: Grid per theta for the dense search over pairs of way points.
+PAIR_GRID = 192
+
+
+def applies(problem: Problem) -> bool:
+    """Flat targets only, a linear family of K, no more goal equations than parameters."""
+    pr = problem
+    return (bool(pr.targets) and not pr.goals and not pr.least_squares
+            and pr.transform.norm_condition(np.zeros(pr.transform.size)) is None
+            and 2 * len(pr.targets) <= pr.transform.size)
+
+
+def solve_targets(problem: Problem, starts: list[Array]) -> Solution:
+    """The best of the thetas searched from each start's assignment (and, for one or two way
+    points, from the densest search of their thetas), each finished by SLSQP in theta."""
+    from .problem import target_thetas
+
+    pr = problem
+    Qinv = np.linalg.inv(pr.Q)
+    tries = []
+    for p in starts:
+        theta = target_thetas(pr, p)
+        tries.append((theta, _targets(pr, p, theta)))
+    y0 = tries[0][1]
+    dense = _dense_start(pr, Qinv, y0)
+    if dense is not None:
+        tries.append((dense, y0))
+    best: Solution | None = None
+    seen: list[tuple[Array, Array]] = []
+    for theta, y in tries:
+        if any(np.allclose(theta, t) and np.allclose(y, v) for t, v in seen):
+            continue
+        seen.append((theta, y))
+        theta = _finish(pr, Qinv, theta, y)
+        p, _, _ = _least_p(pr, Qinv, theta[None, :], y)
+        if not np.all(np.isfinite(p)):
+            continue
+        sol = evaluate(pr, p[0], theta)
+        if best is None or rank_key(pr, sol) < rank_key(pr, best):
+            best = sol
+    assert best is not None
+    return best
+
+
+def _targets(pr: Problem, p: Array, theta: Array) -> Array:
+    """(k, 2) targets moved by the period shifts nearest the path of ``p``."""
+    return np.array([t.target for t in pr.targets]) + target_shifts(pr, p, theta)
+
+
+def _least_p(pr: Problem, Qinv: Array, theta: Array, y: Array):
+    """For thetas (..., k): the least-objective parameters (..., size), ``F`` (...,) and
+    ``w = S^-1 y`` (..., k, 2); NaN where the goals are dependent."""
+    k, d = theta.shape[-1], pr.transform.size
+    B = pr.transform.basis(pr.pattern(theta)).reshape(theta.shape[:-1] + (2 * k, d))
+    BQ = B @ Qinv
+    S = BQ @ np.swapaxes(B, -1, -2)
+    yv = np.broadcast_to(y.ravel(), theta.shape[:-1] + (2 * k,))
+    with np.errstate(all="ignore"):
+        cond_ok = np.linalg.cond(S) < 1e12
+        S = np.where(cond_ok[..., None, None], S, np.eye(2 * k))
+        w = np.linalg.solve(S, yv[..., None])[..., 0]
+    w = np.where(cond_ok[..., None], w, np.nan)
+    p = np.einsum("...m,...md->...d", w, BQ)
+    F = np.einsum("...m,...m->...", w, yv)
+    return p, F, w.reshape(theta.shape[:-1] + (k, 2))
+
+
+def _value_and_gradient(pr: Problem, Qinv: Array, theta: Array, y: Array) -> tuple[float, Array]:
+    p, F, w = _least_p(pr, Qinv, theta[None, :], y)
+    if not np.isfinite(F[0]):
+        return 1e300, np.zeros_like(theta)
+    m_dr = pr.pattern.derivative(theta) @ pr.transform.linear_part(p[0]).T  # (k, 2): M r'
+    return float(F[0]), -2 * np.einsum("kj,kj->k", w[0], m_dr)
+
+
+def _finish(pr: Problem, Qinv: Array, theta: Array, y: Array) -> Array:
+    """SLSQP on ``F(theta)`` within the range (and the order, if asked)."""
+    from scipy.optimize import minimize
+
+    lo, hi = pr.theta_range
+    scale = max(abs(_value_and_gradient(pr, Qinv, theta, y)[0]), 1e-300)
+    cons = []
+    k = len(theta)
+    if pr.ordered and k > 1:
+        diff = np.zeros((k - 1, k))
+        diff[np.arange(k - 1), np.arange(k - 1)] = -1.0
+        diff[np.arange(k - 1), np.arange(1, k)] = 1.0
+        cons.append({"type": "ineq", "fun": lambda t: diff @ t, "jac": lambda t: diff})
+
+    def fun(t: Array) -> tuple[float, Array]:
+        f, g = _value_and_gradient(pr, Qinv, t, y)
+        return f / scale, g / scale
+
+    res = minimize(fun, theta, jac=True, method="SLSQP", bounds=[(lo, hi)] * k,
+                   constraints=cons, options={"maxiter": 200, "ftol": 1e-15})
+    out = np.clip(res.x, lo, hi) if np.all(np.isfinite(res.x)) else theta
+    return out if fun(out)[0] <= fun(theta)[0] else theta
+
+
+def _dense_start(pr: Problem, Qinv: Array, y: Array) -> Array | None:
+    """The best thetas on the samples (one way point) or on a grid of pairs (two), or None."""
+    k = len(pr.targets)
+    if k == 1:
+        grid = pr.theta[:, None]
+    elif k == 2:
+        axis = pr.theta[:: max(1, len(pr.theta) // PAIR_GRID)]
+        a, b = np.meshgrid(axis, axis, indexing="ij")
+        grid = np.stack([a.ravel(), b.ravel()], axis=1)
+        if pr.ordered:
+            grid = grid[grid[:, 1] >= grid[:, 0]]
+    else:
+        return None
+    _, F, _ = _least_p(pr, Qinv, grid, y)
+    F = np.where(np.isfinite(F), F, np.inf)
+    if not np.any(np.isfinite(F)):
+        return None
+    return grid[int(np.argmin(F))].copy()

@@ -1,0 +1,114 @@
+"""Way points alone: K eliminated in closed form, the thetas searched (placement/targets.py)."""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+import numpy as np
+import pytest
+
+from meshmap import make_surface
+from meshmap.patterns import make_pattern
+from meshmap.placement import Bound, place, targets
+from meshmap.placement import solver as solver_module
+
+
+def _place(*args, **kwargs):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return place(*args, **kwargs)
+
+
+@pytest.fixture
+def problems(monkeypatch):
+    """The problems ``solve`` saw, and whether the closed form applied to each."""
+    seen: list = []
+    real = targets.applies
+
+    def recording(problem):
+        seen.append((problem, real(problem)))
+        return seen[-1][1]
+
+    monkeypatch.setattr(targets, "applies", recording)
+    return seen
+
+
+SPIRAL = {"alpha": 0.05, "omega": 1.0}
+PLANE_POINTS = [[0.6, 0.1, 0.0], [-0.3, 0.5, 0.0], [0.2, -0.7, 0.0], [0.9, 0.9, 0.0]]
+
+
+@pytest.mark.parametrize("transform, count, bounds, expected", [
+    ("affine", 1, False, True),
+    ("affine", 3, False, True),
+    ("affine", 4, False, False),  # 8 equations for 6 parameters: the thetas are constrained
+    ("similarity", 2, False, True),
+    ("similarity", 3, False, False),
+    ("rigid", 1, False, False),  # not a linear family
+    ("affine", 1, True, False),  # bounds too
+])
+def test_the_closed_form_applies_to_linear_families_with_few_way_points(
+        problems, transform, count, bounds, expected):
+    _place(make_pattern("spiral", SPIRAL), make_surface("plane", {}), PLANE_POINTS[:count],
+           [Bound("x", -2, 2)] if bounds else None, theta_range=(0, 6 * math.pi),
+           transform=transform, bounds_mode="inside")
+    assert problems[0][1] is expected
+
+
+@pytest.mark.parametrize("transform, count", [("affine", 2), ("affine", 3), ("similarity", 2)])
+def test_gradient_matches_central_differences(problems, transform, count):
+    _place(make_pattern("spiral", SPIRAL), make_surface("sphere", {"R": 2.0}),
+           [[2 * math.sin(a) * math.cos(b), 2 * math.sin(a) * math.sin(b), -2 * math.cos(a)]
+            for a, b in [(0.3, 0.2), (0.5, 2.0), (0.4, 4.0)][:count]],
+           theta_range=(0, 6 * math.pi), transform=transform)
+    problem = problems[0][0]
+    Qinv = np.linalg.inv(problem.Q)
+    y = np.array([t.target for t in problem.targets])
+    rng = np.random.default_rng(1)
+    for _ in range(5):
+        theta = rng.uniform(2, 16, count)
+        f, g = targets._value_and_gradient(problem, Qinv, theta, y)
+        h = 1e-6
+        fd = [(targets._value_and_gradient(problem, Qinv, theta + h * e, y)[0]
+               - targets._value_and_gradient(problem, Qinv, theta - h * e, y)[0]) / (2 * h)
+              for e in np.eye(count)]
+        np.testing.assert_allclose(g, fd, rtol=1e-6, atol=1e-9 * abs(f))
+
+
+def test_two_way_points_reach_the_least_norm_of_a_dense_search():
+    """Paper objective, affine K, plane: for thetas fixed the least ||K|| is the minimum-norm
+    solution of the way points' 4 equations (numpy's lstsq); a dense grid of theta pairs
+    bounds the optimum from above, and meshmap must be at or below it."""
+    pattern = make_pattern("spiral", SPIRAL)
+    pts = np.array(PLANE_POINTS[:2])
+    placed = _place(pattern, make_surface("plane", {}), pts, theta_range=(0, 6 * math.pi))
+    grid = np.linspace(0, 6 * math.pi, 600)
+    a, b = np.meshgrid(grid, grid, indexing="ij")
+    r1, r2 = pattern(a.ravel()), pattern(b.ravel())
+    n = r1.shape[0]
+    B = np.zeros((n, 4, 6))
+    B[:, 0, :3] = np.c_[r1, np.ones(n)]
+    B[:, 1, 3:] = np.c_[r1, np.ones(n)]
+    B[:, 2, :3] = np.c_[r2, np.ones(n)]
+    B[:, 3, 3:] = np.c_[r2, np.ones(n)]
+    y = pts[:, :2].ravel()
+    p = np.einsum("nij,j->ni", np.linalg.pinv(B), y)  # minimum-norm solutions
+    meets = np.linalg.norm(np.einsum("nij,nj->ni", B, p) - y, axis=1) < 1e-9  # not a == b
+    best_grid = float(np.min(np.sum(p * p, axis=1)[meets])) + 1.0
+    assert placed.verdict == "feasible" and placed.max_error < 1e-12
+    assert placed.norm2 <= best_grid + 1e-12
+    assert placed.norm2 >= best_grid * (1 - 1e-3)  # the grid is fine enough to be close
+
+
+def test_closed_form_matches_the_general_solver_where_both_run(monkeypatch):
+    """Three way points on a sphere, affine: the closed form's optimum is no worse than the
+    SLSQP polish's, and meets the way points as exactly."""
+    pattern = make_pattern("spiral", {"alpha": 0.5, "omega": 1.0})
+    sphere = make_surface("sphere", {"R": 10.0})
+    pts = [[10 * math.sin(a) * math.cos(b), 10 * math.sin(a) * math.sin(b), -10 * math.cos(a)]
+           for a, b in [(0.3, 0.2), (0.5, 2.0), (0.4, 4.0)]]
+    fast = _place(pattern, sphere, pts, theta_range=(0, 6 * math.pi))
+    monkeypatch.setattr(solver_module.targets, "applies", lambda problem: False)
+    slow = _place(pattern, sphere, pts, theta_range=(0, 6 * math.pi))
+    assert fast.max_error < 1e-12 * 10 and slow.max_error < 1e-9 * 10
+    assert fast.norm2 <= slow.norm2 * (1 + 1e-12)
