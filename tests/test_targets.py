@@ -35,15 +35,17 @@ def problems(monkeypatch):
 
 
 SPIRAL = {"alpha": 0.05, "omega": 1.0}
-PLANE_POINTS = [[0.6, 0.1, 0.0], [-0.3, 0.5, 0.0], [0.2, -0.7, 0.0], [0.9, 0.9, 0.0]]
+PLANE_POINTS = [[0.6, 0.1, 0.0], [-0.3, 0.5, 0.0], [0.2, -0.7, 0.0], [0.9, 0.9, 0.0],
+                [-0.8, -0.2, 0.0]]
 
 
 @pytest.mark.parametrize("transform, count, bounds, expected", [
     ("affine", 1, False, True),
     ("affine", 3, False, True),
-    ("affine", 4, False, False),  # 8 equations for 6 parameters: the thetas are constrained
+    ("affine", 4, False, True),  # 8 equations for 6 parameters: the thetas are constrained
     ("similarity", 2, False, True),
-    ("similarity", 3, False, False),
+    ("similarity", 4, False, True),
+    ("similarity", 5, False, False),  # over-determined: least squares
     ("rigid", 1, False, False),  # not a linear family
     ("affine", 1, True, False),  # bounds too
 ])
@@ -100,15 +102,37 @@ def test_two_way_points_reach_the_least_norm_of_a_dense_search():
     assert placed.norm2 >= best_grid * (1 - 1e-3)  # the grid is fine enough to be close
 
 
-def test_closed_form_matches_the_general_solver_where_both_run(monkeypatch):
-    """Three way points on a sphere, affine: the closed form's optimum is no worse than the
-    SLSQP polish's, and meets the way points as exactly."""
+@pytest.mark.parametrize("count", [3, 4])
+def test_closed_form_matches_the_general_solver_where_both_run(monkeypatch, count):
+    """Three (p from them) or four (p from the best three, the fourth's miss a constraint on
+    the thetas) way points on a sphere, affine: the closed form's optimum is no worse than
+    the SLSQP polish's, and meets the way points as exactly."""
     pattern = make_pattern("spiral", {"alpha": 0.5, "omega": 1.0})
     sphere = make_surface("sphere", {"R": 10.0})
     pts = [[10 * math.sin(a) * math.cos(b), 10 * math.sin(a) * math.sin(b), -10 * math.cos(a)]
-           for a, b in [(0.3, 0.2), (0.5, 2.0), (0.4, 4.0)]]
+           for a, b in [(0.3, 0.2), (0.5, 2.0), (0.4, 4.0), (0.6, 5.2)][:count]]
     fast = _place(pattern, sphere, pts, theta_range=(0, 6 * math.pi))
     monkeypatch.setattr(solver_module.targets, "applies", lambda problem: False)
     slow = _place(pattern, sphere, pts, theta_range=(0, 6 * math.pi))
     assert fast.max_error < 1e-12 * 10 and slow.max_error < 1e-9 * 10
     assert fast.norm2 <= slow.norm2 * (1 + 1e-12)
+
+
+@pytest.mark.parametrize("transform, count", [("affine", 4), ("affine", 5), ("similarity", 3)])
+def test_square_system_derivatives_match_central_differences(problems, transform, count):
+    _place(make_pattern("spiral", SPIRAL), make_surface("plane", {}), PLANE_POINTS[:count],
+           theta_range=(0, 6 * math.pi), transform=transform)
+    problem = problems[0][0]
+    y = np.array([t.target for t in problem.targets])
+    rng = np.random.default_rng(2)
+    h = 1e-6
+    for _ in range(5):
+        theta = rng.uniform(2, 16, count)
+        p, dp, _, dmiss = targets._square_p(problem, theta, y)
+        fd_p, fd_miss = [], []
+        for e in np.eye(count):
+            up, down = (targets._square_p(problem, theta + s * e, y) for s in (h, -h))
+            fd_p.append((up[0] - down[0]) / (2 * h))
+            fd_miss.append((up[2] - down[2]) / (2 * h))
+        np.testing.assert_allclose(dp, np.array(fd_p).T, rtol=1e-6, atol=1e-8 * np.abs(p).max())
+        np.testing.assert_allclose(dmiss, np.array(fd_miss).T, rtol=1e-6, atol=1e-8)

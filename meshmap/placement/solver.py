@@ -53,7 +53,8 @@ def solve(problem: Problem, seed: int = 0, n_starts: int = STARTS,
     solution = None
     if targets.applies(problem):
         # way points alone: K in closed form, the thetas searched (see .targets)
-        direct = targets.solve_targets(problem, chosen)
+        # every start: each is cheap, and way points alone have many local optima
+        direct = targets.solve_targets(problem, [p[i] for i in rank if np.all(np.isfinite(p[i]))])
         if direct.violation <= FEASIBLE * problem.scale:
             solution = direct
     if rows:

@@ -21,46 +21,69 @@ from .problem import Array, Problem, Solution, evaluate, rank_key, target_shifts
 
 #: Grid per theta for the dense search over pairs of way points.
 PAIR_GRID = 192
+#: SLSQP iterations for every start, how many of the best continue, and their iterations.
+FIRST = 60
+FINISHED = 8
+LAST = 300
 
 
 def applies(problem: Problem) -> bool:
     """Flat targets only, a linear family of K, no more goal equations than parameters."""
     pr = problem
     return (bool(pr.targets) and not pr.goals and not pr.least_squares
-            and pr.transform.norm_condition(np.zeros(pr.transform.size)) is None
-            and 2 * len(pr.targets) <= pr.transform.size)
+            and pr.transform.norm_condition(np.zeros(pr.transform.size)) is None)
 
 
 def solve_targets(problem: Problem, starts: list[Array]) -> Solution:
     """The best of the thetas searched from each start's assignment (and, for one or two way
-    points, from the densest search of their thetas), each finished by SLSQP in theta."""
+    points, from the densest search of their thetas): every start gets ``FIRST`` SLSQP
+    iterations in theta, the ``FINISHED`` best of them the rest."""
     from .problem import target_thetas
 
     pr = problem
     Qinv = np.linalg.inv(pr.Q)
-    tries = []
+    tries: list[tuple[Array, Array]] = []
     for p in starts:
         theta = target_thetas(pr, p)
-        tries.append((theta, _targets(pr, p, theta)))
-    y0 = tries[0][1]
-    dense = _dense_start(pr, Qinv, y0)
+        y = _targets(pr, p, theta)
+        if not any(np.allclose(theta, t) and np.allclose(y, v) for t, v in tries):
+            tries.append((theta, y))
+    dense = _dense_start(pr, Qinv, tries[0][1])
     if dense is not None:
-        tries.append((dense, y0))
-    best: Solution | None = None
-    seen: list[tuple[Array, Array]] = []
-    for theta, y in tries:
-        if any(np.allclose(theta, t) and np.allclose(y, v) for t, v in seen):
-            continue
-        seen.append((theta, y))
-        theta = _finish(pr, Qinv, theta, y)
-        p, _, _ = _least_p(pr, Qinv, theta[None, :], y)
-        if not np.all(np.isfinite(p)):
-            continue
-        sol = evaluate(pr, p[0], theta)
-        if best is None or rank_key(pr, sol) < rank_key(pr, best):
-            best = sol
-    assert best is not None
-    return best
+        tries.append((dense, tries[0][1]))
+    first = [(_search(pr, Qinv, theta, y, FIRST), y) for theta, y in tries]
+    first.sort(key=lambda ty: rank_key(pr, _solution(pr, Qinv, *ty)))
+    finished = [_solution(pr, Qinv, _search(pr, Qinv, theta, y, LAST), y)
+                for theta, y in first[:FINISHED]]
+    return min(finished, key=lambda sol: rank_key(pr, sol))
+
+
+def _search(pr: Problem, Qinv: Array, theta: Array, y: Array, maxiter: int) -> Array:
+    """The thetas after SLSQP from ``theta``: on ``F`` alone (at most half as many goal
+    equations as parameters), else with the extra way points' misses as equalities."""
+    if 2 * len(theta) <= pr.transform.size:
+        return _finish(pr, Qinv, theta, y, maxiter)
+    order, back = _square_order(pr, theta)
+    return _finish_square(pr, theta[order], y[order], maxiter)[back]
+
+
+def _solution(pr: Problem, Qinv: Array, theta: Array, y: Array) -> Solution:
+    """The evaluated placement for way point thetas ``theta``."""
+    if 2 * len(theta) <= pr.transform.size:
+        p = _least_p(pr, Qinv, theta[None, :], y)[0][0]
+    else:
+        order, _ = _square_order(pr, theta)
+        p = _square_p(pr, theta[order], y[order])[0]
+    if not np.all(np.isfinite(p)):
+        p = np.zeros(pr.transform.size)  # dependent goals: an unmet placement, ranked last
+    return evaluate(pr, p, theta)
+
+
+def _square_order(pr: Problem, theta: Array) -> tuple[Array, Array]:
+    """The way points reordered so that the first solve for ``p`` best (kept as given when
+    ordered: the order constraint is written on the given order), and the inverse order."""
+    order = np.arange(len(theta)) if pr.ordered else _best_square(pr, theta)
+    return order, np.argsort(order)
 
 
 def _targets(pr: Problem, p: Array, theta: Array) -> Array:
@@ -94,7 +117,7 @@ def _value_and_gradient(pr: Problem, Qinv: Array, theta: Array, y: Array) -> tup
     return float(F[0]), -2 * np.einsum("kj,kj->k", w[0], m_dr)
 
 
-def _finish(pr: Problem, Qinv: Array, theta: Array, y: Array) -> Array:
+def _finish(pr: Problem, Qinv: Array, theta: Array, y: Array, maxiter: int) -> Array:
     """SLSQP on ``F(theta)`` within the range (and the order, if asked)."""
     from scipy.optimize import minimize
 
@@ -113,7 +136,7 @@ def _finish(pr: Problem, Qinv: Array, theta: Array, y: Array) -> Array:
         return f / scale, g / scale
 
     res = minimize(fun, theta, jac=True, method="SLSQP", bounds=[(lo, hi)] * k,
-                   constraints=cons, options={"maxiter": 200, "ftol": 1e-15})
+                   constraints=cons, options={"maxiter": maxiter, "ftol": 1e-15})
     out = np.clip(res.x, lo, hi) if np.all(np.isfinite(res.x)) else theta
     return out if fun(out)[0] <= fun(theta)[0] else theta
 
@@ -136,3 +159,80 @@ def _dense_start(pr: Problem, Qinv: Array, y: Array) -> Array | None:
     if not np.any(np.isfinite(F)):
         return None
     return grid[int(np.argmin(F))].copy()
+
+
+def _square_p(pr: Problem, theta: Array, y: Array):
+    """More way points than half the parameters: ``p`` from the first ``size / 2`` of them
+    (a square system), the others' misses, and the derivatives of ``p`` and of the misses."""
+    d, k = pr.transform.size, len(theta)
+    m = d // 2
+    r = pr.pattern(theta)
+    B = pr.transform.basis(r)  # (k, 2, d)
+    square = B[:m].reshape(d, d)
+    try:
+        inv = np.linalg.inv(square)
+    except np.linalg.LinAlgError:
+        return np.full(d, np.nan), None, None, None
+    p = inv @ y[:m].ravel()
+    m_dr = pr.pattern.derivative(theta) @ pr.transform.linear_part(p).T  # (k, 2): M r'
+    dp = np.zeros((d, k))
+    for i in range(m):
+        dp[:, i] = -inv[:, 2 * i: 2 * i + 2] @ m_dr[i]
+    miss = (np.einsum("kjd,d->kj", B[m:], p) - y[m:]).ravel()
+    dmiss = np.einsum("kjd,di->kji", B[m:], dp).reshape(2 * (k - m), k)
+    rows = np.arange(2 * (k - m))
+    dmiss[rows, m + rows // 2] += m_dr[m:].ravel()
+    return p, dp, miss, dmiss
+
+
+def _finish_square(pr: Problem, theta: Array, y: Array, maxiter: int) -> Array:
+    """SLSQP in theta: least ``p^T Q p`` with ``p`` from the first way points (see
+    :func:`_square_p`), the others' misses as equalities."""
+    from scipy.optimize import minimize
+
+    lo, hi = pr.theta_range
+    k = len(theta)
+    cache: dict = {}
+
+    def at(t: Array):
+        key = t.tobytes()
+        if key not in cache:
+            cache.clear()
+            cache[key] = _square_p(pr, t, y)
+        return cache[key]
+
+    def fun(t: Array) -> tuple[float, Array]:
+        p, dp, _, _ = at(t)
+        if dp is None:
+            return 1e300, np.zeros(k)
+        return float(p @ pr.Q @ p), 2 * (pr.Q @ p) @ dp
+
+    cons = [{"type": "eq", "fun": lambda t: at(t)[2], "jac": lambda t: at(t)[3]}]
+    if pr.ordered:
+        diff = np.zeros((k - 1, k))
+        diff[np.arange(k - 1), np.arange(k - 1)] = -1.0
+        diff[np.arange(k - 1), np.arange(1, k)] = 1.0
+        cons.append({"type": "ineq", "fun": lambda t: diff @ t, "jac": lambda t: diff})
+    if at(theta)[1] is None:
+        return theta
+    scale = max(fun(theta)[0], 1e-300)
+    res = minimize(lambda t: tuple(v / scale for v in fun(t)), theta, jac=True,
+                   method="SLSQP", bounds=[(lo, hi)] * k, constraints=cons,
+                   options={"maxiter": maxiter, "ftol": 1e-15})
+    return np.clip(res.x, lo, hi) if np.all(np.isfinite(res.x)) else theta
+
+
+def _best_square(pr: Problem, theta: Array) -> Array:
+    """An order of the way points whose first ``size / 2`` give the best-conditioned square
+    system at ``theta`` (and so the steadiest ``p``)."""
+    from itertools import combinations
+
+    d, k = pr.transform.size, len(theta)
+    B = pr.transform.basis(pr.pattern(theta))
+    best, pick = np.inf, tuple(range(d // 2))
+    for subset in combinations(range(k), d // 2):
+        c = np.linalg.cond(B[list(subset)].reshape(d, d))
+        if c < best:
+            best, pick = c, subset
+    rest = [i for i in range(k) if i not in pick]
+    return np.array(list(pick) + rest)
