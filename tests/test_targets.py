@@ -46,10 +46,11 @@ PLANE_POINTS = [[0.6, 0.1, 0.0], [-0.3, 0.5, 0.0], [0.2, -0.7, 0.0], [0.9, 0.9, 
     ("similarity", 2, False, True),
     ("similarity", 4, False, True),
     ("similarity", 5, False, False),  # over-determined: least squares
-    ("rigid", 1, False, False),  # not a linear family
+    ("rigid", 1, False, True),  # M a rotation by phi, searched with the thetas
+    ("rigid", 4, False, False),  # over-determined (3 degrees of freedom): least squares
     ("affine", 1, True, False),  # bounds too
 ])
-def test_the_closed_form_applies_to_linear_families_with_few_way_points(
+def test_the_closed_form_applies_to_way_points_alone_not_over_determined(
         problems, transform, count, bounds, expected):
     _place(make_pattern("spiral", SPIRAL), make_surface("plane", {}), PLANE_POINTS[:count],
            [Bound("x", -2, 2)] if bounds else None, theta_range=(0, 6 * math.pi),
@@ -136,3 +137,32 @@ def test_square_system_derivatives_match_central_differences(problems, transform
             fd_miss.append((up[2] - down[2]) / (2 * h))
         np.testing.assert_allclose(dp, np.array(fd_p).T, rtol=1e-6, atol=1e-8 * np.abs(p).max())
         np.testing.assert_allclose(dmiss, np.array(fd_miss).T, rtol=1e-6, atol=1e-8)
+
+
+def test_rigid_derivatives_match_central_differences(problems):
+    _place(make_pattern("spiral", SPIRAL), make_surface("plane", {}), PLANE_POINTS[:3],
+           theta_range=(0, 6 * math.pi), transform="rigid")
+    problem = problems[0][0]
+    y = np.array([t.target for t in problem.targets])
+    rng = np.random.default_rng(3)
+    h = 1e-6
+    for _ in range(5):
+        z = np.r_[rng.uniform(-3, 3), rng.uniform(2, 16, 3)]
+        _, dp, _, dmiss = targets._rigid_p(problem, z, y)
+        fd = [[(a - b) / (2 * h) for a, b in zip(targets._rigid_p(problem, z + h * e, y)[::2],
+                                                 targets._rigid_p(problem, z - h * e, y)[::2])]
+              for e in np.eye(4)]
+        np.testing.assert_allclose(dp, np.array([f[0] for f in fd]).T, atol=1e-8)
+        np.testing.assert_allclose(dmiss, np.array([f[1] for f in fd]).T, atol=1e-8)
+
+
+def test_rigid_way_points_match_the_general_solver(monkeypatch):
+    """Two way points about 1 apart on a plane, rigid: no worse than the SLSQP polish."""
+    pattern, plane = make_pattern("spiral", SPIRAL), make_surface("plane", {})
+    pts = PLANE_POINTS[:2]
+    fast = _place(pattern, plane, pts, theta_range=(0, 6 * math.pi), transform="rigid")
+    monkeypatch.setattr(solver_module.targets, "applies", lambda problem: False)
+    slow = _place(pattern, plane, pts, theta_range=(0, 6 * math.pi), transform="rigid")
+    assert fast.verdict == "feasible" and fast.max_error < 1e-12
+    assert np.allclose(np.linalg.svd(fast.K[:2, :2], compute_uv=False), 1.0, atol=1e-12)
+    assert fast.norm2 <= slow.norm2 * (1 + 1e-12)

@@ -6,11 +6,14 @@ more than the parameters (``2 k <= size``), the least ``p^T Q p`` meeting them i
 
     p(theta) = Q^-1 B^T S^-1 y,   S = B Q^-1 B^T,   F(theta) = p^T Q p = y^T S^-1 y,
 
-with ``dF / d theta_i = -2 w_i . M r'(theta_i)`` (``w = S^-1 y``). So the problem is a smooth
-one in the k thetas alone. Solved in ``(p, theta)`` together, it is a long curved valley (way
-points sliding along the pattern while K turns), where SLSQP crawls. Here one or two way
-points are searched densely over the samples (all pairs on a coarser grid), which makes the
-result global up to the samples' spacing, and every start is then finished by SLSQP in theta.
+with ``dF / d theta_i = -2 w_i . M r'(theta_i)`` (``w = S^-1 y``), a smooth problem in the k
+thetas alone. With more way points, ``p`` comes from the best-conditioned ``size / 2`` of them
+(a square system) and the others' misses are equalities on the thetas; a rigid K is a rotation
+by ``phi``, T comes from the first way point, and ``phi`` joins the thetas. Solved in
+``(p, theta)`` together, these are long curved valleys (way points sliding along the pattern
+while K turns), where SLSQP crawls. One or two way points are also searched densely over the
+samples (pairs on a coarser grid), which makes the result global up to the samples' spacing;
+every start is then finished by SLSQP.
 """
 
 from __future__ import annotations
@@ -28,10 +31,12 @@ LAST = 300
 
 
 def applies(problem: Problem) -> bool:
-    """Flat targets only, a linear family of K, no more goal equations than parameters."""
-    pr = problem
-    return (bool(pr.targets) and not pr.goals and not pr.least_squares
-            and pr.transform.norm_condition(np.zeros(pr.transform.size)) is None)
+    """Flat targets only, no more goal equations than degrees of freedom."""
+    return bool(problem.targets) and not problem.goals and not problem.least_squares
+
+
+def _is_rigid(pr: Problem) -> bool:
+    return pr.transform.name == "rigid"
 
 
 def solve_targets(problem: Problem, starts: list[Array]) -> Solution:
@@ -46,8 +51,9 @@ def solve_targets(problem: Problem, starts: list[Array]) -> Solution:
     for p in starts:
         theta = target_thetas(pr, p)
         y = _targets(pr, p, theta)
-        if not any(np.allclose(theta, t) and np.allclose(y, v) for t, v in tries):
-            tries.append((theta, y))
+        z = np.r_[np.arctan2(p[1], p[0]), theta] if _is_rigid(pr) else theta
+        if not any(np.allclose(z, t) and np.allclose(y, v) for t, v in tries):
+            tries.append((z, y))
     dense = _dense_start(pr, Qinv, tries[0][1])
     if dense is not None:
         tries.append((dense, tries[0][1]))
@@ -58,18 +64,25 @@ def solve_targets(problem: Problem, starts: list[Array]) -> Solution:
     return min(finished, key=lambda sol: rank_key(pr, sol))
 
 
-def _search(pr: Problem, Qinv: Array, theta: Array, y: Array, maxiter: int) -> Array:
-    """The thetas after SLSQP from ``theta``: on ``F`` alone (at most half as many goal
-    equations as parameters), else with the extra way points' misses as equalities."""
-    if 2 * len(theta) <= pr.transform.size:
-        return _finish(pr, Qinv, theta, y, maxiter)
-    order, back = _square_order(pr, theta)
-    return _finish_square(pr, theta[order], y[order], maxiter)[back]
+def _search(pr: Problem, Qinv: Array, z: Array, y: Array, maxiter: int) -> Array:
+    """The search variables after SLSQP from ``z`` (the thetas; rigid: ``[phi, thetas]``):
+    on ``F`` alone (at most half as many goal equations as parameters), else with the other
+    way points' misses as equalities."""
+    if _is_rigid(pr):
+        return _finish_constrained(pr, z, lambda x: _rigid_p(pr, x, y), 1, maxiter)
+    if 2 * len(z) <= pr.transform.size:
+        return _finish(pr, Qinv, z, y, maxiter)
+    order, back = _square_order(pr, z)
+    return _finish_constrained(pr, z[order], lambda x: _square_p(pr, x, y[order]), 0,
+                               maxiter)[back]
 
 
-def _solution(pr: Problem, Qinv: Array, theta: Array, y: Array) -> Solution:
-    """The evaluated placement for way point thetas ``theta``."""
-    if 2 * len(theta) <= pr.transform.size:
+def _solution(pr: Problem, Qinv: Array, z: Array, y: Array) -> Solution:
+    """The evaluated placement for the search variables ``z``."""
+    theta = z[1:] if _is_rigid(pr) else z
+    if _is_rigid(pr):
+        p = _rigid_p(pr, z, y)[0]
+    elif 2 * len(theta) <= pr.transform.size:
         p = _least_p(pr, Qinv, theta[None, :], y)[0][0]
     else:
         order, _ = _square_order(pr, theta)
@@ -144,6 +157,17 @@ def _finish(pr: Problem, Qinv: Array, theta: Array, y: Array, maxiter: int) -> A
 def _dense_start(pr: Problem, Qinv: Array, y: Array) -> Array | None:
     """The best thetas on the samples (one way point) or on a grid of pairs (two), or None."""
     k = len(pr.targets)
+    if _is_rigid(pr):
+        if k != 1:
+            return None
+        # one way point: M r(theta) turned onto it is the least |T| for every theta
+        r = pr.pattern(pr.theta)
+        phi = np.arctan2(y[0, 1], y[0, 0]) - np.arctan2(r[:, 1], r[:, 0])
+        c, s = np.cos(phi), np.sin(phi)
+        t = y[0] - np.stack([c * r[:, 0] - s * r[:, 1], s * r[:, 0] + c * r[:, 1]], axis=1)
+        p = np.concatenate([c[:, None], s[:, None], t], axis=1)
+        best = int(np.argmin(np.einsum("ni,ij,nj->n", p, pr.Q, p)))
+        return np.r_[phi[best], pr.theta[best]]
     if k == 1:
         grid = pr.theta[:, None]
     elif k == 2:
@@ -185,41 +209,69 @@ def _square_p(pr: Problem, theta: Array, y: Array):
     return p, dp, miss, dmiss
 
 
-def _finish_square(pr: Problem, theta: Array, y: Array, maxiter: int) -> Array:
-    """SLSQP in theta: least ``p^T Q p`` with ``p`` from the first way points (see
-    :func:`_square_p`), the others' misses as equalities."""
+def _finish_constrained(pr: Problem, z: Array, at_z, lead: int, maxiter: int) -> Array:
+    """SLSQP on ``z = [lead free numbers, thetas]``: least ``p^T Q p`` for
+    ``at_z(z) -> (p, dp/dz, misses, dmisses/dz)``, the misses as equalities."""
     from scipy.optimize import minimize
 
     lo, hi = pr.theta_range
-    k = len(theta)
+    n, k = len(z), len(z) - lead
     cache: dict = {}
 
-    def at(t: Array):
-        key = t.tobytes()
+    def at(x: Array):
+        key = x.tobytes()
         if key not in cache:
             cache.clear()
-            cache[key] = _square_p(pr, t, y)
+            cache[key] = at_z(x)
         return cache[key]
 
-    def fun(t: Array) -> tuple[float, Array]:
-        p, dp, _, _ = at(t)
+    def fun(x: Array) -> tuple[float, Array]:
+        p, dp, _, _ = at(x)
         if dp is None:
-            return 1e300, np.zeros(k)
+            return 1e300, np.zeros(n)
         return float(p @ pr.Q @ p), 2 * (pr.Q @ p) @ dp
 
-    cons = [{"type": "eq", "fun": lambda t: at(t)[2], "jac": lambda t: at(t)[3]}]
-    if pr.ordered:
-        diff = np.zeros((k - 1, k))
-        diff[np.arange(k - 1), np.arange(k - 1)] = -1.0
-        diff[np.arange(k - 1), np.arange(1, k)] = 1.0
-        cons.append({"type": "ineq", "fun": lambda t: diff @ t, "jac": lambda t: diff})
-    if at(theta)[1] is None:
-        return theta
-    scale = max(fun(theta)[0], 1e-300)
-    res = minimize(lambda t: tuple(v / scale for v in fun(t)), theta, jac=True,
-                   method="SLSQP", bounds=[(lo, hi)] * k, constraints=cons,
-                   options={"maxiter": maxiter, "ftol": 1e-15})
-    return np.clip(res.x, lo, hi) if np.all(np.isfinite(res.x)) else theta
+    cons = []
+    if at(z)[2] is not None and at(z)[2].size:
+        cons.append({"type": "eq", "fun": lambda x: at(x)[2], "jac": lambda x: at(x)[3]})
+    if pr.ordered and k > 1:
+        diff = np.zeros((k - 1, n))
+        diff[np.arange(k - 1), lead + np.arange(k - 1)] = -1.0
+        diff[np.arange(k - 1), lead + np.arange(1, k)] = 1.0
+        cons.append({"type": "ineq", "fun": lambda x: diff @ x, "jac": lambda x: diff})
+    if at(z)[1] is None:
+        return z
+    scale = max(fun(z)[0], 1e-300)
+    res = minimize(lambda x: tuple(v / scale for v in fun(x)), z, jac=True,
+                   method="SLSQP", bounds=[(None, None)] * lead + [(lo, hi)] * k,
+                   constraints=cons, options={"maxiter": maxiter, "ftol": 1e-15})
+    if not np.all(np.isfinite(res.x)):
+        return z
+    out = res.x.copy()
+    out[lead:] = np.clip(out[lead:], lo, hi)
+    return out
+
+
+def _rigid_p(pr: Problem, z: Array, y: Array):
+    """Rigid K, ``z = [phi, thetas]``: M the rotation by phi, T from the first way point;
+    ``p``, the others' misses and both derivatives in ``z``."""
+    phi, th = z[0], z[1:]
+    k = len(th)
+    c, s = np.cos(phi), np.sin(phi)
+    R, dR = np.array([[c, -s], [s, c]]), np.array([[-s, -c], [c, -s]])
+    r, dr = pr.pattern(th), pr.pattern.derivative(th)
+    p = np.r_[c, s, y[0] - R @ r[0]]
+    dp = np.zeros((4, k + 1))
+    dp[:, 0] = np.r_[-s, c, -(dR @ r[0])]
+    dp[2:, 1] = -(R @ dr[0])
+    rel = r[1:] - r[0]
+    miss = (rel @ R.T - (y[1:] - y[0])).ravel()
+    dmiss = np.zeros((2 * (k - 1), k + 1))
+    dmiss[:, 0] = (rel @ dR.T).ravel()
+    dmiss[:, 1] = np.tile(-(R @ dr[0]), k - 1)
+    rows = np.arange(2 * (k - 1))
+    dmiss[rows, 2 + rows // 2] = (dr[1:] @ R.T).ravel()
+    return p, dp, miss, dmiss
 
 
 def _best_square(pr: Problem, theta: Array) -> Array:
