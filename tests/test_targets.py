@@ -166,3 +166,13 @@ def test_rigid_way_points_match_the_general_solver(monkeypatch):
     assert fast.verdict == "feasible" and fast.max_error < 1e-12
     assert np.allclose(np.linalg.svd(fast.K[:2, :2], compute_uv=False), 1.0, atol=1e-12)
     assert fast.norm2 <= slow.norm2 * (1 + 1e-12)
+
+
+@pytest.mark.parametrize("count", [2, 4])
+def test_ordered_way_points_keep_their_order_in_the_closed_form(problems, count):
+    placed = _place(make_pattern("spiral", SPIRAL), make_surface("plane", {}),
+                    PLANE_POINTS[:count], theta_range=(0, 6 * math.pi), ordered=True)
+    assert problems[0][1] is True
+    thetas = [w["theta"] for w in placed.waypoints]
+    assert thetas == sorted(thetas)
+    assert placed.verdict == "feasible" and placed.max_error < 1e-12

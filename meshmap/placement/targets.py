@@ -136,13 +136,8 @@ def _finish(pr: Problem, Qinv: Array, theta: Array, y: Array, maxiter: int) -> A
 
     lo, hi = pr.theta_range
     scale = max(abs(_value_and_gradient(pr, Qinv, theta, y)[0]), 1e-300)
-    cons = []
     k = len(theta)
-    if pr.ordered and k > 1:
-        diff = np.zeros((k - 1, k))
-        diff[np.arange(k - 1), np.arange(k - 1)] = -1.0
-        diff[np.arange(k - 1), np.arange(1, k)] = 1.0
-        cons.append({"type": "ineq", "fun": lambda t: diff @ t, "jac": lambda t: diff})
+    cons = _order(pr, k, 0)
 
     def fun(t: Array) -> tuple[float, Array]:
         f, g = _value_and_gradient(pr, Qinv, t, y)
@@ -152,6 +147,17 @@ def _finish(pr: Problem, Qinv: Array, theta: Array, y: Array, maxiter: int) -> A
                    constraints=cons, options={"maxiter": maxiter, "ftol": 1e-15})
     out = np.clip(res.x, lo, hi) if np.all(np.isfinite(res.x)) else theta
     return out if fun(out)[0] <= fun(theta)[0] else theta
+
+
+def _order(pr: Problem, k: int, lead: int) -> list[dict]:
+    """SLSQP's ``theta_{i+1} - theta_i >= 0`` for ordered way points (thetas after ``lead``
+    other variables); none otherwise."""
+    if not pr.ordered or k < 2:
+        return []
+    diff = np.zeros((k - 1, lead + k))
+    diff[np.arange(k - 1), lead + np.arange(k - 1)] = -1.0
+    diff[np.arange(k - 1), lead + np.arange(1, k)] = 1.0
+    return [{"type": "ineq", "fun": lambda x: diff @ x, "jac": lambda x: diff}]
 
 
 def _dense_start(pr: Problem, Qinv: Array, y: Array) -> Array | None:
@@ -234,11 +240,7 @@ def _finish_constrained(pr: Problem, z: Array, at_z, lead: int, maxiter: int) ->
     cons = []
     if at(z)[2] is not None and at(z)[2].size:
         cons.append({"type": "eq", "fun": lambda x: at(x)[2], "jac": lambda x: at(x)[3]})
-    if pr.ordered and k > 1:
-        diff = np.zeros((k - 1, n))
-        diff[np.arange(k - 1), lead + np.arange(k - 1)] = -1.0
-        diff[np.arange(k - 1), lead + np.arange(1, k)] = 1.0
-        cons.append({"type": "ineq", "fun": lambda x: diff @ x, "jac": lambda x: diff})
+    cons += _order(pr, k, lead)
     if at(z)[1] is None:
         return z
     scale = max(fun(z)[0], 1e-300)
