@@ -127,7 +127,7 @@ def summary(r: dict) -> str:
     lines += [
         f"  ||K||^2     {pl['norm2']:.6g}",
         f"  E_cd        {pl['E_cd']:.3g}, worst error {pl['max_error']:.3g}",
-        f"  solve       {1000 * pl['solve_time']:.0f} ms, {pl['starts']} starts",
+        f"  solve       {1000 * pl['solve_time']:.0f} ms, {pl['starts']} starts, {pl['method']}",
     ]
     for i, w in enumerate(pl["waypoints"], 1):
         lines.append(f"  way point {i:<2} offset {w['offset']:.3g}, theta {w['theta']:.6g},"

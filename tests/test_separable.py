@@ -109,7 +109,7 @@ def test_fig2_family_reaches_the_global_optimum_from_every_seed(omega):
     for seed in range(4):
         placed = _place(pattern, surface, bounds=FIG2_BOUNDS, theta_range=(0, 6 * math.pi),
                         seed=seed)
-        assert placed.max_error < 1e-12
+        assert placed.max_error < 1e-12 and placed.method == "separable"
         assert abs(placed.norm2 - best) < 1e-9 * best, (omega, seed)
 
 
@@ -141,4 +141,5 @@ def test_the_general_solver_alone_also_reaches_fig2s_optimum(monkeypatch):
     best = fig2_global(2.0, n_phi=20000, n_theta=4000)["norm2"]
     placed = _place(_spiral(2.0), make_surface("cylinder", {"a": 1.0}), bounds=FIG2_BOUNDS,
                     theta_range=(0, 6 * math.pi))
+    assert placed.method == "general"
     assert abs(placed.norm2 - best) < 1e-9 * best

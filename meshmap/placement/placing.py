@@ -47,6 +47,9 @@ class Placement:
         ``feasible``, ``over-determined`` or ``infeasible``.
     E_cd : float
         The paper's condition error: the sum of squared goal errors.
+    method : str
+        How it was found: ``general`` (screening, polish, refinement), ``separable`` (each
+        row of K aimed by a global search) or ``way points`` (K in closed form).
     """
 
     K: Array
@@ -64,6 +67,7 @@ class Placement:
     max_error: float
     solve_time: float
     starts: int
+    method: str = "general"
 
     def as_dict(self) -> dict:
         """JSON-ready report (the path's own report is added by the caller)."""
@@ -82,6 +86,7 @@ class Placement:
             "bounds": self.bounds,
             "solve_time": self.solve_time,
             "starts": self.starts,
+            "method": self.method,
         }
 
 
@@ -264,5 +269,5 @@ def _report(problem: Problem, sol: Solution, K: Array, path: MappedPath, wps: li
         objective_value=sol.objective, norm2=float(np.sum(K**2)),
         waypoints=wp_rows, bounds=bound_rows, equations=equations, dof=problem.transform.dof,
         verdict=verdict, E_cd=float(np.sum(errors_arr**2)), max_error=max_error,
-        solve_time=sol.seconds, starts=sol.starts,
+        solve_time=sol.seconds, starts=sol.starts, method=sol.method,
     )

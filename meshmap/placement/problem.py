@@ -159,6 +159,8 @@ class Solution:
     iterations: int
     starts: int = 0
     seconds: float = 0.0
+    #: How it was found: ``general``, ``separable`` or ``way points`` (see ``solver.solve``).
+    method: str = "general"
 
 
 # ---------------------------------------------------------------------------------------------

@@ -56,13 +56,13 @@ def solve(problem: Problem, seed: int = 0, n_starts: int = STARTS,
         # every start: each is cheap, and way points alone have many local optima
         direct = targets.solve_targets(problem, [p[i] for i in rank if np.all(np.isfinite(p[i]))])
         if direct.violation <= FEASIBLE * problem.scale:
-            solution = direct
+            solution = dataclasses.replace(direct, method="way points")
     if rows:
         # re-aimed starts are at the best orientation for their ranges with every goal
         # nearly met: the windows' careful walk is not needed, the tracked solve finishes
         direct = refine(problem, evaluate(problem, chosen[0], target_thetas(problem, chosen[0])))
         if direct.violation <= FEASIBLE * problem.scale:
-            solution = direct
+            solution = dataclasses.replace(direct, method="separable")
     polished = [] if solution is not None else sorted(
         (polish(problem, c) for c in chosen), key=lambda x: rank_key(problem, x))
     # refine the best; while the result misses a goal, the next best too
