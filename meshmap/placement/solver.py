@@ -21,6 +21,8 @@ from .separable import reaim, separable_rows
 STARTS = 32
 POLISHED = 3
 POLISHED_TARGETS_ONLY = 12
+#: A polished start that misses a goal by more than this many sizes has diverged.
+DIVERGED = 1e3
 
 
 def solve(problem: Problem, seed: int = 0, n_starts: int = STARTS,
@@ -65,6 +67,9 @@ def solve(problem: Problem, seed: int = 0, n_starts: int = STARTS,
             solution = dataclasses.replace(direct, method="separable")
     polished = [] if solution is not None else sorted(
         (polish(problem, c) for c in chosen), key=lambda x: rank_key(problem, x))
+    # a polish that ran off (goals missed by a thousand sizes) is not worth refining
+    kept = [c for c in polished if c.violation <= DIVERGED * problem.scale]
+    polished = kept or polished[:1]
     # refine the best; while the result misses a goal, the next best too
     for candidate in polished:
         refined = refine(problem, candidate)
