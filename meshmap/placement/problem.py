@@ -112,6 +112,16 @@ class Problem:
             jac = np.concatenate([jac, grads], axis=-2)
         return pts, jac
 
+    def column(self, c: int, pts: Array, uv: Array) -> Array:
+        """Column ``c`` (...,) from world points (..., 3) and flat points (..., 2)."""
+        return pts[..., c] if c < 3 else uv @ self._across[c - 3]
+
+    def column_gradient(self, c: int, jac: Array) -> Array:
+        """Flat gradient (..., 2) of column ``c`` from the surface's Jacobians (..., 3, 2)."""
+        if c < 3:
+            return jac[..., c, :]
+        return np.broadcast_to(self._across[c - 3], jac.shape[:-2] + (2,))
+
     def columns(self, p: Array):
         """``theta -> (values, d values / d theta)`` for one parameter vector."""
 

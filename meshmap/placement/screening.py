@@ -122,7 +122,7 @@ def _linearise(problem: Problem, p: Array, theta: Array, basis: Array):
     s = len(p)
     pick = np.arange(s)
     flat = (p @ basis.reshape(-1, basis.shape[-1]).T).reshape(s, -1, 2)  # (s, n, 2)
-    vals, grad = problem.at(flat)  # (s, n, c), (s, n, c, 2)
+    pts, jac = problem.surface.point_and_jacobian(flat)  # (s, n, 3), (s, n, 3, 2)
     rows, rhs, viol = [], [], np.zeros(s)
     for t in problem.targets:
         delta = flat - t.target
@@ -132,11 +132,12 @@ def _linearise(problem: Problem, p: Array, theta: Array, basis: Array):
         rhs.append(t.target + problem.shift(flat[pick, j] - t.target))
         viol = np.maximum(viol, np.sqrt(gap[pick, j]))
     if problem.goals:
-        cols = np.array([g.column for g in problem.goals])
         signs = np.array([g.side for g in problem.goals])
-        values = problem.goal_values(vals[..., cols].min(axis=1), vals[..., cols].max(axis=1))
+        by_column = {g.column: problem.column(g.column, pts, flat) for g in problem.goals}
+        vals = np.stack([by_column[g.column] for g in problem.goals], axis=1)  # (s, goals, n)
+        values = problem.goal_values(vals.min(axis=2), vals.max(axis=2))
         for k, g in enumerate(problem.goals):
-            f = vals[..., g.column]
+            f = vals[:, k]
             j = np.argmax(signs[k] * f, axis=1)
             fj = f[pick, j]
             miss = fj - values[:, k]
@@ -148,7 +149,8 @@ def _linearise(problem: Problem, p: Array, theta: Array, basis: Array):
             else:  # reach
                 bad = np.maximum(-signs[k] * miss, 0)
                 active = bad > 0
-            dp = np.einsum("sj,sjd->sd", grad[pick, j, g.column, :], basis[j])
+            dp = np.einsum("sj,sjd->sd", problem.column_gradient(g.column, jac[pick, j]),
+                           basis[j])
             rows.append(np.where(active[:, None, None], dp[:, None, :], 0.0))
             rhs.append(np.where(active, values[:, k] - fj + np.einsum("sd,sd->s", dp, p),
                                 0.0)[:, None])
