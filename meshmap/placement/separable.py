@@ -24,8 +24,10 @@ import numpy as np
 
 from .problem import Array, Problem
 
-#: Directions of the dense search, and of the coarser pass that finds the support points.
-DIRECTIONS = 4096
+#: Directions of the dense search, the finer ones tried within a step of the best, and the
+#: directions of the pass that finds the support points.
+DIRECTIONS = 1024
+FINE = 17
 COARSE_DIRECTIONS = 512
 
 
@@ -54,37 +56,49 @@ def separable_rows(problem: Problem, p: Array) -> list[int] | None:
 
 def reaim(problem: Problem, p: Array, rows: list[int]) -> Array:
     """Starts ``p`` (s, 6) with each listed row of K turned to the direction of least cost
-    that keeps its flat range along the path (on the problem's samples)."""
+    that keeps its flat range along the path (on the problem's samples): the best of
+    ``DIRECTIONS`` directions, then of ``FINE`` more within a step of it."""
     r = problem.pattern(problem.theta)  # (n, 2)
     support = _support_points(r)
-    phi = np.linspace(0.0, 2 * np.pi, DIRECTIONS, endpoint=False)
-    u = np.stack([np.cos(phi), np.sin(phi)], axis=1)  # (D, 2)
-    proj = u @ support.T
-    h, g = proj.max(axis=1), proj.min(axis=1)  # (D,)
-    ok = (h - g) > 1e-12 * max(float(np.max(h - g)), 1e-300)
-    spread = np.where(ok, h - g, np.inf)
+    step = 2 * np.pi / DIRECTIONS
+    coarse = np.arange(DIRECTIONS) * step
     out = np.array(p, dtype=np.float64, copy=True)
     pick = np.arange(len(out))
     for row in rows:
         cols = slice(3 * row, 3 * row + 3)
-        m, t = out[:, cols][:, :2], out[:, cols][:, 2]
-        w = r @ m.T + t  # (n, s)
+        w = r @ out[:, cols][:, :2].T + out[:, cols][:, 2]  # (n, s)
         low, width = w.min(axis=0), np.ptp(w, axis=0)
-        # the row's cost v^T Q_r v for v = (s cos phi, s sin phi, shift), term by term
         Qr = problem.Q[cols, cols]
-        qmm = np.einsum("di,ij,dj->d", u, Qr[:2, :2], u)
-        qmt = u @ Qr[:2, 2]
-        s = width[:, None] / spread[None, :]  # (s, D)
-        shift = low[:, None] - s * g[None, :]
-        cost = s * s * qmm + 2 * s * shift * qmt + shift * shift * Qr[2, 2]
-        cost[:, ~ok] = np.inf
+        cost, _ = _row_cost(coarse[None, :], support, low, width, Qr, rows=False)
+        phi = coarse[np.argmin(cost, axis=1)][:, None] + step * np.linspace(-1, 1, FINE)
+        cost, v = _row_cost(phi, support, low, width, Qr)
         best = np.argmin(cost, axis=1)
         before = np.einsum("si,ij,sj->s", out[:, cols], Qr, out[:, cols])
         better = cost[pick, best] < before
-        sb = s[pick, best]
-        aimed = np.stack([sb * u[best, 0], sb * u[best, 1], shift[pick, best]], axis=1)
-        out[better, cols] = aimed[better]
+        out[better, cols] = v[pick, best][better]
     return out
+
+
+def _row_cost(phi: Array, support: Array, low: Array, width: Array, Qr: Array,
+              rows: bool = True) -> tuple[Array, Array | None]:
+    """For directions ``phi`` (1 or s, D) and each start's range ``[low, low + width]``
+    (s,): the row ``v = (s cos phi, s sin phi, shift)`` keeping that range, and its cost
+    ``v^T Q_r v`` (inf where the pattern has no extent along phi); ``rows=False``: the
+    cost alone."""
+    u = np.stack([np.cos(phi), np.sin(phi)], axis=-1)  # (., D, 2)
+    proj = u @ support.T  # (., D, m)
+    h, g = proj.max(axis=-1), proj.min(axis=-1)
+    spread = h - g
+    ok = spread > 1e-12 * max(float(np.max(spread)), 1e-300)
+    scale = width[:, None] / np.where(ok, spread, np.inf)  # (s, D)
+    shift = low[:, None] - scale * g
+    # v^T Q_r v term by term
+    qmm = np.einsum("...i,ij,...j->...", u, Qr[:2, :2], u)
+    cost = scale * scale * qmm + 2 * scale * shift * (u @ Qr[:2, 2]) + shift * shift * Qr[2, 2]
+    cost = np.where(ok, cost, np.inf)
+    if not rows:
+        return cost, None
+    return cost, np.stack([scale * u[..., 0], scale * u[..., 1], shift], axis=-1)  # (s, D, 3)
 
 
 def _support_points(r: Array) -> Array:
