@@ -32,8 +32,8 @@ def solve(problem: Problem, seed: int = 0, n_starts: int = STARTS,
 
     Separable goals (:mod:`.separable`): every start is re-aimed by a global search over the
     rows' directions, and the best is refined directly (polished first only if that fails).
-    Way points alone with a linear K (:mod:`.targets`): K is eliminated in closed form and
-    the way points' thetas are searched.
+    Way points alone (:mod:`.targets`): K is eliminated in closed form and the way points'
+    thetas are searched from every start.
     """
     t0 = time.perf_counter()
     if n_polished is None:
@@ -54,8 +54,8 @@ def solve(problem: Problem, seed: int = 0, n_starts: int = STARTS,
             chosen.append(p[i])
     solution = None
     if targets.applies(problem):
-        # way points alone: K in closed form, the thetas searched (see .targets)
-        # every start: each is cheap, and way points alone have many local optima
+        # way points alone: K in closed form, the thetas searched from every start (each is
+        # cheap, and the local optima many)
         direct = targets.solve_targets(problem, [p[i] for i in rank if np.all(np.isfinite(p[i]))])
         if direct.violation <= FEASIBLE * problem.scale:
             solution = dataclasses.replace(direct, method="way points")

@@ -12,8 +12,8 @@ thetas alone. With more way points, ``p`` comes from the best-conditioned ``size
 by ``phi``, T comes from the first way point, and ``phi`` joins the thetas. Solved in
 ``(p, theta)`` together, these are long curved valleys (way points sliding along the pattern
 while K turns), where SLSQP crawls. One or two way points are also searched densely over the
-samples (pairs on a coarser grid), which makes the result global up to the samples' spacing;
-every start is then finished by SLSQP.
+samples (pairs on a coarser grid), which finds the global optimum unless its basin is narrower
+than that spacing; every start is then finished by SLSQP.
 """
 
 from __future__ import annotations
@@ -93,8 +93,9 @@ def _solution(pr: Problem, Qinv: Array, z: Array, y: Array) -> Solution:
 
 
 def _square_order(pr: Problem, theta: Array) -> tuple[Array, Array]:
-    """The way points reordered so that the first solve for ``p`` best (kept as given when
-    ordered: the order constraint is written on the given order), and the inverse order."""
+    """The way points reordered so that the first ``size / 2`` give the best-conditioned
+    square system (kept as given when ordered: the order constraint is written on the given
+    order), and the inverse order."""
     order = np.arange(len(theta)) if pr.ordered else _best_square(pr, theta)
     return order, np.argsort(order)
 
@@ -123,6 +124,7 @@ def _least_p(pr: Problem, Qinv: Array, theta: Array, y: Array):
 
 
 def _value_and_gradient(pr: Problem, Qinv: Array, theta: Array, y: Array) -> tuple[float, Array]:
+    """``F(theta)`` and its gradient (a huge value where the way points are dependent)."""
     p, F, w = _least_p(pr, Qinv, theta[None, :], y)
     if not np.isfinite(F[0]):
         return 1e300, np.zeros_like(theta)
