@@ -36,18 +36,21 @@ def problems(monkeypatch):
 
 SPIRAL = {"alpha": 0.05, "omega": 1.0}
 PLANE_POINTS = [[0.6, 0.1, 0.0], [-0.3, 0.5, 0.0], [0.2, -0.7, 0.0], [0.9, 0.9, 0.0],
-                [-0.8, -0.2, 0.0]]
+                [-0.8, -0.2, 0.0], [0.4, 0.8, 0.0]]
 
 
 @pytest.mark.parametrize("transform, count, bounds, expected", [
     ("affine", 1, False, True),
     ("affine", 3, False, True),
     ("affine", 4, False, True),  # 8 equations for 6 parameters: the thetas are constrained
+    ("affine", 5, False, True),
+    ("affine", 6, False, False),  # as many way points as degrees of freedom: isolated K
     ("similarity", 2, False, True),
-    ("similarity", 4, False, True),
+    ("similarity", 3, False, True),
+    ("similarity", 4, False, False),
     ("similarity", 5, False, False),  # over-determined: least squares
     ("rigid", 1, False, True),  # M a rotation by phi, searched with the thetas
-    ("rigid", 4, False, False),  # over-determined (3 degrees of freedom): least squares
+    ("rigid", 3, False, False),
     ("affine", 1, True, False),  # bounds too
 ])
 def test_the_closed_form_applies_to_way_points_alone_not_over_determined(

@@ -31,7 +31,9 @@ def starts(problem: Problem, count: int, rng: np.random.Generator) -> Array:
     # far from the pattern's centre), so each start puts it at its own theta
     lo, hi = problem.theta_range
     single = problem.waypoint_count == 1
-    at = problem.pattern(lo + (hi - lo) * (np.arange(count) + rng.uniform(size=count)) / count)
+    if single:  # (drawn only then: other problems keep their starts)
+        at = problem.pattern(lo + (hi - lo) * (np.arange(count) + rng.uniform(size=count))
+                             / count)
     out = []
     for k in range(count):
         angle = angles[k % n_angles] + 0.1 * rng.standard_normal()

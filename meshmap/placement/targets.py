@@ -31,8 +31,12 @@ LAST = 300
 
 
 def applies(problem: Problem) -> bool:
-    """Flat targets only, no more goal equations than degrees of freedom."""
-    return bool(problem.targets) and not problem.goals and not problem.least_squares
+    """Flat targets only, with freedom left for the objective: fewer way points than degrees
+    of freedom. As many leave K a choice among isolated solutions, with nothing for a search
+    in theta to gain: the joint solver finds the same ones, and sooner (the paper's sphere
+    experiment with a similarity K and 4 way points: 0.75 s against 2.3 s)."""
+    pr = problem
+    return bool(pr.targets) and not pr.goals and len(pr.targets) < pr.transform.dof
 
 
 def _is_rigid(pr: Problem) -> bool:
