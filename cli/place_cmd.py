@@ -72,6 +72,9 @@ def add_args(p: argparse.ArgumentParser) -> None:
                         help="paper (default): least ||K||^2; shape: least change of shape")
     solver.add_argument("--seed", type=int, default=0,
                         help="seed of the solver's starts (same seed, same result; default 0)")
+    solver.add_argument("--starts", type=int, default=32, metavar="N",
+                        help="starts of the search (default 32; more find better placements"
+                             " among many local optima, at a cost in time)")
     solver.add_argument("--solver-samples", type=int, default=2000, metavar="N",
                         help="samples that bracket the path's extremes (default 2000)")
     add_output_args(p)
@@ -87,6 +90,8 @@ def run(args: argparse.Namespace) -> int:
     targets = outputs(args)
     if args.seed < 0:
         raise ParameterError(f"--seed must be >= 0, got {args.seed}")
+    if args.starts < 1:
+        raise ParameterError(f"--starts must be >= 1, got {args.starts}")
     if args.solver_samples < 2:
         raise ParameterError(f"--solver-samples must be >= 2, got {args.solver_samples}")
     bounds = [parse_bound(text) for text in args.bounds or []]
@@ -99,7 +104,7 @@ def run(args: argparse.Namespace) -> int:
         bounds_mode=args.bounds_mode, transform=args.transform, objective=args.objective,
         ordered=args.ordered, waypoint_tolerance=args.waypoint_tolerance,
         project_waypoints_=args.project_waypoints, samples=args.samples,
-        solver_samples=args.solver_samples, seed=args.seed,
+        solver_samples=args.solver_samples, seed=args.seed, starts=args.starts,
     )
     write_and_report(placement.path, targets, args.json,
                      extra={"placement": placement.as_dict()}, summarize=summary)

@@ -243,6 +243,8 @@ def test_no_goals_and_bad_numbers_are_refused(capsys):
     assert_one_error_line(code, err, "nothing to place")
     code, _, err = run(capsys, *base, "--bounds", "x=0:1", "--seed", "-1")
     assert_one_error_line(code, err, "--seed")
+    code, _, err = run(capsys, *base, "--bounds", "x=0:1", "--starts", "0")
+    assert_one_error_line(code, err, "--starts")
     code, _, err = run(capsys, *base, "--bounds", "x=0:1", "--solver-samples", "1")
     assert_one_error_line(code, err, "--solver-samples")
     code, _, err = run(capsys, *base, "--bounds", "x=0:1", "--theta", "6pi:0")
@@ -307,7 +309,8 @@ def test_help_lists_place_and_its_options(capsys):
     out = capsys.readouterr().out
     for option in ("--waypoints", "--bounds", "--bounds-mode", "--ordered",
                    "--waypoint-tolerance", "--project-waypoints", "--transform",
-                   "--objective", "--seed", "--solver-samples", "--csv", "--json"):
+                   "--objective", "--seed", "--starts", "--solver-samples", "--csv",
+                   "--json"):
         assert option in out
     assert "data/waypoints/paper-sphere-spiral.csv" in out
     with pytest.raises(SystemExit) as exc:

@@ -179,3 +179,11 @@ def test_ordered_way_points_keep_their_order_in_the_closed_form(problems, count)
     thetas = [w["theta"] for w in placed.waypoints]
     assert thetas == sorted(thetas)
     assert placed.verdict == "feasible" and placed.max_error < 1e-12
+
+
+@pytest.mark.parametrize("count", [1, 7, 64])
+def test_the_number_of_starts_is_the_callers(count):
+    placed = _place(make_pattern("spiral", SPIRAL), make_surface("plane", {}), PLANE_POINTS[:2],
+                    theta_range=(0, 6 * math.pi), starts=count)
+    assert placed.starts == count
+    assert placed.verdict == "feasible" and placed.max_error < 1e-12

@@ -106,6 +106,7 @@ def place(
     samples: int = 130,
     solver_samples: int = 2000,
     seed: int = 0,
+    starts: int = 32,
 ) -> Placement:
     """Find K so that the mapped pattern passes through way points and meets bounds.
 
@@ -137,6 +138,9 @@ def place(
         Samples that bracket the extremes for root-finding.
     seed : int
         Seed of the starts (the result is deterministic for a seed).
+    starts : int
+        Starts of the search; more find better placements where there are many local optima
+        (several way points), at a cost in time.
 
     Returns
     -------
@@ -177,7 +181,9 @@ def place(
         targets=targets, goals=goals, across=across, ordered=ordered, samples=solver_samples,
         least_squares=over, periods=periods, scale=surface.size,
     )
-    sol = solve(problem, seed=seed)
+    if starts < 1:
+        raise ParameterError(f"starts must be >= 1, got {starts}")
+    sol = solve(problem, seed=seed, n_starts=starts)
     K = tr.K(sol.p)
     extent = pattern(np.linspace(*theta_range, 257))
     flat = _check_not_collapsed(K, float(np.ptp(extent, axis=0).max()), surface.size)

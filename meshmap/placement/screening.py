@@ -25,7 +25,7 @@ def starts(problem: Problem, count: int, rng: np.random.Generator) -> Array:
     radius = max(float(np.sqrt(np.mean(np.sum((r - centre) ** 2, axis=1)))), 1e-300)
     goal_uv, goal_radius = _goal_extent(problem)
     scale = goal_radius / radius
-    n_angles = count // 2 if tr.name == "affine" else count
+    n_angles = max(count // 2, 1) if tr.name == "affine" else count
     angles = np.linspace(0, 2 * np.pi, n_angles, endpoint=False)
     # one way point: it may sit anywhere along the pattern (the least ||K|| usually puts it
     # far from the pattern's centre), so each start puts it at its own theta
