@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .problem import Array, Problem, Solution, evaluate, rank_key, target_shifts
+from .problem import Array, Problem, Solution, evaluate, rank_key, target_shifts, target_thetas
 
 #: Grid per theta for the dense search over pairs of way points.
 PAIR_GRID = 192
@@ -47,8 +47,6 @@ def solve_targets(problem: Problem, starts: list[Array]) -> Solution:
     """The best of the thetas searched from each start's assignment (and, for one or two way
     points, from the densest search of their thetas): every start gets ``FIRST`` SLSQP
     iterations in theta, the ``FINISHED`` best of them the rest."""
-    from .problem import target_thetas
-
     pr = problem
     Qinv = np.linalg.inv(pr.Q)
     tries: list[tuple[Array, Array]] = []
