@@ -27,7 +27,7 @@ PAIR_GRID = 192
 #: SLSQP iterations for every start, how many of the best continue, and their iterations.
 FIRST = 60
 FINISHED = 8
-LAST = 300
+LAST = 120
 
 
 def applies(problem: Problem) -> bool:
@@ -46,7 +46,7 @@ def _is_rigid(pr: Problem) -> bool:
 def solve_targets(problem: Problem, starts: list[Array]) -> Solution:
     """The best of the thetas searched from each start's assignment (and, for one or two way
     points, from the densest search of their thetas): every start gets ``FIRST`` SLSQP
-    iterations in theta, the ``FINISHED`` best of them the rest."""
+    iterations in theta, the ``FINISHED`` best of them ``LAST`` more."""
     pr = problem
     Qinv = np.linalg.inv(pr.Q)
     tries: list[tuple[Array, Array]] = []
