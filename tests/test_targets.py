@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -187,3 +188,20 @@ def test_the_number_of_starts_is_the_callers(count):
                     theta_range=(0, 6 * math.pi), starts=count)
     assert placed.starts == count
     assert placed.verdict == "feasible" and placed.max_error < 1e-12
+
+
+def test_fig3_reaches_the_same_placement_from_every_seed():
+    """The paper's Fig. 3 (4 way points on a paraboloid, affine): every seed reaches
+    ||K||^2 = 2.2222528, the smallest any run has found (the searches seeded only by the
+    screening ended between 6.2 and 28 depending on the seed and the number of starts)."""
+    from meshmap.points_io import read_points
+
+    pts = read_points(Path(__file__).resolve().parent.parent / "data" / "waypoints"
+                      / "paper-fig3-paraboloid.csv")
+    pattern = make_pattern("square_spiral", {"alpha": 1.0, "omega": 5.0})
+    paraboloid = make_surface("paraboloid", {"a": 1.0})
+    for seed in range(3):
+        placed = _place(pattern, paraboloid, pts, theta_range=(0, 4 * math.pi),
+                        project_waypoints_=True, seed=seed)
+        assert placed.max_error < 1e-12
+        assert placed.norm2 == pytest.approx(2.2222528, abs=1e-6)

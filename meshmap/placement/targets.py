@@ -24,6 +24,13 @@ from .problem import Array, Problem, Solution, evaluate, rank_key, target_shifts
 
 #: Grid per theta for the dense search over pairs of way points.
 PAIR_GRID = 192
+#: Grid per theta of the first size/2 way points (by their count), how many grid placements
+#: become starts, and how near (a fraction of the placed pattern's size) they must pass the
+#: others.
+GRID = {2: 96, 3: 24}
+GRID_STARTS = 16
+NEAR = 0.05
+SCREENED_WITH_GRID = 8
 #: SLSQP iterations for every start, how many of the best continue, and their iterations.
 FIRST = 60
 FINISHED = 8
@@ -59,9 +66,12 @@ def solve_targets(problem: Problem, starts: list[Array]) -> Solution:
     dense = _dense_start(pr, Qinv, tries[0][1])
     if dense is not None:
         tries.append((dense, tries[0][1]))
+    grid = _grid_starts(pr, tries[0][1])
+    if grid:  # the grid's starts are the better ones: keep only the best screened beside them
+        tries = tries[:SCREENED_WITH_GRID] + [(z, tries[0][1]) for z in grid]
     first = [(_search(pr, Qinv, theta, y, FIRST), y) for theta, y in tries]
     first.sort(key=lambda ty: rank_key(pr, _solution(pr, Qinv, *ty)))
-    finished = [_solution(pr, Qinv, _search(pr, Qinv, theta, y, LAST), y)
+    finished = [_solution(pr, Qinv, _onto_goals(pr, _search(pr, Qinv, theta, y, LAST), y), y)
                 for theta, y in first[:FINISHED]]
     return min(finished, key=lambda sol: rank_key(pr, sol))
 
@@ -77,6 +87,27 @@ def _search(pr: Problem, Qinv: Array, z: Array, y: Array, maxiter: int) -> Array
     order, back = _square_order(pr, z)
     return _finish_constrained(pr, z[order], lambda x: _square_p(pr, x, y[order]), 0,
                                maxiter)[back]
+
+
+def _onto_goals(pr: Problem, z: Array, y: Array, steps: int = 4) -> Array:
+    """Gauss-Newton steps (minimum-norm) that put the other way points' misses at machine
+    precision, where they are constraints (more way points than half the parameters, rigid)."""
+    lo, hi = pr.theta_range
+    if _is_rigid(pr):
+        lead, order, back = 1, None, None
+    elif 2 * len(z) > pr.transform.size:
+        lead, (order, back) = 0, _square_order(pr, z)
+    else:
+        return z
+    x = z.copy() if order is None else z[order]
+    yy = y if order is None else y[order]
+    for _ in range(steps):
+        _, _, miss, dmiss = (_rigid_p(pr, x, yy) if lead else _square_p(pr, x, yy))
+        if miss is None or miss.size == 0 or np.max(np.abs(miss)) <= 1e-15 * pr.scale:
+            break
+        x = x - np.linalg.lstsq(dmiss, miss, rcond=None)[0]
+        x[lead:] = np.clip(x[lead:], lo, hi)
+    return x if back is None else x[back]
 
 
 def _solution(pr: Problem, Qinv: Array, z: Array, y: Array) -> Solution:
@@ -294,3 +325,34 @@ def _best_square(pr: Problem, theta: Array) -> Array:
             best, pick = c, subset
     rest = [i for i in range(k) if i not in pick]
     return np.array(list(pick) + rest)
+
+
+def _grid_starts(pr: Problem, y: Array) -> list[Array]:
+    """More way points than half the parameters (not rigid): thetas of the first ``size / 2``
+    on a grid, K from them, each other way point at its nearest point of that placement; the
+    ``GRID_STARTS`` least-objective ones that nearly meet every way point."""
+    d, k = pr.transform.size, len(pr.targets)
+    m = d // 2
+    if _is_rigid(pr) or 2 * k <= d:
+        return []
+    axis = pr.theta[:: max(1, len(pr.theta) // GRID[m])]
+    grid = np.stack(np.meshgrid(*[axis] * m, indexing="ij"), axis=-1).reshape(-1, m)
+    B = pr.transform.basis(pr.pattern(grid)).reshape(len(grid), d, d)
+    with np.errstate(all="ignore"):
+        ok = np.linalg.cond(B) < 1e10
+        p = np.linalg.solve(np.where(ok[:, None, None], B, np.eye(d)),
+                            np.broadcast_to(y[:m].ravel(), (len(grid), d))[..., None])[..., 0]
+    grid, p = grid[ok], p[ok]
+    samples = pr.theta[:: max(1, len(pr.theta) // 256)]
+    flat = pr.flat(p, samples)  # (N, S, 2)
+    rest, miss = [], np.zeros(len(grid))
+    for j in range(m, k):
+        gap = np.sum((flat - y[j]) ** 2, axis=-1)
+        at = np.argmin(gap, axis=1)
+        rest.append(samples[at])
+        miss = np.maximum(miss, np.sqrt(gap[np.arange(len(grid)), at]))
+    extent = float(np.ptp(pr.pattern(samples), axis=0).max())
+    cost = np.einsum("ni,ij,nj->n", p, pr.Q, p)
+    near = miss <= NEAR * extent * np.sqrt(cost / max(float(np.min(cost)), 1e-300))
+    pick = np.flatnonzero(near)[np.argsort(cost[near])][:GRID_STARTS]
+    return [np.r_[grid[i], [r[i] for r in rest]] for i in pick]
