@@ -1,8 +1,9 @@
 """Way points alone: K eliminated in closed form, the thetas searched (variable projection).
 
-With flat targets only (way points, point rims) and a linear family of K (affine, similarity),
-the goals ``B(r(theta_i)) p = y_i`` are linear in ``p`` for fixed thetas. When they number no
-more than the parameters (``2 k <= size``), the least ``p^T Q p`` meeting them is
+With flat targets only (way points, point rims), fewer than the degrees of freedom, and a
+linear family of K (affine, similarity), the goals ``B(r(theta_i)) p = y_i`` are linear in
+``p`` for fixed thetas. When they number no more than the parameters (``2 k <= size``), the
+least ``p^T Q p`` meeting them is
 
     p(theta) = Q^-1 B^T S^-1 y,   S = B Q^-1 B^T,   F(theta) = p^T Q p = y^T S^-1 y,
 
@@ -11,9 +12,13 @@ thetas alone. With more way points, ``p`` comes from the best-conditioned ``size
 (a square system) and the others' misses are equalities on the thetas; a rigid K is a rotation
 by ``phi``, T comes from the first way point, and ``phi`` joins the thetas. Solved in
 ``(p, theta)`` together, these are long curved valleys (way points sliding along the pattern
-while K turns), where SLSQP crawls. One or two way points are also searched densely over the
+while K turns), where SLSQP crawls.
+
+Starts: each screened start's thetas; for one or two way points the best thetas on the
 samples (pairs on a coarser grid), which finds the global optimum unless its basin is narrower
-than that spacing; every start is then finished by SLSQP.
+than that spacing; for more, the first ``size / 2`` way points' thetas on a grid, K solved
+from each, the others at their nearest points (:func:`_grid_starts`). Every start is then
+finished by SLSQP.
 """
 
 from __future__ import annotations
@@ -51,9 +56,9 @@ def _is_rigid(pr: Problem) -> bool:
 
 
 def solve_targets(problem: Problem, starts: list[Array]) -> Solution:
-    """The best of the thetas searched from each start's assignment (and, for one or two way
-    points, from the densest search of their thetas): every start gets ``FIRST`` SLSQP
-    iterations in theta, the ``FINISHED`` best of them ``LAST`` more."""
+    """The best placement searched from each start (see the module docstring): every start
+    gets ``FIRST`` SLSQP iterations, the ``FINISHED`` best of them ``LAST`` more and, where
+    some way points are constraints, Gauss-Newton steps onto them."""
     pr = problem
     Qinv = np.linalg.inv(pr.Q)
     tries: list[tuple[Array, Array]] = []
