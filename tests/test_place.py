@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import math
 import sys
-import warnings
 from pathlib import Path
 
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from quiet_place import place_quietly as _place
 
 from meshmap import ParameterError, make_surface
 from meshmap.patterns import make_pattern
@@ -19,12 +19,6 @@ from meshmap.points_io import read_points
 
 DATA = Path(__file__).resolve().parent.parent / "data" / "waypoints"
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "benchmarks"))
-
-
-def _place(*args, **kwargs):
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        return place(*args, **kwargs)
 
 
 # --- Fig. 2: bounds on a cylinder, and the global optimum --------------------------------------

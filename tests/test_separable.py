@@ -4,27 +4,21 @@ from __future__ import annotations
 
 import math
 import sys
-import warnings
 from pathlib import Path
 
 import numpy as np
 import pytest
+from quiet_place import place_quietly as _place
 
 from meshmap import make_surface
 from meshmap.patterns import make_pattern
-from meshmap.placement import Bound, place
+from meshmap.placement import Bound
 from meshmap.placement import solver as solver_module
 from meshmap.placement.separable import reaim
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "benchmarks"))
 
 FIG2_BOUNDS = [Bound("z", -1, 2), Bound("y", 0.5, 1)]
-
-
-def _place(*args, **kwargs):
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        return place(*args, **kwargs)
 
 
 @pytest.fixture

@@ -3,22 +3,16 @@
 from __future__ import annotations
 
 import math
-import warnings
 from pathlib import Path
 
 import numpy as np
 import pytest
+from quiet_place import place_quietly as _place
 
 from meshmap import make_surface
 from meshmap.patterns import make_pattern
-from meshmap.placement import Bound, place, targets
+from meshmap.placement import Bound, targets
 from meshmap.placement import solver as solver_module
-
-
-def _place(*args, **kwargs):
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        return place(*args, **kwargs)
 
 
 @pytest.fixture
