@@ -24,12 +24,12 @@ def run(args: argparse.Namespace) -> int:
     """Spiral (alpha = 1 mm, omega = 1, theta 0..6pi, 130 samples) on the top of R = 38.1 mm."""
     import math
 
+    from meshmap.cli.map_cmd import write_and_report
+
     from meshmap import make_surface
     from meshmap.errors import InputError
     from meshmap.mapping import map_pattern
     from meshmap.patterns import make_pattern
-
-    from .map_cmd import write_and_report
 
     surface = make_surface("sphere", {"R": 38.1})  # stereographic, unit scale at the top
     pattern = make_pattern("spiral", {"alpha": 1.0, "omega": 1.0})

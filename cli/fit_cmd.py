@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from .map_cmd import output_format
+from meshmap.cli.map_cmd import output_format
 
 NAME = "fit"
 HELP = "fit a surface to a scan (point cloud or mesh): type, parameters, pose and map"
@@ -45,10 +45,10 @@ def _targets(args: argparse.Namespace) -> list[tuple[str, str]]:
 
 def run(args: argparse.Namespace) -> int:
     """Read, fit, write, report."""
-    from meshmap.export import AtomicOutputs, dumps
+    from meshmap.cli.progress import Progress
     from meshmap.fitting import fit, load_points
 
-    from .progress import Progress
+    from meshmap.export import AtomicOutputs, dumps
 
     targets = _targets(args)
     bar = Progress()

@@ -11,7 +11,7 @@ import argparse
 import sys
 import warnings
 
-from . import demo, fit_cmd, map_cmd, place_cmd, spline_cmd, surfaces_cmd
+from meshmap.cli import demo, fit_cmd, map_cmd, place_cmd, spline_cmd, surfaces_cmd
 
 COMMANDS = (fit_cmd, map_cmd, place_cmd, spline_cmd, surfaces_cmd, demo)
 

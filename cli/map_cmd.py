@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from .options import parse_assignments, parse_point
+from meshmap.cli.options import parse_assignments, parse_point
 
 NAME = "map"
 HELP = "map a 2D pattern onto a surface and write the path (CSV, PLY, JSON)"
@@ -102,8 +102,10 @@ def output_format(path: str, formats: tuple[str, ...]) -> tuple[str, str]:
 
 def run(args: argparse.Namespace) -> int:
     """Map, report, write."""
+    from meshmap.cli.numbers import parse_theta_range
+
     from meshmap.mapping import map_pattern
-    from meshmap.patterns import make_pattern, parse_theta_range
+    from meshmap.patterns import make_pattern
 
     targets = outputs(args)
     surface = build_surface(args)

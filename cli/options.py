@@ -5,8 +5,9 @@ from __future__ import annotations
 
 def parse_assignments(items: list[str] | None, what: str) -> dict[str, float]:
     """``["R=38.1", "a=2pi"]`` -> ``{"R": 38.1, "a": 6.28...}``; values may use ``pi``."""
+    from meshmap.cli.numbers import parse_angle
+
     from meshmap.errors import ParameterError
-    from meshmap.patterns import parse_angle
 
     out: dict[str, float] = {}
     for item in items or []:
@@ -27,8 +28,9 @@ def parse_point(text: str | None, what: str) -> list[float] | None:
     """``"1,2,3"`` -> ``[1.0, 2.0, 3.0]``."""
     if text is None:
         return None
+    from meshmap.cli.numbers import parse_angle
+
     from meshmap.errors import ParameterError
-    from meshmap.patterns import parse_angle
 
     parts = [p for p in text.replace(" ", ",").split(",") if p]
     if len(parts) != 3:

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import argparse
 
-from .map_cmd import (
+from meshmap.cli.map_cmd import (
     add_output_args,
     add_pattern_args,
     add_surface_args,
@@ -13,7 +13,7 @@ from .map_cmd import (
     outputs,
     write_and_report,
 )
-from .options import parse_assignments
+from meshmap.cli.options import parse_assignments
 
 NAME = "place"
 HELP = "place a pattern on a surface: find K through way points and within bounds"
@@ -82,8 +82,10 @@ def add_args(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Read the goals, place, report, write."""
+    from meshmap.cli.numbers import parse_theta_range
+
     from meshmap.errors import ParameterError
-    from meshmap.patterns import make_pattern, parse_theta_range
+    from meshmap.patterns import make_pattern
     from meshmap.placement import parse_bound, place
     from meshmap.points_io import read_points
 

@@ -5,8 +5,8 @@ from __future__ import annotations
 import argparse
 import sys
 
-from .map_cmd import add_output_args, add_surface_args, outputs, write_outputs
-from .options import parse_assignments, parse_point
+from meshmap.cli.map_cmd import add_output_args, add_surface_args, outputs, write_outputs
+from meshmap.cli.options import parse_assignments, parse_point
 
 NAME = "spline"
 HELP = "fit a cubic spline on a surface through 3D points (CSV x,y,z) and write the path"

@@ -22,8 +22,7 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import numpy as np
-
-from .chunks import over_chunks
+from meshmap.fitting.chunks import over_chunks
 
 Array = np.ndarray
 

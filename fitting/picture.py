@@ -3,10 +3,9 @@
 from __future__ import annotations
 
 import numpy as np
+from meshmap.fitting.pipeline import Fit
 
 from meshmap.preview import Figure
-
-from .pipeline import Fit
 
 Array = np.ndarray
 

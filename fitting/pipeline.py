@@ -35,18 +35,17 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
+from meshmap.fitting import algebraic
+from meshmap.fitting.algebraic import robust_scale
+from meshmap.fitting.chunks import over_chunks
+from meshmap.fitting.families import FAMILIES, Family, Model, families_for
+from meshmap.fitting.refine import FLOOR, refine_trimmed, residuals, signed_distance, thickness
 from numpy.typing import ArrayLike
 
 from meshmap.build import make_surface
 from meshmap.errors import InputError, ParameterError
 from meshmap.numerics import finite_rows
 from meshmap.surface import AnalyticSurface
-
-from . import algebraic
-from .algebraic import robust_scale
-from .chunks import over_chunks
-from .families import FAMILIES, Family, Model, families_for
-from .refine import FLOOR, refine_trimmed, residuals, signed_distance, thickness
 
 Array = np.ndarray
 

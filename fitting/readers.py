@@ -53,9 +53,9 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
-from ..errors import InputError, ParameterError
-from ..numerics import finite_rows
-from ..points_io import _existing_file, _read_text, _show
+from meshmap.errors import InputError, ParameterError
+from meshmap.numerics import finite_rows
+from meshmap.points_io import _existing_file, _read_text, _show
 
 if TYPE_CHECKING:
     import trimesh
@@ -1015,7 +1015,7 @@ def _pcd_points(
         )  # fmt: skip
         return points, lambda i: f"point {i}"
 
-    from .._open3d import open3d
+    from meshmap._open3d import open3d
 
     o3d = open3d()
     with o3d.utility.VerbosityContextManager(o3d.utility.VerbosityLevel.Error):

@@ -23,14 +23,13 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from meshmap.fitting.algebraic import robust_scale
+from meshmap.fitting.families import Family, Model
+from meshmap.fitting.lm import levenberg_marquardt
 
 from meshmap.errors import ParameterError
 from meshmap.surface import Shape
 from meshmap.surfaces import shape_class
-
-from .algebraic import robust_scale
-from .families import Family, Model
-from .lm import levenberg_marquardt
 
 Array = np.ndarray
 

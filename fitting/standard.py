@@ -38,9 +38,9 @@ from collections.abc import Mapping
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..build import make_surface
-from ..errors import InputError, ParameterError
-from ..surfaces import shape_class
+from meshmap.build import make_surface
+from meshmap.errors import InputError, ParameterError
+from meshmap.surfaces import shape_class
 
 Array = NDArray[np.float64]
 

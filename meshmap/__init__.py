@@ -6,16 +6,6 @@ with :func:`make_surface`), a pattern (:mod:`meshmap.patterns`), its placement a
 (:mod:`meshmap.export`).
 """
 
-from pathlib import Path as _Path
-
-# In a source checkout, `meshmap.cli` and `meshmap.fitting` live in ../cli and ../fitting
-# (installed under meshmap by setuptools' package-dir). When this folder is imported straight
-# from the checkout (`python -m meshmap` or `python -m pytest` at the repository root), let the
-# package find them there too.
-_root = _Path(__file__).resolve().parent.parent
-if (_root / "pyproject.toml").is_file() and (_root / "cli" / "main.py").is_file():
-    __path__.append(str(_root))  # type: ignore[name-defined]  # noqa: F821
-
 # The public API, imported on first use (PEP 562) so that `meshmap --help` stays instant.
 _API = {
     "make_surface": "build",

@@ -7,8 +7,8 @@ from collections.abc import Mapping
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .surface import AnalyticSurface, as_points
-from .surfaces import shape_class
+from meshmap.surface import AnalyticSurface, as_points
+from meshmap.surfaces import shape_class
 
 
 def surface_from_option(
@@ -18,7 +18,7 @@ def surface_from_option(
     """``--surface`` as the commands take it: a family name, or a ``.json`` surface file."""
     if text.lower().endswith(".json"):
         if params:
-            from .errors import ParameterError
+            from meshmap.errors import ParameterError
 
             raise ParameterError("a surface file carries its own parameters; drop --param")
         return load_surface(text, map=map, chart_center=chart_center)
@@ -91,7 +91,7 @@ def load_surface(
     """
     import json
 
-    from .errors import InputError
+    from meshmap.errors import InputError
 
     try:
         with open(path, encoding="utf-8") as fh:

@@ -15,10 +15,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import InputError
-from .mapping import MappedPath
-from .surface import Array
-
+from meshmap.errors import InputError
+from meshmap.mapping import MappedPath
+from meshmap.surface import Array
 
 
 def table_csv(columns: dict[str, Array]) -> str:

@@ -13,10 +13,11 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .distortion import Distortion, distortion
-from .errors import ParameterError
-from .patterns import Pattern, sample_arclength
-from .surface import Surface
+from meshmap.distortion import Distortion, distortion
+from meshmap.errors import ParameterError
+from meshmap.patterns import Pattern
+from meshmap.sampling import Curve, sample_arclength
+from meshmap.surface import Surface
 
 Array = NDArray[np.float64]
 
@@ -40,11 +41,25 @@ def check_K(K: ArrayLike | None, allow_flat: bool = False) -> Array:
     return k
 
 
-class PlacedCurve:
-    """The path ``theta -> surface(K r_cp(theta))`` with its derivative (chain rule)."""
+class PlacedCurve(Curve):
+    """The path ``theta -> surface(K r_cp(theta))`` with its derivative (chain rule).
+
+    Its corners, frequency and range are the pattern's.
+    """
 
     def __init__(self, pattern: Pattern, surface: Surface, K: Array) -> None:
         self.pattern, self.surface, self.K = pattern, surface, K
+        self.bounds = pattern.bounds
+        self.default_theta = pattern.default_theta
+
+    def breakpoints(self, start: float, end: float) -> Array:
+        """The pattern's breakpoints."""
+        return self.pattern.breakpoints(start, end)
+
+    @property
+    def frequency(self) -> float:
+        """The pattern's frequency."""
+        return self.pattern.frequency
 
     def flat(self, theta: ArrayLike) -> Array:
         """(n,) -> (n, 2) placed pattern ``r_mp`` in flat coordinates."""

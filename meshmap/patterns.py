@@ -18,20 +18,17 @@ CSV file of ``u,v``       the polyline through the points, theta = arc length   
 ========================  ========================================================  ===========
 
 Build one with :func:`make_pattern`; sample it evenly by arc length with
-:func:`sample_arclength` (the paper printed 130 evenly spaced points per pattern).
-Angles and ranges typed by people (``"6pi"``, ``"0:6pi"``) are read by :func:`parse_angle` and
-:func:`parse_theta_range`, which never ``eval``.
+:func:`meshmap.sampling.sample_arclength` (the paper printed 130 evenly spaced points per
+pattern).
 """
 
 from __future__ import annotations
 
-import ast
 import math
-import operator
+import numbers
 import os
-import re
-from abc import ABC, abstractmethod
-from collections.abc import Callable, Mapping
+from abc import abstractmethod
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, ClassVar
@@ -39,8 +36,9 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .errors import InputError, ParameterError, UnknownNameError
-from .points_io import _read_table
+from meshmap.errors import InputError, ParameterError, UnknownNameError
+from meshmap.points_io import _read_table
+from meshmap.sampling import Curve
 
 Array = NDArray[np.float64]
 
@@ -55,157 +53,8 @@ __all__ = [
     "SquareSpiral",
     "Spiral",
     "make_pattern",
-    "parse_angle",
-    "parse_theta_range",
     "read_polyline_csv",
-    "sample_arclength",
 ]
-
-
-# ---------------------------------------------------------------------------------------------
-# reading angles
-# ---------------------------------------------------------------------------------------------
-
-_CONSTANTS = {"pi": math.pi, "\u03c0": math.pi, "tau": math.tau}
-_NUMBER = r"(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?"
-# "6pi", "0.5pi", "1e-3pi", "2tau": a number written directly before a constant means a product
-_IMPLICIT_PRODUCT = re.compile(rf"(?<![\w.])({_NUMBER})(pi|\u03c0|tau)(?!\w)")
-_BINARY: dict[type, Callable[[float, float], float]] = {
-    ast.Add: operator.add,
-    ast.Sub: operator.sub,
-    ast.Mult: operator.mul,
-    ast.Div: operator.truediv,
-}
-_UNARY: dict[type, Callable[[float], float]] = {ast.UAdd: operator.pos, ast.USub: operator.neg}
-_MAX_ANGLE_TEXT = 200
-
-
-def _angle_error(text: str, why: str) -> ParameterError:
-    return ParameterError(
-        f"cannot read {text!r} as a number: {why} (write e.g. 1.5, 6pi, -pi/2, 2*pi, 3.2e1)"
-    )
-
-
-def _evaluate(node: ast.AST, text: str) -> float:
-    """Value of an arithmetic expression tree of numbers, ``pi``/``tau``, ``+ - * /``."""
-    if isinstance(node, ast.Expression):
-        return _evaluate(node.body, text)
-    if isinstance(node, ast.Constant):
-        if isinstance(node.value, bool) or not isinstance(node.value, (int, float)):
-            raise _angle_error(text, f"{node.value!r} is not a real number")
-        try:
-            return float(node.value)
-        except OverflowError:
-            raise _angle_error(text, "the number is too large") from None
-    if isinstance(node, ast.Name):
-        if node.id in _CONSTANTS:
-            return _CONSTANTS[node.id]
-        raise _angle_error(text, f"unknown name {node.id!r} (only pi and tau are known)")
-    if isinstance(node, ast.UnaryOp) and type(node.op) in _UNARY:
-        return _UNARY[type(node.op)](_evaluate(node.operand, text))
-    if isinstance(node, ast.BinOp) and type(node.op) in _BINARY:
-        left, right = _evaluate(node.left, text), _evaluate(node.right, text)
-        try:
-            return _BINARY[type(node.op)](left, right)
-        except ZeroDivisionError:
-            raise _angle_error(text, "division by zero") from None
-    raise _angle_error(text, "only numbers, pi, tau, + - * / and parentheses are allowed")
-
-
-def parse_angle(text: str) -> float:
-    """Read a number typed by a person, with ``pi`` allowed: ``"6pi"``, ``"-pi/2"``, ``"1.5"``.
-
-    The text is parsed with :mod:`ast` and only numbers, the names ``pi`` (also ``\u03c0``) and
-    ``tau``, unary ``+``/``-``, binary ``+ - * /`` and parentheses are evaluated; nothing is
-    ever passed to ``eval``. A number written directly before a constant is a product
-    (``"0.5pi"`` is ``0.5 * pi``) that binds before ``/`` (``"1/2pi"`` is ``1 / (2 pi)``); a
-    space between them is not a product (``"6 pi"`` is refused, as is ``"pi pi"``).
-
-    Parameters
-    ----------
-    text : str
-        The text, e.g. ``"6pi"``, ``"-pi/2"``, ``"2*pi"``, ``"3.2e1"``. A real number (not a
-        bool) is accepted as it is.
-
-    Returns
-    -------
-    float
-        The finite value.
-
-    Raises
-    ------
-    ParameterError
-        When the text is empty, malformed, uses anything else, or is not finite.
-
-    Examples
-    --------
-    >>> parse_angle("6pi") == 6 * math.pi
-    True
-    >>> parse_angle("-pi/2")
-    -1.5707963267948966
-    >>> parse_angle("3.2e1")
-    32.0
-    """
-    if isinstance(text, (int, float, np.integer, np.floating)) and not isinstance(text, bool):
-        value = float(text)
-        if not math.isfinite(value):
-            raise ParameterError(f"expected a finite number, got {value!r}")
-        return value
-    if not isinstance(text, str):
-        raise ParameterError(f"expected a number as text, got {type(text).__name__}")
-    source = text.strip().replace("\u2212", "-")  # accept a typographic minus sign
-    if not source:
-        raise _angle_error(text, "it is empty")
-    if len(source) > _MAX_ANGLE_TEXT:
-        raise _angle_error(text[:40] + "...", f"longer than {_MAX_ANGLE_TEXT} characters")
-    expr = _IMPLICIT_PRODUCT.sub(r"(\1*\2)", source)
-    try:
-        tree = ast.parse(expr, mode="eval")
-    except (SyntaxError, ValueError):
-        raise _angle_error(text, "it is not an arithmetic expression") from None
-    value = _evaluate(tree, text)
-    if not math.isfinite(value):
-        raise _angle_error(text, "the value is not finite")
-    return value
-
-
-def parse_theta_range(text: str) -> tuple[float, float]:
-    """Read a parameter range ``"START:END"``, e.g. ``"0:6pi"`` or ``"-pi:pi"``.
-
-    Parameters
-    ----------
-    text : str
-        Two :func:`parse_angle` values separated by one colon.
-
-    Returns
-    -------
-    (start, end) : tuple of float
-        With ``end > start``.
-
-    Raises
-    ------
-    ParameterError
-        When the text is not ``START:END``, either end is malformed, or ``END <= START``.
-
-    Examples
-    --------
-    >>> parse_theta_range("0:2pi") == (0.0, 2 * math.pi)
-    True
-    """
-    if not isinstance(text, str):
-        raise ParameterError(f"theta range must be text START:END, got {type(text).__name__}")
-    parts = text.split(":")
-    if len(parts) != 2 or not parts[0].strip() or not parts[1].strip():
-        raise ParameterError(f"theta range must look like START:END (e.g. 0:6pi), got {text!r}")
-    try:
-        start, end = parse_angle(parts[0]), parse_angle(parts[1])
-    except ParameterError as err:
-        raise ParameterError(f"theta range {text!r}: {err}") from None
-    if not end > start:
-        raise ParameterError(
-            f"theta range {text!r}: END must be greater than START (got {start:g}:{end:g})"
-        )
-    return start, end
 
 
 # ---------------------------------------------------------------------------------------------
@@ -237,7 +86,7 @@ def _g(x: Array) -> tuple[Array, Array, Array, Array]:
     return ac * c, as_ * s, -2.0 * ac * s, 2.0 * as_ * c
 
 
-class Pattern(ABC):
+class Pattern(Curve):
     """A planar curve ``theta -> r(theta) = (u, v)``, vectorised, with its derivative.
 
     Subclasses set :attr:`name`, :attr:`PARAMS`, :attr:`formula` and implement
@@ -246,8 +95,8 @@ class Pattern(ABC):
     Parameters
     ----------
     **params : float
-        Values for the family's :attr:`PARAMS`; missing ones take their defaults. Numbers or
-        text read by :func:`parse_angle` (``omega="pi/2"``).
+        Values for the family's :attr:`PARAMS` (real numbers); missing ones take their
+        defaults.
 
     Attributes
     ----------
@@ -267,11 +116,7 @@ class Pattern(ABC):
     source: ClassVar[str] = ""
     #: Extra remarks for :meth:`describe`.
     note: ClassVar[str] = ""
-    #: True when theta is the arc length (|r'| = 1): sampling is then exact and cheap.
-    unit_speed: ClassVar[bool] = False
-
     default_theta: tuple[float, float]
-    bounds: tuple[float, float] = (-math.inf, math.inf)
 
     def __init__(self, **params: Any) -> None:
         self.params = self._resolve(params)
@@ -291,16 +136,12 @@ class Pattern(ABC):
         out: dict[str, float] = {}
         for spec in cls.PARAMS:
             value = params.get(spec.name, spec.default)
-            if isinstance(value, bool):
-                raise ParameterError(
-                    f"{cls.name}: parameter {spec.name} must be a number, got {value!r}"
-                )
-            try:
-                out[spec.name] = parse_angle(value)
-            except ParameterError:
+            if isinstance(value, bool) or not isinstance(value, numbers.Real) or not (
+                    math.isfinite(value)):
                 raise ParameterError(
                     f"{cls.name}: parameter {spec.name} must be a finite number, got {value!r}"
-                ) from None
+                )
+            out[spec.name] = float(value)
         return out
 
     def validate(self) -> None:
@@ -361,25 +202,9 @@ class Pattern(ABC):
         """
         return self._derivative(_as_theta(theta))
 
-    def speed(self, theta: ArrayLike) -> Array:
-        """(...,) -> (...,) ``|r'(theta)|``, the arc length per unit of theta."""
-        return np.linalg.norm(self.derivative(theta), axis=-1)
-
-    def breakpoints(self, start: float, end: float) -> Array:
-        """(k,) sorted theta values in ``(start, end)`` where ``r''`` is not continuous.
-
-        Arc-length quadrature puts panel boundaries there. Smooth patterns return none.
-        """
-        return np.zeros(0)
-
     def corners(self, start: float, end: float) -> Array:
         """(k,) theta values in ``(start, end)`` where the direction jumps (none if smooth)."""
         return np.zeros(0)
-
-    @property
-    def frequency(self) -> float:
-        """Rough number of radians the pattern turns per unit theta (sets quadrature density)."""
-        return 1.0
 
     # description ------------------------------------------------------------------------
     def describe(self) -> dict:
@@ -585,7 +410,7 @@ class _PiecewiseLinear(Pattern):
 
     Outside ``[0, length]`` the first and last segments are continued in a straight line (theta
     stays the arc length), so small excursions by an optimiser are harmless;
-    :func:`sample_arclength` refuses ranges outside :attr:`bounds`.
+    :func:`~meshmap.sampling.sample_arclength` refuses ranges outside :attr:`bounds`.
     """
 
     unit_speed = True
@@ -657,7 +482,7 @@ class Raster(_PiecewiseLinear):
         "passes straight passes of the given length along u, alternating direction, joined by"
         " steps of spacing along +v, centred on the origin; theta = arc length"
     )
-    source = "meshmap (a true boustrophedon / lawn-mower path, see MATH-NOTES)"
+    source = "meshmap (a true boustrophedon / lawn-mower path)"
     _MAX_PASSES = 1_000_000
 
     def __init__(self, **params: Any) -> None:
@@ -813,7 +638,7 @@ def make_pattern(
         capitals are accepted: ``Square-Spiral``), or the path of a CSV file (see
         :func:`read_polyline_csv`).
     params : mapping of str to float, optional
-        The pattern's parameters (numbers or :func:`parse_angle` text); defaults for missing
+        The pattern's parameters (real numbers); defaults for missing
         ones. A file pattern takes none.
 
     Returns
@@ -852,229 +677,3 @@ def make_pattern(
     raise UnknownNameError(
         f"unknown pattern {key!r} (patterns: {known}, or the path of a CSV file of u,v points)"
     )
-
-
-# ---------------------------------------------------------------------------------------------
-# sampling by arc length
-# ---------------------------------------------------------------------------------------------
-
-_GL_X, _GL_W = np.polynomial.legendre.leggauss(16)
-_MIN_PANELS = 2048
-_MAX_PANELS = 1 << 20
-
-
-def _gauss(speed: Callable[[Array], Array], a: Array, b: Array) -> Array:
-    """(k,) integrals of ``speed`` over ``[a, b]`` by 16-point Gauss-Legendre."""
-    half = 0.5 * (b - a)
-    t = (0.5 * (a + b))[:, None] + half[:, None] * _GL_X
-    return half * (speed(t) @ _GL_W)
-
-
-def _speed_of(curve: Any) -> Callable[[Array], Array]:
-    if isinstance(curve, Pattern):
-        return curve.speed
-    return lambda t: np.linalg.norm(curve.derivative(t), axis=-1)
-
-
-def _check_range(theta_range: Any) -> tuple[float, float]:
-    try:
-        start, end = (float(x) for x in theta_range)
-    except (TypeError, ValueError):
-        raise ParameterError(
-            f"theta range must be two numbers (start, end), got {theta_range!r}"
-        ) from None
-    if not (math.isfinite(start) and math.isfinite(end)):
-        raise ParameterError(f"theta range must be finite, got {start:g}:{end:g}")
-    if not end > start:
-        raise ParameterError(
-            f"theta range must have end > start (got {start:g}:{end:g}); a zero-length"
-            " range has nothing to sample"
-        )
-    return start, end
-
-
-def _check_count(n: Any) -> int:
-    if isinstance(n, bool):
-        raise ParameterError(f"the number of samples must be an integer >= 2, got {n!r}")
-    try:
-        count = operator.index(n)
-    except TypeError:
-        raise ParameterError(
-            f"the number of samples must be an integer >= 2, got {n!r}"
-        ) from None
-    if count < 2:
-        raise ParameterError(f"the number of samples must be an integer >= 2, got {count}")
-    return count
-
-
-def sample_arclength(
-    pattern: Any, theta_range: tuple[float, float] | None, n: int
-) -> tuple[Array, Array]:
-    """``n`` samples evenly spaced by arc length along a curve, endpoints included.
-
-    Works for any curve with ``__call__(theta) -> (..., d)`` and ``derivative(theta)``
-    (a :class:`Pattern`, or a pattern placed on a surface). The cumulative arc length is
-    integrated from ``|r'(theta)|`` by 16-point Gauss-Legendre on at least 2048 panels (with
-    panel boundaries at the curve's :meth:`~Pattern.breakpoints`, looked up on the curve or on
-    its ``pattern`` attribute); the theta of each target length is found in its panel by
-    interpolation and polished by Newton steps, so the arc lengths between consecutive samples
-    are equal to about 1e-12 relative for the smooth patterns. For patterns whose theta is the
-    arc length (raster, polyline) the samples are exact.
-
-    Parameters
-    ----------
-    pattern : Pattern or curve
-        The curve.
-    theta_range : (2,) float or None
-        ``(start, end)`` with ``end > start``; the pattern's ``default_theta`` when None.
-    n : int
-        Number of samples, ``n >= 2``.
-
-    Returns
-    -------
-    theta : (n,) float
-        Increasing; ``theta[0] = start`` and ``theta[-1] = end`` exactly.
-    uv : (n, d) float
-        ``pattern(theta)``.
-
-    Raises
-    ------
-    ParameterError
-        For ``n < 2``, an empty or reversed range, a range outside the pattern's
-        :attr:`~Pattern.bounds`, a curve of zero length, or one that is not finite there.
-
-    Examples
-    --------
-    >>> theta, uv = sample_arclength(make_pattern("spiral"), (0.0, 6 * math.pi), 130)
-    >>> theta.shape, uv.shape
-    ((130,), (130, 2))
-    """
-    if theta_range is None:
-        theta_range = pattern.default_theta
-    start, end = _check_range(theta_range)
-    count = _check_count(n)
-    lo, hi = getattr(pattern, "bounds", (-math.inf, math.inf))
-    span = max(1.0, abs(lo), abs(hi))
-    if start < lo - 1e-12 * span or end > hi + 1e-12 * span:
-        raise ParameterError(
-            f"theta range {start:g}:{end:g} is outside the pattern, which is defined on"
-            f" {lo:g}:{hi:g}"
-        )
-
-    if getattr(pattern, "unit_speed", False):
-        theta = np.linspace(start, end, count)
-    else:
-        theta = _invert_arclength(pattern, start, end, count)
-    theta[0], theta[-1] = start, end
-    return theta, np.asarray(pattern(theta), dtype=np.float64)
-
-
-def _cumulative_length(
-    speed: Callable[[Array], Array], grid: Array, start: float, end: float
-) -> tuple[Array, float]:
-    """Arc length from ``grid[0]`` to each grid point, refusing non-finite or zero length."""
-    pieces = _gauss(speed, grid[:-1], grid[1:])
-    if not np.all(np.isfinite(pieces)):
-        bad = grid[:-1][~np.isfinite(pieces)][0]
-        raise ParameterError(
-            f"the curve is not finite near theta = {bad:.6g} (it leaves the domain where it is"
-            " defined), so its arc length cannot be measured"
-        )
-    cum = np.concatenate([[0.0], np.cumsum(pieces)])
-    total = float(cum[-1])
-    if not total > 0:
-        raise ParameterError(
-            f"the curve has zero length over theta {start:g}:{end:g}; nothing to sample"
-        )
-    return cum, total
-
-
-def _theta_at_lengths(
-    speed: Callable[[Array], Array], grid: Array, cum: Array, targets: Array
-) -> Array:
-    """Theta where the arc length from ``grid[0]`` equals each target (Newton per panel)."""
-    a, b = grid[:-1], grid[1:]
-    k = np.clip(np.searchsorted(cum, targets, side="right") - 1, 0, len(a) - 1)
-    a_k, b_k, base = a[k], b[k], cum[k]
-    width = cum[k + 1] - base
-    with np.errstate(divide="ignore", invalid="ignore"):
-        frac = np.where(width > 0, (targets - base) / width, 0.0)
-    theta = a_k + np.clip(frac, 0.0, 1.0) * (b_k - a_k)
-    tol = 4 * np.finfo(float).eps * max(float(cum[-1]), np.finfo(float).tiny)
-    tiny = np.finfo(float).tiny
-    for _ in range(12):  # Newton on s(theta) = target, panel by panel
-        if theta.size == 0:
-            break
-        resid = base + _gauss(speed, a_k, theta) - targets
-        if np.max(np.abs(resid)) <= tol:
-            break
-        theta = np.clip(theta - resid / np.maximum(speed(theta), tiny), a_k, b_k)
-    return theta
-
-
-def sample_between(
-    curve: Any, knots: ArrayLike, counts: ArrayLike, panels: int = 64
-) -> tuple[Array, Array]:
-    """Samples evenly spaced by arc length within each interval between knots.
-
-    Parameters
-    ----------
-    curve : curve
-        Anything with ``__call__(theta)`` and ``derivative(theta)``.
-    knots : (k + 1,) float
-        Increasing parameter values; every knot is among the samples.
-    counts : (k,) int
-        Number of segments (>= 1) in each interval.
-    panels : int
-        Quadrature panels per interval.
-
-    Returns
-    -------
-    theta : (sum(counts) + 1,) float
-        Increasing, with each knot exactly.
-    lengths : (k,) float
-        Arc length of each interval.
-    """
-    knots = np.asarray(knots, dtype=np.float64)
-    counts = np.asarray(counts, dtype=np.intp)
-    if knots.ndim != 1 or len(knots) < 2 or np.any(np.diff(knots) <= 0):
-        raise ParameterError("knots must be an increasing sequence of at least two values")
-    if counts.shape != (len(knots) - 1,) or np.any(counts < 1):
-        raise ParameterError("each interval needs at least one segment")
-    speed = _speed_of(curve)
-    frac = np.linspace(0.0, 1.0, panels + 1)[:-1]
-    grid = np.concatenate([(knots[:-1, None] + np.diff(knots)[:, None] * frac).ravel(),
-                           knots[-1:]])
-    cum, _ = _cumulative_length(speed, grid, float(knots[0]), float(knots[-1]))
-    at_knots = cum[::panels]
-    lengths = np.diff(at_knots)
-    # interior targets of interval i: at_knots[i] + j / counts[i] * lengths[i], j = 1..counts-1
-    interval = np.repeat(np.arange(len(counts)), counts - 1)
-    j = np.arange(len(interval)) - np.repeat(np.cumsum(counts - 1) - (counts - 1), counts - 1) + 1
-    targets = at_knots[interval] + j / counts[interval] * lengths[interval]
-    inner = _theta_at_lengths(speed, grid, cum, targets)
-    theta = np.sort(np.concatenate([knots, inner]))
-    return theta, lengths
-
-
-def _breakpoints(curve: Any, start: float, end: float) -> Array:
-    for obj in (curve, getattr(curve, "pattern", None)):
-        fn = getattr(obj, "breakpoints", None)
-        if callable(fn):
-            return np.asarray(fn(start, end), dtype=np.float64).reshape(-1)
-    return np.zeros(0)
-
-
-def _invert_arclength(curve: Any, start: float, end: float, count: int) -> Array:
-    """(count,) theta at evenly spaced arc lengths along a smooth-by-panels curve."""
-    speed = _speed_of(curve)
-    freq = getattr(curve, "frequency", None)
-    if freq is None:
-        freq = getattr(getattr(curve, "pattern", None), "frequency", 1.0)
-    panels = int(min(_MAX_PANELS, max(_MIN_PANELS, math.ceil(16 * (end - start) * freq))))
-    grid = np.union1d(np.linspace(start, end, panels + 1), _breakpoints(curve, start, end))
-    grid = grid[(grid >= start) & (grid <= end)]
-    cum, total = _cumulative_length(speed, grid, start, end)
-    targets = np.linspace(0.0, total, count)[1:-1]
-    theta = _theta_at_lengths(speed, grid, cum, targets)
-    return np.concatenate([[start], theta, [end]])

@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from .errors import InputError
+from meshmap.errors import InputError
 
 Array = NDArray[np.float64]
 

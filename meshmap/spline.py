@@ -16,9 +16,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.interpolate import CubicSpline
 
-from .errors import InputError, ParameterError
-from .patterns import sample_between
-from .surface import AnalyticSurface, Domain, Surface, as_points
+from meshmap.errors import InputError, ParameterError
+from meshmap.sampling import Curve, sample_between
+from meshmap.surface import AnalyticSurface, Domain, Surface, as_points
 
 Array = NDArray[np.float64]
 
@@ -132,7 +132,7 @@ def _follows(surface: Surface, uv: Array, sequence: Array) -> bool:
 
 
 @dataclass
-class SplinePath:
+class SplinePath(Curve):
     """A spline on a surface through given points, sampled.
 
     Attributes

@@ -26,8 +26,8 @@ from typing import ClassVar
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .errors import ParameterError
-from .numerics import rotate, rotate_jacobian
+from meshmap.errors import ParameterError
+from meshmap.numerics import rotate, rotate_jacobian
 
 Array = NDArray[np.float64]
 
@@ -237,7 +237,7 @@ class Shape(ABC):
 
     def chart(self, name: str = "auto", center: ArrayLike | None = None) -> Chart:
         """Build the chart ``name`` centred at the local point ``center`` (projected)."""
-        from .errors import UnknownNameError
+        from meshmap.errors import UnknownNameError
 
         if name == "auto":
             name = self.auto_map()

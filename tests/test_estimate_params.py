@@ -12,7 +12,8 @@ import pytest
 from meshmap import make_surface
 from meshmap.errors import InputError, ParameterError, UnknownNameError
 from meshmap.fitting import estimate_params, estimate_report, standard
-from meshmap.patterns import make_pattern, sample_arclength
+from meshmap.patterns import make_pattern
+from meshmap.sampling import sample_arclength
 from meshmap.points_io import read_points
 from meshmap.surfaces import SURFACES, shape_class
 

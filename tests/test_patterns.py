@@ -15,15 +15,9 @@ import numpy as np
 import pytest
 
 from meshmap.errors import InputError, MeshmapError, ParameterError, UnknownNameError
-from meshmap.patterns import (
-    PATTERNS,
-    Pattern,
-    Polyline,
-    make_pattern,
-    parse_angle,
-    parse_theta_range,
-    sample_arclength,
-)
+from meshmap.cli.numbers import parse_angle, parse_theta_range
+from meshmap.patterns import PATTERNS, Pattern, Polyline, make_pattern
+from meshmap.sampling import Curve, sample_arclength
 
 PI = math.pi
 
@@ -258,7 +252,7 @@ def test_bad_ranges(rng_):
 
 
 def test_zero_length_curve_is_refused():
-    class Still:
+    class Still(Curve):
         default_theta = (0.0, 1.0)
 
         def __call__(self, t):
@@ -272,7 +266,7 @@ def test_zero_length_curve_is_refused():
 
 
 def test_non_finite_curve_is_refused():
-    class Broken:
+    class Broken(Curve):
         def __call__(self, t):
             t = np.asarray(t, dtype=float)
             return np.stack([t, np.sqrt(1 - t)], axis=-1)
@@ -291,7 +285,7 @@ def test_duck_typed_3d_curve_with_breakpoints():
     # works); its speed jumps there, so the quadrature must split at the breakpoint
     TAN1 = math.tan(1.0)
 
-    class Helix:
+    class Helix(Curve):
         def __call__(self, t):
             t = np.asarray(t, dtype=float)
             return np.stack([np.cos(t), np.sin(t), np.where(t > 1, (t - 1) * TAN1, 0.0)], -1)
@@ -533,10 +527,13 @@ def test_bad_params(name, params, needle):
         make_pattern(name, params)
 
 
-def test_params_accept_numbers_and_angle_text():
-    p = make_pattern("spiral", {"alpha": np.float32(0.5), "omega": "pi/2"})
+def test_params_accept_real_numbers_only():
+    p = make_pattern("spiral", {"alpha": np.float32(0.5), "omega": PI / 2})
     assert p.params == {"alpha": 0.5, "omega": PI / 2}
     assert make_pattern("raster", {"passes": np.int64(3)}).params["passes"] == 3.0
+    # text is read by the command line (meshmap.cli.numbers), not by the library
+    with pytest.raises(ParameterError, match="omega must be a finite number"):
+        make_pattern("spiral", {"omega": "pi/2"})
 
 
 # ---------------------------------------------------------------------------------------------

@@ -5,8 +5,8 @@ pattern passes through way points and meets bounds on world coordinates, with th
 ||K||^2 (or the least change of shape), and reports each goal's miss.
 """
 
-from .goals import Bound, parse_bound
-from .placing import Placement, place
-from .transforms import OBJECTIVES, TRANSFORMS, Transform
+from meshmap.placement.goals import Bound, parse_bound
+from meshmap.placement.placing import Placement, place
+from meshmap.placement.transforms import OBJECTIVES, TRANSFORMS, Transform
 
 __all__ = ["OBJECTIVES", "TRANSFORMS", "Bound", "Placement", "Transform", "parse_bound", "place"]

@@ -18,8 +18,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..errors import ParameterError
-from ..surface import Surface
+from meshmap.errors import ParameterError
+from meshmap.surface import Surface
 
 Array = NDArray[np.float64]
 

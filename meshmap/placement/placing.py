@@ -8,15 +8,15 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..errors import ParameterError
-from ..mapping import MappedPath, map_pattern
-from ..patterns import Pattern
-from ..surface import Surface
-from .extremes import locate_extremes
-from .goals import AXES, Bound, BoundSide, Waypoint, bound_sides, project_waypoints
-from .problem import ExtremeGoal, FlatTarget, Problem, Solution
-from .solver import solve
-from .transforms import Transform
+from meshmap.errors import ParameterError
+from meshmap.mapping import MappedPath, map_pattern
+from meshmap.patterns import Pattern
+from meshmap.placement.extremes import locate_extremes
+from meshmap.placement.goals import AXES, Bound, BoundSide, Waypoint, bound_sides, project_waypoints
+from meshmap.placement.problem import ExtremeGoal, FlatTarget, Problem, Solution
+from meshmap.placement.solver import solve
+from meshmap.placement.transforms import Transform
+from meshmap.surface import Surface
 
 Array = NDArray[np.float64]
 

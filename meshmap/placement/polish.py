@@ -11,8 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .extremes import Extremes
-from .problem import (
+from meshmap.placement.extremes import Extremes
+from meshmap.placement.problem import (
     Array,
     ExtremeGoal,
     Problem,

@@ -21,11 +21,11 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from ..patterns import Pattern
-from ..surface import Surface
-from .extremes import Extremes, locate_extremes
-from .goals import BoundSide, Waypoint
-from .transforms import Transform
+from meshmap.patterns import Pattern
+from meshmap.placement.extremes import Extremes, locate_extremes
+from meshmap.placement.goals import BoundSide, Waypoint
+from meshmap.placement.transforms import Transform
+from meshmap.surface import Surface
 
 Array = NDArray[np.float64]
 

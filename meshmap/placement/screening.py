@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .problem import Array, Problem
+from meshmap.placement.problem import Array, Problem
 
 #: Samples and iterations of the screening.
 SCREEN_SAMPLES = 384

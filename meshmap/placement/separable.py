@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .problem import Array, Problem
+from meshmap.placement.problem import Array, Problem
 
 #: Directions of the dense search, the finer ones tried within a step of the best, and the
 #: directions of the pass that finds the support points.

@@ -10,11 +10,19 @@ import time
 
 import numpy as np
 
-from . import targets
-from .polish import polish, refine
-from .problem import FEASIBLE, Array, Problem, Solution, evaluate, rank_key, target_thetas
-from .screening import screen, starts
-from .separable import reaim, separable_rows
+from meshmap.placement import targets
+from meshmap.placement.polish import polish, refine
+from meshmap.placement.problem import (
+    FEASIBLE,
+    Array,
+    Problem,
+    Solution,
+    evaluate,
+    rank_key,
+    target_thetas,
+)
+from meshmap.placement.screening import screen, starts
+from meshmap.placement.separable import reaim, separable_rows
 
 #: Starts for the screening, and how many of the best are polished (way points alone are
 #: cheap to polish, and their local optima many: more of them).

@@ -25,7 +25,15 @@ from __future__ import annotations
 
 import numpy as np
 
-from .problem import Array, Problem, Solution, evaluate, rank_key, target_shifts, target_thetas
+from meshmap.placement.problem import (
+    Array,
+    Problem,
+    Solution,
+    evaluate,
+    rank_key,
+    target_shifts,
+    target_thetas,
+)
 
 #: Grid per theta for the dense search over pairs of way points.
 PAIR_GRID = 192

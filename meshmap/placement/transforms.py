@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..errors import UnknownNameError
+from meshmap.errors import UnknownNameError
 
 Array = NDArray[np.float64]
 

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import importlib
 
-from ..errors import UnknownNameError
-from ..surface import Shape
+from meshmap.errors import UnknownNameError
+from meshmap.surface import Shape
 
 #: Module names, in the order ``meshmap surfaces`` lists them.
 _MODULES = ("plane", "cylinder", "cone", "sphere", "ellipsoid", "paraboloid", "torus",

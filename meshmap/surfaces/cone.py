@@ -25,10 +25,10 @@ from functools import cached_property
 import numpy as np
 from numpy.typing import NDArray
 
-from ..errors import ParameterError
-from ..numerics import PeriodicIntegral, PeriodicInverse, wrap_centered
-from ..surface import SUPPORT_TOL, Array, Chart, Domain, ParamSpec
-from .quadric import QuadricShape
+from meshmap.errors import ParameterError
+from meshmap.numerics import PeriodicIntegral, PeriodicInverse, wrap_centered
+from meshmap.surface import SUPPORT_TOL, Array, Chart, Domain, ParamSpec
+from meshmap.surfaces.quadric import QuadricShape
 
 
 class Cone(QuadricShape):

@@ -17,9 +17,9 @@ from functools import cached_property
 
 import numpy as np
 
-from ..numerics import PeriodicIntegral, PeriodicInverse, wrap_centered
-from ..surface import SUPPORT_TOL, Array, Chart, Domain, ParamSpec
-from .quadric import QuadricShape
+from meshmap.numerics import PeriodicIntegral, PeriodicInverse, wrap_centered
+from meshmap.surface import SUPPORT_TOL, Array, Chart, Domain, ParamSpec
+from meshmap.surfaces.quadric import QuadricShape
 
 
 class Cylinder(QuadricShape):

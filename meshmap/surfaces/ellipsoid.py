@@ -36,9 +36,9 @@ from functools import lru_cache
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..numerics import rotate, tangent_frame
-from ..surface import Array, Chart, Domain, ParamSpec, Shape
-from .quadric import QuadricShape
+from meshmap.numerics import rotate, tangent_frame
+from meshmap.surface import Array, Chart, Domain, ParamSpec, Shape
+from meshmap.surfaces.quadric import QuadricShape
 
 #: Beyond this |eta(1)| the conformal sphere's scale factor spans more than e^(2*300).
 _ETA_LIMIT = 300.0

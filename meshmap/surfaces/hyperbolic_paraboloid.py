@@ -22,9 +22,9 @@ import math
 
 import numpy as np
 
-from ..surface import Array, Chart, Domain, ParamSpec
-from .hyperboloid import polish_nearest
-from .quadric import QuadricShape
+from meshmap.surface import Array, Chart, Domain, ParamSpec
+from meshmap.surfaces.hyperboloid import polish_nearest
+from meshmap.surfaces.quadric import QuadricShape
 
 
 class HyperbolicParaboloid(QuadricShape):

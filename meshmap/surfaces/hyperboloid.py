@@ -52,9 +52,9 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..numerics import wrap_centered
-from ..surface import Array, Chart, Domain, ParamSpec
-from .quadric import QuadricShape, StretchedMap
+from meshmap.numerics import wrap_centered
+from meshmap.surface import Array, Chart, Domain, ParamSpec
+from meshmap.surfaces.quadric import QuadricShape, StretchedMap
 
 
 # --- the isothermal height of r(z) = a sqrt(1 + z^2 / c^2) ----------------------------------

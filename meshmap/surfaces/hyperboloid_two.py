@@ -47,9 +47,9 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..surface import SUPPORT_TOL, Array, Chart, Domain, ParamSpec
-from .hyperboloid import Hyperboloid
-from .quadric import StretchedMap
+from meshmap.surface import SUPPORT_TOL, Array, Chart, Domain, ParamSpec
+from meshmap.surfaces.hyperboloid import Hyperboloid
+from meshmap.surfaces.quadric import StretchedMap
 
 _EPS = float(np.finfo(np.float64).eps)
 

@@ -29,8 +29,8 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..surface import SUPPORT_TOL, Array, Chart, Domain, ParamSpec
-from .quadric import QuadricShape, StretchedMap
+from meshmap.surface import SUPPORT_TOL, Array, Chart, Domain, ParamSpec
+from meshmap.surfaces.quadric import QuadricShape, StretchedMap
 
 
 # --- the conformal radius of z = r^2 / A ---------------------------------------------------

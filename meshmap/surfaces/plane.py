@@ -6,8 +6,8 @@ import math
 
 import numpy as np
 
-from ..surface import SUPPORT_TOL, Array, Chart, Domain
-from .quadric import QuadricShape
+from meshmap.surface import SUPPORT_TOL, Array, Chart, Domain
+from meshmap.surfaces.quadric import QuadricShape
 
 
 class Plane(QuadricShape):

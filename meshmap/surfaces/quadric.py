@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..numerics import quadric_nearest
-from ..surface import Array, Shape
+from meshmap.numerics import quadric_nearest
+from meshmap.surface import Array, Shape
 
 
 class QuadricShape(Shape):

@@ -18,9 +18,9 @@ import math
 
 import numpy as np
 
-from ..numerics import rotate, rotate_jacobian, tangent_frame
-from ..surface import Array, Chart, Domain, ParamSpec
-from .quadric import QuadricShape
+from meshmap.numerics import rotate, rotate_jacobian, tangent_frame
+from meshmap.surface import Array, Chart, Domain, ParamSpec
+from meshmap.surfaces.quadric import QuadricShape
 
 
 class Sphere(QuadricShape):

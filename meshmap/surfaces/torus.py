@@ -31,9 +31,9 @@ import math
 
 import numpy as np
 
-from ..errors import ParameterError
-from ..numerics import wrap_centered
-from ..surface import Array, Chart, Domain, ParamSpec, Shape
+from meshmap.errors import ParameterError
+from meshmap.numerics import wrap_centered
+from meshmap.surface import Array, Chart, Domain, ParamSpec, Shape
 
 
 class Torus(Shape):
