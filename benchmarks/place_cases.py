@@ -25,7 +25,7 @@ def cases(seed: int, starts: int) -> dict:
     from meshmap import make_surface
     from meshmap.patterns import make_pattern
     from meshmap.placement import Bound, place
-    from meshmap.points_io import read_points
+    from meshmap.tables import read_points
 
     cyl = make_surface("cylinder", {"a": 1.0})
     sphere = make_surface("sphere", {"R": 38.1})

@@ -87,7 +87,7 @@ def run(args: argparse.Namespace) -> int:
     from meshmap.errors import ParameterError
     from meshmap.patterns import make_pattern
     from meshmap.placement import parse_bound, place
-    from meshmap.points_io import read_points
+    from meshmap.tables import read_points
 
     targets = outputs(args)
     if args.seed < 0:

@@ -56,7 +56,7 @@ def run(args: argparse.Namespace) -> int:
     """Read, (estimate,) fit, report, write."""
     from meshmap.build import surface_from_option
     from meshmap.errors import ParameterError
-    from meshmap.points_io import read_points
+    from meshmap.tables import read_points
     from meshmap.spline import fit_spline
 
     if args.closed and args.bc:

@@ -17,7 +17,7 @@ extension                   read as
                             as intensity, colour or normals are ignored); a ``.pts`` first line
                             holding one integer (the point count) is skipped
 ``.csv``                    the same text rows (commas or whitespace); as with
-                            :func:`meshmap.points_io.read_points` the first row may be a header
+                            :func:`meshmap.tables.read_points` the first row may be a header
                             naming ``x``, ``y`` and ``z`` (any order and case)
 ``.stl``, ``.obj``, ``.off``  meshes: their vertices (the STL's repeated corners merged); STL
                             and OFF read with trimesh, OBJ here (every ``v`` line, used by a
@@ -55,7 +55,7 @@ from numpy.typing import NDArray
 
 from meshmap.errors import InputError, ParameterError
 from meshmap.numerics import finite_rows
-from meshmap.points_io import _existing_file, _read_text, _show
+from meshmap.tables import _existing_file, _read_text, _show
 
 if TYPE_CHECKING:
     import trimesh

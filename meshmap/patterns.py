@@ -37,7 +37,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from meshmap.errors import InputError, ParameterError, UnknownNameError
-from meshmap.points_io import _read_table
+from meshmap.tables import read_table as _read_table
 from meshmap.sampling import Curve
 
 Array = NDArray[np.float64]

@@ -14,7 +14,7 @@ from meshmap.errors import InputError, ParameterError, UnknownNameError
 from meshmap.fitting import estimate_params, estimate_report, standard
 from meshmap.patterns import make_pattern
 from meshmap.sampling import sample_arclength
-from meshmap.points_io import read_points
+from meshmap.tables import read_points
 from meshmap.surfaces import SURFACES, shape_class
 
 DATA = Path(__file__).resolve().parent.parent / "data" / "waypoints"

@@ -15,7 +15,7 @@ from quiet_place import place_quietly as _place
 from meshmap import ParameterError, make_surface
 from meshmap.patterns import make_pattern
 from meshmap.placement import Bound, parse_bound, place
-from meshmap.points_io import read_points
+from meshmap.tables import read_points
 
 DATA = Path(__file__).resolve().parent.parent / "data" / "waypoints"
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "benchmarks"))

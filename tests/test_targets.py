@@ -188,7 +188,7 @@ def test_fig3_reaches_the_same_placement_from_every_seed():
     """The paper's Fig. 3 (4 way points on a paraboloid, affine): every seed reaches
     ||K||^2 = 2.2222528, the smallest any run has found (the searches seeded only by the
     screening ended between 6.2 and 28 depending on the seed and the number of starts)."""
-    from meshmap.points_io import read_points
+    from meshmap.tables import read_points
 
     pts = read_points(Path(__file__).resolve().parent.parent / "data" / "waypoints"
                       / "paper-fig3-paraboloid.csv")

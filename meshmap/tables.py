@@ -1,7 +1,7 @@
 """Reading small tables of numbers typed or exported by people: measured ``x,y,z`` points.
 
 :func:`read_points` reads the points a spline on a surface must pass through (``meshmap spline
-points.csv``). The same careful reader, :func:`_read_table`, also reads the ``u,v`` rows of a
+points.csv``). The same careful reader, :func:`read_table`, also reads the ``u,v`` rows of a
 user pattern (:func:`meshmap.patterns.read_polyline_csv`), so both accept the same files and
 fail with the same kind of one-line message:
 
@@ -29,7 +29,7 @@ from meshmap.errors import InputError
 
 Array = NDArray[np.float64]
 
-__all__ = ["read_points"]
+__all__ = ["read_points", "read_table"]
 
 #: A comma with optional spaces around it, or a run of whitespace.
 _SPLIT = re.compile(r"\s*,\s*|\s+")
@@ -114,7 +114,7 @@ def _read_text(path: str | os.PathLike[str], label: str) -> str:
     return text.replace("\r\n", "\n").replace("\r", "\n")
 
 
-def _read_table(
+def read_table(
     path: str | os.PathLike[str],
     columns: tuple[str, ...],
     *,
@@ -286,4 +286,4 @@ def read_points(path: str | os.PathLike[str]) -> Array:
     >>> read_points(f).tolist()
     [[1.0, 0.0, 1.0], [0.5, 0.5, 0.7071]]
     """
-    return _read_table(path, ("x", "y", "z"), what="points file", min_rows=1, stacklevel=3)
+    return read_table(path, ("x", "y", "z"), what="points file", min_rows=1, stacklevel=3)

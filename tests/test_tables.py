@@ -1,4 +1,4 @@
-"""Reading measured x,y,z points (meshmap.points_io.read_points) and its shared reader."""
+"""meshmap.tables: the text-table reader behind read_points and what shares it."""
 
 from __future__ import annotations
 
@@ -9,10 +9,10 @@ import warnings
 import numpy as np
 import pytest
 
-from meshmap import points_io
+from meshmap import tables
 from meshmap.errors import InputError, MeshmapError
 from meshmap.patterns import read_polyline_csv
-from meshmap.points_io import read_points
+from meshmap.tables import read_points
 
 POINTS = [[0.0, 0.0, 1.0], [3.0, 0.0, -2.5], [3.0, 4.0, 1e-3], [-1.0, 1.0, 0.0]]
 
@@ -176,4 +176,4 @@ def test_pattern_files_share_the_reader(tmp_path):
 
 
 def test_docstring_examples():
-    assert doctest.testmod(points_io, raise_on_error=False).failed == 0
+    assert doctest.testmod(tables, raise_on_error=False).failed == 0
