@@ -24,12 +24,10 @@ def run(args: argparse.Namespace) -> int:
     """Spiral (alpha = 1 mm, omega = 1, theta 0..6pi, 130 samples) on the top of R = 38.1 mm."""
     import math
 
-    from meshmap.cli.map_cmd import write_and_report
-
-    from meshmap import make_surface
+    from meshmap import make_pattern, make_surface, map_pattern
+    from meshmap.cli.output import write_and_report
     from meshmap.errors import InputError
-    from meshmap.mapping import map_pattern
-    from meshmap.patterns import make_pattern
+    from meshmap.export import WRITERS
 
     surface = make_surface("sphere", {"R": 38.1})  # stereographic, unit scale at the top
     pattern = make_pattern("spiral", {"alpha": 1.0, "omega": 1.0})
@@ -39,5 +37,6 @@ def run(args: argparse.Namespace) -> int:
     except OSError as err:
         raise InputError(f"cannot create {args.output_dir}: {err.strerror}") from None
     base = os.path.join(args.output_dir, "spiral-hemisphere")
-    write_and_report(path, [("csv", base + ".csv"), ("ply", base + ".ply")], args.json)
+    write_and_report(path, [(WRITERS["csv"], base + ".csv"), (WRITERS["ply"], base + ".ply")],
+                     args.json)
     return 0

@@ -5,7 +5,8 @@ from __future__ import annotations
 import argparse
 import sys
 
-from meshmap.cli.map_cmd import output_format
+from meshmap.cli.output import num
+
 
 NAME = "fit"
 HELP = "fit a surface to a scan (point cloud or mesh): type, parameters, pose and map"
@@ -39,16 +40,24 @@ def add_args(p: argparse.ArgumentParser) -> None:
 
 
 def _targets(args: argparse.Namespace) -> list[tuple[str, str]]:
+    """``(format, path)`` for ``--png`` and each ``-o`` (``.json`` or ``.png``)."""
+    from meshmap.errors import ParameterError
+
     out = [("png", args.png)] if args.png else []
-    return out + [output_format(path, ("json", "png")) for path in args.output or []]
+    for path in args.output or []:
+        ext = path.rsplit(".", 1)[-1].lower() if "." in path else ""
+        if ext not in ("json", "png"):
+            raise ParameterError(f"-o {path}: unknown format (use .json or .png)")
+        out.append((ext, path))
+    return out
 
 
 def run(args: argparse.Namespace) -> int:
     """Read, fit, write, report."""
     from meshmap.cli.progress import Progress
+    from meshmap.export.atomic import AtomicOutputs
+    from meshmap.export.json import dumps
     from meshmap.fitting import fit, load_points
-
-    from meshmap.export import AtomicOutputs, dumps
 
     targets = _targets(args)
     bar = Progress()
@@ -58,7 +67,7 @@ def run(args: argparse.Namespace) -> int:
         result = fit(points, type=args.type, seed=args.seed, progress=bar)
         report = result.as_dict()
         report["scan"] = args.scan
-        out = AtomicOutputs()
+        out = AtomicOutputs(inputs=[args.scan])
         for fmt, path in targets:
             if fmt == "json":
                 out.add(path, dumps(report))
@@ -74,33 +83,29 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _num(x: float | None) -> str:
-    return "n/a" if x is None else f"{x:.6g}"
-
-
 def summary(r: dict) -> str:
     """Human-readable report of a fit."""
-    params = ", ".join(f"{k} = {v:.6g}" for k, v in r["params"].items()) or "none"
-    rot = r["rotation"]
-    axis = [row[2] for row in rot]
+    s = r["surface"]
+    params = ", ".join(f"{k} = {v:.6g}" for k, v in s["params"].items()) or "none"
+    axis = [row[2] for row in s["rotation"]]
     share = 100.0 * r["inliers"] / r["points"] if r["points"] else 0.0
     lines = [
         f"{r['scan']}: {r['points']:,} points",
-        f"  type        {r['family']} ({r['type']})",
+        f"  type        {r['family']} ({s['type']})",
         f"  params      {params}",
-        f"  center      ({', '.join(f'{c:.6g}' for c in r['center'])})",
+        f"  center      ({', '.join(f'{c:.6g}' for c in s['center'])})",
         f"  local z     ({', '.join(f'{c:.6f}' for c in axis)})",
-        f"  rms         {_num(r['rms'])} (orthogonal distance of the inliers)",
+        f"  rms         {num(r['rms'])} (orthogonal distance of the inliers)",
         f"  inliers     {r['inliers']:,} of {r['points']:,} ({share:.1f}%),"
-        f" within {_num(r['inlier_threshold'])}",
-        f"  map         {r['map']} ({r['map_kind']})",
+        f" within {num(r['inlier_threshold'])}",
+        f"  map         {s['map']} ({s['map_kind']})",
     ]
     others = [c for c in r["candidates"][1:] if c["score"] is not None][:4]
     if others:
         lines.append("  runners-up  (score = BIC; higher is worse)")
         for c in others:
             lines.append(f"    {c['family']:<36} +{c['delta_score']:<10.1f}"
-                         f" rms {_num(c['rms'])}")
+                         f" rms {num(c['rms'])}")
     for path in r.get("outputs", []):
         lines.append(f"  wrote       {path}")
     return "\n".join(lines) + "\n"

@@ -1,12 +1,19 @@
-"""Parsing of the option values the subcommands share (``NAME=VALUE``, ``x,y,z``)."""
+"""Options the subcommands share, and turning their values into meshmap objects.
+
+Nothing here imports numpy at parser-build time, so ``meshmap --help`` stays instant.
+"""
 
 from __future__ import annotations
+
+import argparse
+import os
+
+from meshmap.export import WRITERS
 
 
 def parse_assignments(items: list[str] | None, what: str) -> dict[str, float]:
     """``["R=38.1", "a=2pi"]`` -> ``{"R": 38.1, "a": 6.28...}``; values may use ``pi``."""
     from meshmap.cli.numbers import parse_angle
-
     from meshmap.errors import ParameterError
 
     out: dict[str, float] = {}
@@ -29,7 +36,6 @@ def parse_point(text: str | None, what: str) -> list[float] | None:
     if text is None:
         return None
     from meshmap.cli.numbers import parse_angle
-
     from meshmap.errors import ParameterError
 
     parts = [p for p in text.replace(" ", ",").split(",") if p]
@@ -39,3 +45,102 @@ def parse_point(text: str | None, what: str) -> list[float] | None:
         return [parse_angle(p) for p in parts]
     except ParameterError:
         raise ParameterError(f"{what} must be x,y,z (three numbers), got {text!r}") from None
+
+
+# --- surfaces ----------------------------------------------------------------------------
+def add_surface_args(
+    p: argparse.ArgumentParser,
+    param_help: str = "surface parameter, e.g. R=38.1 (repeatable)",
+    map_help: str = "auto (least distortion; the default, or a surface file's own map),"
+                    " paper, or a map name",
+    center_help: str = "chart centre: where flat (0, 0) goes (projected onto the surface)",
+) -> None:
+    """``--surface``, ``--param``, ``--map``, ``--center`` (help texts per command)."""
+    p.add_argument("--surface", required=True, metavar="TYPE|FILE.json",
+                   help="a surface type ('meshmap surfaces' lists them), or a surface file"
+                        " (written by 'meshmap fit -o' or any --json report)")
+    p.add_argument("--param", action="append", metavar="NAME=VALUE", help=param_help)
+    p.add_argument("--map", metavar="NAME", help=map_help)
+    p.add_argument("--center", metavar="X,Y,Z", help=center_help)
+
+
+def is_surface_file(text: str) -> bool:
+    """Whether ``--surface`` names a file rather than a surface type."""
+    return text.lower().endswith(".json") or os.sep in text or "/" in text
+
+
+def surface_from_args(args: argparse.Namespace, params: dict[str, float] | None = None):
+    """The surface ``--surface``, ``--param``, ``--map`` and ``--center`` describe.
+
+    ``params`` replaces ``--param`` (``spline`` estimates the parameters it is not given).
+    """
+    from meshmap.errors import ParameterError
+
+    if params is None:
+        params = parse_assignments(args.param, "--param")
+    center = parse_point(args.center, "--center")
+    if is_surface_file(args.surface):
+        if params:
+            raise ParameterError("a surface file carries its own parameters; drop --param")
+        from meshmap.surface_io import load_surface
+
+        return load_surface(args.surface, map=args.map, chart_center=center)
+    from meshmap.build import make_surface
+
+    return make_surface(args.surface, params, map=args.map or "auto", chart_center=center)
+
+
+def surface_inputs(args: argparse.Namespace) -> list[str]:
+    """The surface file among the inputs, if ``--surface`` names one."""
+    return [args.surface] if is_surface_file(args.surface) else []
+
+
+# --- patterns ----------------------------------------------------------------------------
+def add_pattern_args(
+    p: argparse.ArgumentParser,
+    samples_help: str = "samples, evenly spaced along the path on the surface (default 130)",
+) -> None:
+    """``--pattern``, ``--pattern-param``, ``--theta``, ``--samples``."""
+    p.add_argument("--pattern", required=True, metavar="NAME|FILE",
+                   help="spiral, square_spiral, boustrophedon, raster, rose, or a CSV of u,v")
+    p.add_argument("--pattern-param", action="append", metavar="NAME=VALUE",
+                   help="pattern parameter, e.g. alpha=1, omega=2 (repeatable)")
+    p.add_argument("--theta", metavar="START:END",
+                   help="parameter range, e.g. 0:6pi (default: the pattern's own)")
+    p.add_argument("--samples", type=int, default=130, help=samples_help)
+
+
+def pattern_from_args(args: argparse.Namespace):
+    """The pattern and theta range ``--pattern``, ``--pattern-param`` and ``--theta`` give."""
+    from meshmap.cli.numbers import parse_theta_range
+    from meshmap.patterns import make_pattern
+
+    pattern = make_pattern(args.pattern, parse_assignments(args.pattern_param, "--pattern-param"))
+    theta = parse_theta_range(args.theta) if args.theta else None
+    return pattern, theta
+
+
+def pattern_inputs(args: argparse.Namespace) -> list[str]:
+    """The pattern file among the inputs, if ``--pattern`` names an existing file."""
+    return [args.pattern] if os.path.isfile(args.pattern) else []
+
+
+# --- outputs -----------------------------------------------------------------------------
+def add_output_args(p: argparse.ArgumentParser) -> None:
+    """``--FORMAT FILE`` for every writer, ``-o FILE`` and ``--json``."""
+    for writer in WRITERS.values():
+        if writer.name != "json":
+            p.add_argument(f"--{writer.name}", metavar="FILE", help=f"write {writer.help}")
+    suffixes = ", ".join(s for w in WRITERS.values() for s in w.suffixes)
+    p.add_argument("-o", "--output", action="append", metavar="FILE",
+                   help=f"write FILE, the format from its ending ({suffixes}); repeatable")
+    p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+
+
+def output_targets(args: argparse.Namespace) -> list[tuple]:
+    """``(writer, path)`` for every ``--FORMAT FILE`` and ``-o FILE``, in that order."""
+    from meshmap.export import writer_for
+
+    out = [(w, getattr(args, w.name)) for w in WRITERS.values()
+           if w.name != "json" and getattr(args, w.name, None)]
+    return out + [(writer_for(path), path) for path in args.output or []]

@@ -5,15 +5,17 @@ from __future__ import annotations
 
 import argparse
 
-from meshmap.cli.map_cmd import (
+from meshmap.cli.options import (
     add_output_args,
     add_pattern_args,
     add_surface_args,
-    build_surface,
-    outputs,
-    write_and_report,
+    output_targets,
+    pattern_from_args,
+    pattern_inputs,
+    surface_from_args,
+    surface_inputs,
 )
-from meshmap.cli.options import parse_assignments
+from meshmap.cli.output import distortion_lines, outputs_line, surface_line, write_and_report
 
 NAME = "place"
 HELP = "place a pattern on a surface: find K through way points and within bounds"
@@ -82,14 +84,11 @@ def add_args(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Read the goals, place, report, write."""
-    from meshmap.cli.numbers import parse_theta_range
-
     from meshmap.errors import ParameterError
-    from meshmap.patterns import make_pattern
     from meshmap.placement import parse_bound, place
     from meshmap.tables import read_points
 
-    targets = outputs(args)
+    targets = output_targets(args)
     if args.seed < 0:
         raise ParameterError(f"--seed must be >= 0, got {args.seed}")
     if args.starts < 1:
@@ -97,9 +96,8 @@ def run(args: argparse.Namespace) -> int:
     if args.solver_samples < 2:
         raise ParameterError(f"--solver-samples must be >= 2, got {args.solver_samples}")
     bounds = [parse_bound(text) for text in args.bounds or []]
-    surface = build_surface(args)
-    pattern = make_pattern(args.pattern, parse_assignments(args.pattern_param, "--pattern-param"))
-    theta = parse_theta_range(args.theta) if args.theta else None
+    surface = surface_from_args(args)
+    pattern, theta = pattern_from_args(args)
     waypoints = read_points(args.waypoints) if args.waypoints else None
     placement = place(
         pattern, surface, waypoints=waypoints, bounds=bounds, theta_range=theta,
@@ -108,23 +106,18 @@ def run(args: argparse.Namespace) -> int:
         project_waypoints_=args.project_waypoints, samples=args.samples,
         solver_samples=args.solver_samples, seed=args.seed, starts=args.starts,
     )
-    write_and_report(placement.path, targets, args.json,
-                     extra={"placement": placement.as_dict()}, summarize=summary)
+    inputs = surface_inputs(args) + pattern_inputs(args) + ([args.waypoints] if args.waypoints
+                                                            else [])
+    write_and_report(placement.toolpath, targets, args.json, summarize=summary, inputs=inputs)
     return 0
-
-
-def _g(x: float | None, fmt: str = ".6g") -> str:
-    return "n/a" if x is None else format(x, fmt)
 
 
 def summary(r: dict) -> str:
     """Human-readable summary of a placement report."""
-    s, pl, d = r["surface"], r["placement"], r["distortion"]
-    params = ", ".join(f"{k}={v:g}" for k, v in s["params"].items())
-    on = f"the {s['type']} ({params})" if params else f"the {s['type']}"
+    pl = r["placement"]
     lines = [
-        (f"{r['pattern']['name']} on {on} with the {r['map']} map: {pl['transform']} K,"
-         f" objective {pl['objective']}"),
+        (f"{r['pattern']['name']} on {surface_line(r)} with the {r['map']} map:"
+         f" {pl['transform']} K, objective {pl['objective']}"),
         (f"  verdict     {pl['verdict']}: {pl['equations']} equations,"
          f" {pl['dof']} degrees of freedom"),
     ]
@@ -142,14 +135,7 @@ def summary(r: dict) -> str:
     for b in pl["bounds"]:
         lines.append(f"  bound {b['axis']} {b['side']}   target {b['target']:.6g}, achieved"
                      f" {b['achieved']:.9g}, error {b['error']:.3g} ({b['kind']}, {b['mode']})")
-    conf = d["conformal_max"]
-    lines += [
-        (f"  path        {r['samples']} samples, theta {r['theta'][0]:g} .. {r['theta'][1]:g},"
-         f" length {r['length_3d']:.6g} on the surface"),
-        f"  lengths     scale {_g(d['sigma_min'])} .. {_g(d['sigma_max'])}  (1 = kept)",
-        f"  angles      worst sigma1/sigma2 {conf:.9g}" if conf is not None
-        else "  angles      unbounded",
-    ]
-    if r.get("outputs"):
-        lines.append(f"  wrote       {', '.join(r['outputs'])}")
-    return "\n".join(lines) + "\n"
+    lines.append(f"  path        {r['samples']} samples, theta {r['theta'][0]:g} .."
+                 f" {r['theta'][1]:g}, length {r['length_3d']:.6g} on the surface")
+    lines += distortion_lines(r)[:2]
+    return "\n".join(lines + outputs_line(r)) + "\n"

@@ -3,10 +3,17 @@
 from __future__ import annotations
 
 import argparse
-import sys
 
-from meshmap.cli.map_cmd import add_output_args, add_surface_args, outputs, write_outputs
-from meshmap.cli.options import parse_assignments, parse_point
+from meshmap.cli.options import (
+    add_output_args,
+    add_surface_args,
+    is_surface_file,
+    output_targets,
+    parse_assignments,
+    surface_from_args,
+    surface_inputs,
+)
+from meshmap.cli.output import outputs_line, surface_line, write_and_report
 
 NAME = "spline"
 HELP = "fit a cubic spline on a surface through 3D points (CSV x,y,z) and write the path"
@@ -54,18 +61,17 @@ def add_args(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Read, (estimate,) fit, report, write."""
-    from meshmap.build import surface_from_option
     from meshmap.errors import ParameterError
     from meshmap.tables import read_points
     from meshmap.spline import fit_spline
 
     if args.closed and args.bc:
         raise ParameterError("--closed makes a periodic spline; --bc does not apply")
-    targets = outputs(args)
+    targets = output_targets(args)
     points = read_points(args.points)
     params = parse_assignments(args.param, "--param")
     estimated = None
-    if not args.surface.lower().endswith(".json"):
+    if not is_surface_file(args.surface):
         from meshmap.surfaces import shape_class
 
         specs = shape_class(args.surface).PARAMS
@@ -75,71 +81,31 @@ def run(args: argparse.Namespace) -> int:
 
             estimated = estimate_report(args.surface, points, fixed=params or None)
             params = estimated["params"]
-    surface = surface_from_option(args.surface, params, map=args.map,
-                                  chart_center=parse_point(args.center, "--center"))
+    surface = surface_from_args(args, params)
     path = fit_spline(surface, points, knots=args.knots, bc=args.bc or "not-a-knot",
                       closed=args.closed, samples=args.samples, spacing=args.spacing,
                       tolerance=args.tolerance, project=args.project,
                       keep_chart=args.center is not None)
-    write_and_report(path, targets, args.json, estimated)
+    extra: dict = {"params_estimated": estimated is not None}
+    if estimated is not None:
+        extra["estimate"] = {"rms": estimated["rms"], "max_offset": estimated["max_offset"]}
+    write_and_report(path.with_report(**extra), targets, args.json, summarize=summary,
+                     inputs=[args.points, *surface_inputs(args)])
     return 0
 
 
-def spline_report(path, estimated: dict | None) -> dict:
-    """The JSON report of a spline path."""
-    surface = path.surface.describe()
-    report = {
-        "surface": {k: surface[k] for k in ("type", "params", "rotation", "center")},
-        "params_estimated": estimated is not None,
-        "map": path.surface.map_name,
-        "map_kind": path.surface.map_kind,
-        "chart": path.chart_note,
-        "chart_center": surface["chart_center"],
-        "knots": path.knots,
-        "bc": path.bc,
-        "closed": path.closed,
-        "points": [
-            {"input": p.tolist(), "projected": q.tolist(), "offset": float(d), "t": float(t)}
-            for p, q, d, t in zip(path.input_points, path.projected, path.offsets, path.knot_t)
-        ],
-        "max_offset": float(path.offsets.max()),
-        "length_3d": path.length_3d,
-        "max_turn_deg": path.max_turn_deg,
-        "samples": int(len(path.t)),
-    }
-    if estimated is not None:
-        report["estimate"] = {"rms": estimated["rms"], "max_offset": estimated["max_offset"]}
-    return report
-
-
-def write_and_report(path, targets, as_json: bool, estimated: dict | None) -> None:
-    """Write every output atomically, then print the summary or JSON."""
-    from meshmap.export import dumps, path_columns, polyline_ply, table_csv
-
-    report = spline_report(path, estimated)
-    render = {
-        "csv": lambda: table_csv(path_columns(path.points, path.normals, path.uv, path.t, "t")),
-        "ply": lambda: polyline_ply(path.points, path.normals,
-                                    f"meshmap spline on the {report['surface']['type']}"),
-        "json": lambda: dumps(report),
-    }
-    report["outputs"] = write_outputs(targets, render)
-    if as_json:
-        sys.stdout.write(dumps(report))
-        return
-    s = report["surface"]
-    params = ", ".join(f"{k}={v:g}" for k, v in s["params"].items())
+def summary(r: dict) -> str:
+    """Human-readable summary of a spline report."""
+    estimated = r.get("estimate")
     lines = [
-        f"spline through {len(report['points'])} points on the {s['type']} ({params}"
-        f"{', estimated from the points' if estimated else ''})",
-        f"  chart       {report['chart']}",
-        f"  points      largest offset from the surface {report['max_offset']:.3g}",
-        f"  path        {report['samples']} samples, length {report['length_3d']:.6g},"
-        f" sharpest turn {report['max_turn_deg']:.3g} deg"
-        f" ({report['bc']}{', closed' if report['closed'] else ''}, {report['knots']} knots)",
+        f"spline through {len(r['points'])} points on {surface_line(r)}"
+        f"{', parameters estimated from the points' if estimated else ''}",
+        f"  chart       {r['chart']}",
+        f"  points      largest offset from the surface {r['max_offset']:.3g}",
+        f"  path        {r['samples']} samples, length {r['length_3d']:.6g},"
+        f" sharpest turn {r['max_turn_deg']:.3g} deg"
+        f" ({r['bc']}{', closed' if r['closed'] else ''}, {r['knots']} knots)",
     ]
     if estimated:
         lines.append(f"  estimate    rms distance of the points {estimated['rms']:.3g}")
-    if report["outputs"]:
-        lines.append(f"  wrote       {', '.join(report['outputs'])}")
-    sys.stdout.write("\n".join(lines) + "\n")
+    return "\n".join(lines + outputs_line(r)) + "\n"

@@ -46,7 +46,7 @@ def catalogue() -> list[dict]:
 
 def run(args: argparse.Namespace) -> int:
     """Print the catalogue."""
-    from meshmap.export import dumps
+    from meshmap.export.json import dumps
 
     cat = catalogue()
     if args.json:

@@ -45,7 +45,7 @@ from numpy.typing import ArrayLike
 from meshmap.build import make_surface
 from meshmap.errors import InputError, ParameterError
 from meshmap.numerics import finite_rows
-from meshmap.surface import AnalyticSurface
+from meshmap.analytic import AnalyticSurface
 
 Array = np.ndarray
 
@@ -149,21 +149,17 @@ class Fit:
         return surface_distances(self.surface, np.asarray(points, dtype=np.float64))
 
     def as_dict(self) -> dict:
-        """The JSON object of ``meshmap fit --json`` (and of ``-o surface.json``)."""
+        """The JSON object of ``meshmap fit --json`` (and of ``-o surface.json``): the surface
+        document (:mod:`meshmap.surface_io`) under ``surface``, then the fit's figures."""
         coeffs = self.surface.coefficients()
         return {
-            "type": self.type,
+            "surface": self.surface.to_dict(),
             "family": self.family,
-            "params": dict(self.params),
-            "rotation": self.surface.rotation.tolist(),
-            "center": self.surface.center.tolist(),
             "coefficients": None if coeffs is None else coeffs.tolist(),
             "rms": self.rms,
             "points": int(len(self.inliers)),
             "inliers": self.inlier_count,
             "inlier_threshold": self.threshold,
-            "map": self.surface.map_name,
-            "map_kind": self.surface.map_kind,
             "candidates": [c.as_dict() for c in self.candidates],
         }
 

@@ -28,7 +28,7 @@ from meshmap.fitting.families import Family, Model
 from meshmap.fitting.lm import levenberg_marquardt
 
 from meshmap.errors import ParameterError
-from meshmap.surface import Shape
+from meshmap.analytic import Shape
 from meshmap.surfaces import shape_class
 
 Array = np.ndarray

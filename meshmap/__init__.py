@@ -1,28 +1,46 @@
 """meshmap: lay 2D patterns onto curved 3D surfaces with the least distortion.
 
-The pipeline, in the order the modules follow it: a surface (:mod:`meshmap.surfaces`, built
-with :func:`make_surface`), a pattern (:mod:`meshmap.patterns`), its placement and mapping
-(:mod:`meshmap.mapping`), the distortion it really has (:mod:`meshmap.distortion`), and export
-(:mod:`meshmap.export`).
+The pipeline, in the order the verbs follow it: :func:`fit` a scan (or :func:`make_surface`
+from a name and parameters, or :func:`load_surface` from JSON), :func:`make_pattern`,
+:func:`place` it through way points and within bounds or :func:`map_pattern` it with a given
+K, or :func:`fit_spline` through measured points; each gives a :class:`Toolpath`, which every
+writer of :mod:`meshmap.export` takes.
+
+>>> import math, meshmap
+>>> surface = meshmap.make_surface("sphere", {"R": 38.1})
+>>> path = meshmap.map_pattern(surface, meshmap.make_pattern("spiral"), (0, 6 * math.pi))
+>>> len(path.points), path.surface.map_kind
+(130, 'conformal')
 """
 
 # The public API, imported on first use (PEP 562) so that `meshmap --help` stays instant.
 _API = {
-    "make_surface": "build",
-    "load_surface": "build",
-    "Distortion": "distortion",
-    "distortion": "distortion",
-    "singular_values": "distortion",
-    "InputError": "errors",
-    "MeshmapError": "errors",
-    "ParameterError": "errors",
-    "UnknownNameError": "errors",
-    "AnalyticSurface": "surface",
-    "Chart": "surface",
-    "Domain": "surface",
-    "Shape": "surface",
-    "Surface": "surface",
-    "SURFACES": "surfaces",
+    # the verbs, in pipeline order
+    "fit": "meshmap.fitting.pipeline",
+    "make_surface": "meshmap.build",
+    "load_surface": "meshmap.surface_io",
+    "make_pattern": "meshmap.patterns",
+    "map_pattern": "meshmap.mapping",
+    "place": "meshmap.placement",
+    "fit_spline": "meshmap.spline",
+    # the types they take and return
+    "Surface": "meshmap.surface",
+    "Domain": "meshmap.surface",
+    "AnalyticSurface": "meshmap.analytic",
+    "Pattern": "meshmap.patterns",
+    "Toolpath": "meshmap.toolpath",
+    "Bound": "meshmap.placement",
+    "Placement": "meshmap.placement",
+    "Distortion": "meshmap.distortion",
+    "distortion": "meshmap.distortion",
+    "singular_values": "meshmap.distortion",
+    "surface_from_dict": "meshmap.surface_io",
+    "SURFACES": "meshmap.surfaces",
+    "PATTERNS": "meshmap.patterns",
+    "InputError": "meshmap.errors",
+    "MeshmapError": "meshmap.errors",
+    "ParameterError": "meshmap.errors",
+    "UnknownNameError": "meshmap.errors",
 }
 
 
@@ -30,7 +48,7 @@ def __getattr__(name: str):
     if name in _API:
         import importlib
 
-        value = getattr(importlib.import_module(f"{__name__}.{_API[name]}"), name)
+        value = getattr(importlib.import_module(_API[name]), name)
         globals()[name] = value
         return value
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
@@ -42,20 +60,4 @@ def __dir__() -> list[str]:
 
 __version__ = "0.1.0"
 
-__all__ = [
-    "SURFACES",
-    "load_surface",
-    "AnalyticSurface",
-    "Chart",
-    "Distortion",
-    "Domain",
-    "InputError",
-    "MeshmapError",
-    "ParameterError",
-    "Shape",
-    "Surface",
-    "UnknownNameError",
-    "distortion",
-    "make_surface",
-    "singular_values",
-]
+__all__ = sorted(_API)

@@ -13,11 +13,12 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from meshmap.distortion import Distortion, distortion
+from meshmap.distortion import distortion
 from meshmap.errors import ParameterError
 from meshmap.patterns import Pattern
 from meshmap.sampling import Curve, sample_arclength
 from meshmap.surface import Surface
+from meshmap.toolpath import Toolpath, unit_tangents
 
 Array = NDArray[np.float64]
 
@@ -76,44 +77,31 @@ class PlacedCurve(Curve):
         return np.einsum("...ij,...j->...i", jac, duv)
 
 
-@dataclass
-class MappedPath:
-    """A pattern laid onto a surface, sampled.
+@dataclass(frozen=True, eq=False, kw_only=True)
+class MappedPath(Toolpath):
+    """A pattern laid onto a surface through K, sampled: a :class:`~meshmap.toolpath.Toolpath`
+    whose parameter is the pattern's ``theta``, with the pattern and K that made it.
 
     Attributes
     ----------
-    theta : (n,) float
-        Pattern parameter of each sample.
-    uv_pattern : (n, 2) float
-        The designed pattern ``r_cp(theta)``.
-    uv : (n, 2) float
-        The placed pattern ``r_mp = K r_cp`` in the map's flat coordinates.
-    points, normals : (n, 3) float
-        Samples on the surface and the unit surface normals there.
-    jacobian : (n, 3, 2) float
-        The map's Jacobian at each sample.
+    pattern : Pattern
+        The planar pattern ``r_cp(theta)``.
+    K : (3, 3) float
+        The planar transform of eq. (9): ``uv = K [r_cp, 1]``.
     """
 
-    surface: Surface
     pattern: Pattern
     K: Array
-    theta: Array
-    uv_pattern: Array
-    uv: Array
-    points: Array
-    normals: Array
-    jacobian: Array
-    distortion: Distortion
 
     @property
-    def length_3d(self) -> float:
-        """Length of the sampled path on the surface (polyline)."""
-        return float(np.sum(np.linalg.norm(np.diff(self.points, axis=0), axis=1)))
+    def theta(self) -> Array:
+        """(n,) pattern parameter of each sample."""
+        return self.parameter
 
     @property
-    def length_2d(self) -> float:
-        """Length of the sampled placed pattern in the plane (polyline)."""
-        return float(np.sum(np.linalg.norm(np.diff(self.uv, axis=0), axis=1)))
+    def uv_pattern(self) -> Array:
+        """(n, 2) the designed pattern ``r_cp(theta)`` at the samples."""
+        return self.pattern(self.parameter)
 
 
 def _check_in_domain(surface: Surface, theta: Array, uv: Array, normals: Array) -> None:
@@ -187,19 +175,20 @@ def map_pattern(
     if include_theta is not None:
         extra = np.asarray(include_theta, dtype=np.float64).ravel()
         theta = np.union1d(theta, extra[(extra >= start) & (extra <= end)])
-    uv_pattern = pattern(theta)
     uv = curve.flat(theta)
     points, normals, jac = surface.evaluate(uv)
     _check_in_domain(surface, theta, uv, normals)
+    duv = pattern.derivative(theta) @ k[:2, :2].T
     return MappedPath(
         surface=surface,
-        pattern=pattern,
-        K=k,
-        theta=theta,
-        uv_pattern=uv_pattern,
+        parameter_name="theta",
+        parameter=theta,
         uv=uv,
         points=points,
         normals=normals,
-        jacobian=jac,
+        tangents=unit_tangents(np.einsum("...ij,...j->...i", jac, duv), points),
         distortion=distortion(jac, points, uv),
+        report={"pattern": pattern.describe(), "K": k.tolist()},
+        pattern=pattern,
+        K=k,
     )

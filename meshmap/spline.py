@@ -10,15 +10,17 @@ from __future__ import annotations
 
 import math
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.interpolate import CubicSpline
 
 from meshmap.errors import InputError, ParameterError
+from meshmap.distortion import distortion
 from meshmap.sampling import Curve, sample_between
-from meshmap.surface import AnalyticSurface, Domain, Surface, as_points
+from meshmap.surface import MAP_KINDS, Domain, Surface, as_points
+from meshmap.toolpath import Toolpath, unit_tangents
 
 Array = NDArray[np.float64]
 
@@ -42,27 +44,21 @@ def unwrap(uv: Array, domain: Domain) -> Array:
     return np.concatenate([uv[:1], uv[:1] + np.cumsum(steps, axis=0)])
 
 
-def _recentred(surface: AnalyticSurface, map_name: str, centre: Array) -> AnalyticSurface:
-    chart = surface.shape.chart(map_name, None if not surface.shape.CHARTS[map_name].centred
-                                else surface.to_local(centre))
-    return AnalyticSurface(surface.shape, chart, surface.rotation, surface.center)
-
-
 def choose_chart(
     surface: Surface, projected: Array, closed: bool, keep: bool = False
 ) -> tuple[Surface, Array, str]:
     """A chart that holds the points clear of its singular points, and their flat coordinates.
 
-    For an analytic surface with a centred map, candidate chart centres are the projection of
-    the points' centroid and the points themselves; the one farthest (in its least distance)
-    from the chart's singular points wins. If the points still leave the map's domain (for
-    example a loop around a cone's apex, wider than its development's sector), the other maps
-    of the surface are tried, strongest kind first. Returns the surface, the unwrapped flat
-    coordinates and a note saying what was chosen. With ``keep`` the surface's own chart is
-    used as given (the user chose its centre), or refused if it cannot hold the points.
+    For a centred map, candidate chart centres are the projection of the points' centroid
+    and the points themselves; the one farthest (in its least distance) from the chart's
+    singular points wins. If the points still leave the map's domain (for example a loop
+    around a cone's apex, wider than its development's sector), the surface's other maps are
+    tried, strongest kind first. Returns the surface, the unwrapped flat coordinates and a
+    note saying what was chosen. With ``keep`` the surface's own chart is used as given (the
+    user chose its centre), or refused if it cannot hold the points.
     """
     sequence = np.vstack([projected, projected[:1]]) if closed else projected
-    if keep or not isinstance(surface, AnalyticSurface):
+    if keep:
         uv = unwrap(surface.inverse(sequence), surface.domain())
         if not _follows(surface, uv, sequence):
             raise ParameterError(
@@ -70,34 +66,15 @@ def choose_chart(
                 " centred; move --center or leave it out to let meshmap choose"
             )
         return surface, uv, f"the {surface.map_name} map ({surface.map_kind}), as centred"
-    shape = surface.shape
+    options = {m.name: m for m in surface.maps()}
     order = [surface.map_name] + sorted(
-        (m for m, why in shape.available_maps().items() if why is None and m != surface.map_name),
-        key=lambda m: ("isometric", "conformal", "equiareal", "none").index(
-            shape.CHARTS[m].kind_for(shape)),
-    )
+        (m for m in options if m != surface.map_name),
+        key=lambda m: MAP_KINDS.index(options[m].kind))
     for map_name in order:
-        if shape.CHARTS[map_name].centred:
-            centroid, _ = surface.project(projected.mean(axis=0))
-            step = max(1, len(projected) // 16)
-            best, best_clear = None, -math.inf
-            for centre in [centroid, *projected[::step]]:
-                try:
-                    cand = _recentred(surface, map_name, centre)
-                except ParameterError:  # e.g. a centre at a cone's apex
-                    continue
-                sing = cand.singular_points()
-                clear = (np.min(np.linalg.norm(sequence[:, None] - sing[None], axis=-1))
-                         if len(sing) else math.inf)
-                if clear > best_clear:
-                    best, best_clear = cand, clear
-                if not math.isfinite(clear):
-                    break
-            if best is None:
-                continue
-            cand = best
-        else:
-            cand = _recentred(surface, map_name, projected[0])
+        cand = _clearest(surface, map_name, projected, sequence) if options[map_name].centred \
+            else surface.with_chart(map_name)
+        if cand is None:
+            continue
         uv = unwrap(cand.inverse(sequence), cand.domain())
         if _follows(cand, uv, sequence):
             note = f"the {map_name} map ({cand.map_kind})"
@@ -108,6 +85,29 @@ def choose_chart(
         "no map of this surface holds all the points clear of its seams and singular points"
         " (for example the apex of a cone); split the points into pieces"
     )
+
+
+def _clearest(surface: Surface, map_name: str, projected: Array, sequence: Array
+              ) -> Surface | None:
+    """The surface with the chart ``map_name`` centred where the points stay farthest from
+    its singular points: at their centroid's projection or at one of them (None if no
+    candidate centre is allowed, e.g. all at a cone's apex)."""
+    centroid, _ = surface.project(projected.mean(axis=0))
+    step = max(1, len(projected) // 16)
+    best, best_clear = None, -math.inf
+    for centre in [centroid, *projected[::step]]:
+        try:
+            cand = surface.with_chart(map_name, centre)
+        except ParameterError:  # e.g. a centre at a cone's apex
+            continue
+        sing = cand.singular_points()
+        clear = (np.min(np.linalg.norm(sequence[:, None] - sing[None], axis=-1))
+                 if len(sing) else math.inf)
+        if clear > best_clear:
+            best, best_clear = cand, clear
+        if not math.isfinite(clear):
+            break
+    return best
 
 
 def _follows(surface: Surface, uv: Array, sequence: Array) -> bool:
@@ -131,39 +131,17 @@ def _follows(surface: Surface, uv: Array, sequence: Array) -> bool:
     return bool(np.all(np.linalg.norm(mid - chord_pts, axis=-1) <= chord))
 
 
-@dataclass
-class SplinePath(Curve):
-    """A spline on a surface through given points, sampled.
+class SplineCurve(Curve):
+    """A cubic spline in flat coordinates, mapped onto the surface: ``t -> surface(uv(t))``.
 
-    Attributes
-    ----------
-    input_points, projected : (n, 3) float
-        The points as given and projected onto the surface; ``offsets`` (n,) between them.
-    knot_t : (n,) float
-        Spline parameter of each point (chord or centripetal); ``t`` (m,) of each sample.
-    uv, points, normals : (m, 2), (m, 3), (m, 3) float
-        Samples in flat coordinates and on the surface.
-    is_input : (m,) bool
-        Which samples are the (projected) input points.
+    ``uv(t) = spline(t) + (t / T) drift``: a closed loop that goes round a periodic seam
+    drifts by whole periods over its length ``T``, while ``spline`` itself is periodic.
     """
 
-    surface: Surface
-    input_points: Array
-    projected: Array
-    offsets: Array
-    knot_t: Array
-    knot_uv: Array
-    spline: CubicSpline
-    drift: Array
-    closed: bool
-    knots: str
-    bc: str
-    chart_note: str
-    t: Array = field(default_factory=lambda: np.zeros(0))
-    uv: Array = field(default_factory=lambda: np.zeros((0, 2)))
-    points: Array = field(default_factory=lambda: np.zeros((0, 3)))
-    normals: Array = field(default_factory=lambda: np.zeros((0, 3)))
-    is_input: NDArray[np.bool_] = field(default_factory=lambda: np.zeros(0, bool))
+    def __init__(self, surface: Surface, spline: CubicSpline, knot_t: Array, drift: Array
+                 ) -> None:
+        self.surface, self.spline, self.knot_t, self.drift = surface, spline, knot_t, drift
+        self.bounds = (float(knot_t[0]), float(knot_t[-1]))
 
     def flat(self, t: ArrayLike) -> Array:
         """(m,) -> (m, 2) the spline in flat coordinates (with the seam drift of a loop)."""
@@ -190,23 +168,58 @@ class SplinePath(Curve):
         k = self.knot_t
         return k[(k > start) & (k < end)]
 
-    @property
-    def length_3d(self) -> float:
-        """Length of the sampled path (polyline on the surface)."""
-        return float(np.sum(np.linalg.norm(np.diff(self.points, axis=0), axis=1)))
+
+@dataclass(frozen=True, eq=False, kw_only=True)
+class SplinePath(Toolpath):
+    """A spline on a surface through given points, sampled: a
+    :class:`~meshmap.toolpath.Toolpath` whose parameter ``t`` is the spline's.
+
+    Attributes
+    ----------
+    curve : SplineCurve
+        The continuous path (its ``spline`` in flat coordinates, and the seam ``drift``).
+    input_points, projected : (n, 3) float
+        The points as given and projected onto the surface; ``offsets`` (n,) between them.
+    knot_t : (n,) float
+        Spline parameter of each point (chord or centripetal; a loop's first point again
+        at the end).
+    knot_uv : (n, 2) float
+        Flat coordinates of the points.
+    is_input : (m,) bool
+        Which samples are the (projected) input points.
+    knots, bc, chart_note : str
+        The knot rule, the end conditions and which chart was chosen, for people.
+    """
+
+    curve: SplineCurve
+    input_points: Array
+    projected: Array
+    offsets: Array
+    knot_t: Array
+    knot_uv: Array
+    is_input: NDArray[np.bool_]
+    knots: str
+    bc: str
+    chart_note: str
 
     @property
-    def max_turn_deg(self) -> float:
-        """Largest turning angle between consecutive sampled segments, in degrees."""
-        seg = np.diff(self.points, axis=0)
-        if self.closed:
-            seg = np.vstack([seg, seg[:1]])
-        if len(seg) < 2:
-            return 0.0
-        a, b = seg[:-1], seg[1:]
-        cos = np.sum(a * b, axis=1)
-        sin = np.linalg.norm(np.cross(a, b), axis=1)
-        return float(np.degrees(np.max(np.arctan2(sin, cos))))
+    def t(self) -> Array:
+        """(m,) spline parameter of each sample."""
+        return self.parameter
+
+    @property
+    def spline(self) -> CubicSpline:
+        """The cubic spline in flat coordinates (periodic for a loop)."""
+        return self.curve.spline
+
+    @property
+    def drift(self) -> Array:
+        """(2,) flat drift of a loop round a periodic seam over its length (else zero)."""
+        return self.curve.drift
+
+    def flat(self, t: ArrayLike) -> Array:
+        """(m,) -> (m, 2) the spline in flat coordinates."""
+        return self.curve.flat(t)
 
 
 def fit_spline(
@@ -297,26 +310,47 @@ def fit_spline(
     else:
         drift = np.zeros(2)
         spline = CubicSpline(t, uv, bc_type=bc, axis=0)
-    path = SplinePath(surface_c, pts, projected, offsets, t, uv, spline, drift, closed, knots,
-                      bc if not closed else "periodic", note)
-    _sample(path, samples, spacing)
-    return path
+    curve = SplineCurve(surface_c, spline, t, drift)
+    theta = _sample_t(curve, samples, spacing)
+    uv_s = curve.flat(theta)
+    points_s, normals_s, jac = surface_c.evaluate(uv_s)
+    end_bc = "periodic" if closed else bc
+    report = {
+        "chart": note,
+        "knots": knots,
+        "bc": end_bc,
+        "points": [
+            {"input": p.tolist(), "projected": q.tolist(), "offset": float(d), "t": float(k)}
+            for p, q, d, k in zip(pts, projected, offsets, t)
+        ],
+        "max_offset": float(offsets.max()),
+    }
+    return SplinePath(
+        surface=surface_c, parameter_name="t", parameter=theta, uv=uv_s, points=points_s,
+        normals=normals_s,
+        tangents=unit_tangents(np.einsum("...ij,...j->...i", jac, curve.flat_derivative(theta)),
+                               points_s),
+        distortion=distortion(jac, points_s, uv_s), report=report, closed=closed,
+        curve=curve, input_points=pts, projected=projected, offsets=offsets, knot_t=t,
+        knot_uv=uv, is_input=np.isin(theta, t[:-1] if closed else t), knots=knots, bc=end_bc,
+        chart_note=note,
+    )
 
 
-def _sample(path: SplinePath, samples: int | None, spacing: float | None) -> None:
-    """Fill in the samples, evenly spaced on the surface within each interval."""
-    t = path.knot_t
+def _sample_t(curve: SplineCurve, samples: int | None, spacing: float | None) -> Array:
+    """The samples' parameters, evenly spaced on the surface within each interval."""
+    t = curve.knot_t
     n_int = len(t) - 1
     if spacing is not None:
         if not spacing > 0:
             raise ParameterError(f"spacing must be > 0, got {spacing:g}")
-        _, lengths = sample_between(path, t, np.ones(n_int, dtype=np.intp))
+        _, lengths = sample_between(curve, t, np.ones(n_int, dtype=np.intp))
         counts = np.maximum(1, np.ceil(lengths / spacing - 1e-9)).astype(np.intp)
     elif samples is not None:
         if int(samples) != samples or samples < n_int + 1:
             raise ParameterError(f"samples must be an integer >= {n_int + 1} (the points are"
                                  f" among them), got {samples}")
-        _, lengths = sample_between(path, t, np.ones(n_int, dtype=np.intp))
+        _, lengths = sample_between(curve, t, np.ones(n_int, dtype=np.intp))
         segments = int(samples) - 1
         share = lengths / lengths.sum() * segments
         counts = np.maximum(1, np.floor(share)).astype(np.intp)
@@ -326,8 +360,5 @@ def _sample(path: SplinePath, samples: int | None, spacing: float | None) -> Non
             counts[np.argmax(np.where(counts > 1, counts - share, -np.inf))] -= 1
     else:
         counts = np.full(n_int, 20, dtype=np.intp)
-    theta, _ = sample_between(path, t, counts)
-    path.t = theta
-    path.uv = path.flat(theta)
-    path.points, path.normals, _ = path.surface.evaluate(path.uv)
-    path.is_input = np.isin(theta, t[:-1] if path.closed else t)
+    theta, _ = sample_between(curve, t, counts)
+    return theta

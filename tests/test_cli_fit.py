@@ -36,23 +36,24 @@ def test_json_and_surface_file_used_by_map(tmp_path, capsys):
                          "-o", surface)
     assert code == 0, err
     doc = json.loads(out)
-    assert doc["type"] == "cylinder" and doc["family"] == "circular cylinder"
-    assert doc["params"]["a"] == pytest.approx(40.0, rel=1e-3)
-    axis = np.asarray(doc["rotation"])[:, 2]
+    s = doc["surface"]
+    assert s["version"] == 1 and s["kind"] == "analytic"
+    assert s["type"] == "cylinder" and doc["family"] == "circular cylinder"
+    assert s["params"]["a"] == pytest.approx(40.0, rel=1e-3)
+    axis = np.asarray(s["rotation"])[:, 2]
     truth = np.array([0.1441, -0.5630, 0.8138])
     assert abs(axis @ truth) / np.linalg.norm(truth) > np.cos(np.radians(0.1))
     assert doc["points"] == 20000 and doc["inliers"] <= 20000
-    assert doc["map"] == "unroll" and doc["map_kind"] == "isometric"
+    assert s["map"] == "unroll" and s["map_kind"] == "isometric"
     assert len(doc["coefficients"]) == 10
     assert {"type", "rms", "score"} <= set(doc["candidates"][0])
-    assert json.loads(surface.read_text())["params"] == doc["params"]
+    assert json.loads(surface.read_text())["surface"] == s
     assert doc["outputs"] == [str(surface)]  # the paths written (not their contents)
     code, out, err = run(capsys, "map", "--surface", surface, "--pattern", "spiral",
                          "--theta", "0:4pi", "--json")
     assert code == 0, err
     placed = json.loads(out)
-    assert placed["surface"]["type"] == "cylinder"
-    assert placed["surface"]["params"]["a"] == pytest.approx(doc["params"]["a"])
+    assert placed["surface"] == s  # the same surface, pose and chart
 
 
 def _png_size(data: bytes) -> tuple[int, int]:
@@ -78,7 +79,7 @@ def test_coarse_mesh_is_sampled(capsys):
     assert code == 0, err
     doc = json.loads(out)
     # a 24-gon prism of radius 20: its flats are 19.83 from the axis
-    assert 19.8 < doc["params"]["a"] < 20.0
+    assert 19.8 < doc["surface"]["params"]["a"] < 20.0
     assert doc["points"] > 5000  # vertices plus area-weighted samples
 
 

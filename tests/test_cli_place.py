@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from meshmap.cli.main import main
 
-from meshmap.build import surface_from_option
+from meshmap.build import make_surface
 from meshmap.patterns import make_pattern
 
 R = 38.1
@@ -34,7 +34,7 @@ def read_csv(path):
 
 def waypoints_from_K(kind, params, K, thetas):
     """World points that the spiral placed by ``K`` passes at ``thetas`` (the CLI's chart)."""
-    surface = surface_from_option(kind, params, map="auto", chart_center=None)
+    surface = make_surface(kind, params)
     r = make_pattern("spiral", {})(np.array(thetas))
     return surface.point(r @ K[:2, :2].T + K[:2, 2])
 

@@ -171,11 +171,14 @@ def test_forced_type_and_candidates():
     r = f.residuals(cloud.points[:10])
     assert r.shape == (10,) and np.all(np.abs(r) < 0.1)
     d = f.as_dict()
-    for key in ("type", "params", "rotation", "center", "coefficients", "rms", "points",
-                "inliers", "map", "map_kind", "candidates"):
+    for key in ("surface", "family", "coefficients", "rms", "points", "inliers", "candidates"):
         assert key in d
-    assert np.allclose(np.asarray(d["rotation"]) @ np.asarray(d["rotation"]).T, np.eye(3))
-    assert np.linalg.det(np.asarray(d["rotation"])) == pytest.approx(1.0)
+    for key in ("version", "type", "params", "rotation", "center", "map", "map_kind",
+                "chart_origin"):
+        assert key in d["surface"]
+    rotation = np.asarray(d["surface"]["rotation"])
+    assert np.allclose(rotation @ rotation.T, np.eye(3))
+    assert np.linalg.det(rotation) == pytest.approx(1.0)
 
 
 def test_coefficients_are_eq1_in_world_coordinates():

@@ -7,7 +7,7 @@ import zlib
 import numpy as np
 import pytest
 
-from meshmap.export import AtomicOutputs
+from meshmap.export.atomic import AtomicOutputs
 from meshmap.preview import Figure, colormap, nice_ticks, text_mask, write_png
 
 WHITE = (255, 255, 255)

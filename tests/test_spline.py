@@ -35,9 +35,9 @@ def c2_jumps(path):
     eps = 1e-7 * (path.knot_t[-1] - path.knot_t[0])
     out = []
     for order in (1, 2):
-        left = path.flat_derivative(t - eps, order)
-        right = path.flat_derivative(t + eps, order)
-        scale = np.max(np.abs(path.flat_derivative(path.knot_t, order))) + 1e-300
+        left = path.curve.flat_derivative(t - eps, order)
+        right = path.curve.flat_derivative(t + eps, order)
+        scale = np.max(np.abs(path.curve.flat_derivative(path.knot_t, order))) + 1e-300
         out.append(np.max(np.abs(left - right)) / scale)
     return out
 
@@ -72,7 +72,7 @@ def test_loop_around_a_cylinder_closes_and_never_jumps_the_seam():
     assert path.max_turn_deg < 5
     np.testing.assert_allclose(path.points[-1], path.points[0], atol=1e-12)
     # C2 across the closing point too: periodic spline plus a whole period of drift
-    d0, d1 = path.flat_derivative([0.0, path.knot_t[-1]])
+    d0, d1 = path.curve.flat_derivative([0.0, path.knot_t[-1]])
     np.testing.assert_allclose(d0, d1, atol=1e-12)
 
 
@@ -174,7 +174,7 @@ def test_cli_accepts_a_surface_json(tmp_path, capsys):
     (tmp_path / "s.json").write_text(json.dumps({
         "type": "cylinder", "params": {"a": 2.0},
         "rotation": np.eye(3)[[1, 2, 0]].T.tolist(), "center": [1.0, 2.0, 3.0]}))
-    from meshmap.build import load_surface
+    from meshmap.surface_io import load_surface
 
     s = load_surface(str(tmp_path / "s.json"))
     pts = curve_points(s, n=6)

@@ -130,13 +130,18 @@ def test_point_and_jacobian_agree_with_evaluate(kind, params, map_name, posed):
     assert np.array_equal(p, q) and np.array_equal(jac, qjac)
 
 
-def test_pose_change_is_seen():
-    """The pose test is cached per pose; a new rotation or centre is a new pose."""
+def test_surfaces_are_immutable():
+    """A surface cannot be moved or re-charted in place: another pose is another surface."""
+    import dataclasses
+
     s = make_surface("sphere", {"R": 1.0})
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        s.center = np.array([0.0, 0.0, 5.0])
+    with pytest.raises(ValueError, match="read-only"):
+        s.center[2] = 5.0
+    moved = make_surface("sphere", {"R": 1.0}, center=[0.0, 0.0, 5.0])
     uv = np.array([[0.1, 0.2]])
-    before = s.point(uv)
-    s.center = np.array([0.0, 0.0, 5.0])
-    assert np.allclose(s.point(uv), before + [0.0, 0.0, 5.0], rtol=0, atol=1e-15)
+    assert np.allclose(moved.point(uv), s.point(uv) + [0.0, 0.0, 5.0], rtol=0, atol=1e-15)
 
 
 @pytest.mark.parametrize("kind,params,map_name", [c for c in CASES if c.values[2] != "paper" and "paper" not in c.values[2]])
@@ -206,7 +211,7 @@ SHAPE_CASES = [
 @pytest.mark.parametrize("kind,params", SHAPE_CASES)
 def test_signed_distance_agrees_with_nearest_and_gradient(kind, params):
     """Closed-form overrides of Shape.signed_distance match the general definition."""
-    from meshmap.surface import Shape
+    from meshmap.analytic import Shape
 
     shape = SURFACES[kind](**params)
     rng = np.random.default_rng(5)

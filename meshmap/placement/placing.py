@@ -89,6 +89,11 @@ class Placement:
             "method": self.method,
         }
 
+    @property
+    def toolpath(self) -> MappedPath:
+        """The placed path with this placement in its report (under ``placement``)."""
+        return self.path.with_report(placement=self.as_dict())
+
 
 def place(
     pattern: Pattern,

@@ -5,7 +5,7 @@ from __future__ import annotations
 import importlib
 
 from meshmap.errors import UnknownNameError
-from meshmap.surface import Shape
+from meshmap.analytic import Shape
 
 #: Module names, in the order ``meshmap surfaces`` lists them.
 _MODULES = ("plane", "cylinder", "cone", "sphere", "ellipsoid", "paraboloid", "torus",

@@ -27,7 +27,8 @@ from numpy.typing import NDArray
 
 from meshmap.errors import ParameterError
 from meshmap.numerics import PeriodicIntegral, PeriodicInverse, wrap_centered
-from meshmap.surface import SUPPORT_TOL, Array, Chart, Domain, ParamSpec
+from meshmap.analytic import SUPPORT_TOL, Chart, ParamSpec
+from meshmap.surface import Array, Domain
 from meshmap.surfaces.quadric import QuadricShape
 
 

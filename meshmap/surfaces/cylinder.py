@@ -18,7 +18,8 @@ from functools import cached_property
 import numpy as np
 
 from meshmap.numerics import PeriodicIntegral, PeriodicInverse, wrap_centered
-from meshmap.surface import SUPPORT_TOL, Array, Chart, Domain, ParamSpec
+from meshmap.analytic import SUPPORT_TOL, Chart, ParamSpec
+from meshmap.surface import Array, Domain
 from meshmap.surfaces.quadric import QuadricShape
 
 

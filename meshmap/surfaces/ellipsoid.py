@@ -37,7 +37,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from meshmap.numerics import rotate, tangent_frame
-from meshmap.surface import Array, Chart, Domain, ParamSpec, Shape
+from meshmap.analytic import Chart, ParamSpec, Shape
+from meshmap.surface import Array, Domain
 from meshmap.surfaces.quadric import QuadricShape
 
 #: Beyond this |eta(1)| the conformal sphere's scale factor spans more than e^(2*300).

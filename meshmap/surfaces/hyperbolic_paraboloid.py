@@ -22,7 +22,8 @@ import math
 
 import numpy as np
 
-from meshmap.surface import Array, Chart, Domain, ParamSpec
+from meshmap.analytic import Chart, ParamSpec
+from meshmap.surface import Array, Domain
 from meshmap.surfaces.hyperboloid import polish_nearest
 from meshmap.surfaces.quadric import QuadricShape
 

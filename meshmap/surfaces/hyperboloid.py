@@ -53,7 +53,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from meshmap.numerics import wrap_centered
-from meshmap.surface import Array, Chart, Domain, ParamSpec
+from meshmap.analytic import Chart, ParamSpec
+from meshmap.surface import Array, Domain
 from meshmap.surfaces.quadric import QuadricShape, StretchedMap
 
 

@@ -29,7 +29,8 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike
 
-from meshmap.surface import SUPPORT_TOL, Array, Chart, Domain, ParamSpec
+from meshmap.analytic import SUPPORT_TOL, Chart, ParamSpec
+from meshmap.surface import Array, Domain
 from meshmap.surfaces.quadric import QuadricShape, StretchedMap
 
 

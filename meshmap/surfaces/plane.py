@@ -6,7 +6,8 @@ import math
 
 import numpy as np
 
-from meshmap.surface import SUPPORT_TOL, Array, Chart, Domain
+from meshmap.analytic import SUPPORT_TOL, Chart
+from meshmap.surface import Array, Domain
 from meshmap.surfaces.quadric import QuadricShape
 
 

@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from meshmap.numerics import quadric_nearest
-from meshmap.surface import Array, Shape
+from meshmap.analytic import Shape
+from meshmap.surface import Array
 
 
 class QuadricShape(Shape):

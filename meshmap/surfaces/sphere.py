@@ -19,7 +19,8 @@ import math
 import numpy as np
 
 from meshmap.numerics import rotate, rotate_jacobian, tangent_frame
-from meshmap.surface import Array, Chart, Domain, ParamSpec
+from meshmap.analytic import Chart, ParamSpec
+from meshmap.surface import Array, Domain
 from meshmap.surfaces.quadric import QuadricShape
 
 

@@ -33,7 +33,8 @@ import numpy as np
 
 from meshmap.errors import ParameterError
 from meshmap.numerics import wrap_centered
-from meshmap.surface import Array, Chart, Domain, ParamSpec, Shape
+from meshmap.analytic import Chart, ParamSpec, Shape
+from meshmap.surface import Array, Domain
 
 
 class Torus(Shape):

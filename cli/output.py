@@ -1,0 +1,65 @@
+"""Writing a command's outputs and printing its report: the last step of every command."""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Callable, Iterable
+
+
+def write_and_report(toolpath, targets: list[tuple], as_json: bool,
+                     summarize: Callable[[dict], str] | None = None,
+                     inputs: Iterable[str] = ()) -> None:
+    """Write every output atomically (never over an input), then print the summary or JSON.
+
+    ``summarize`` turns the report into the human summary (:func:`path_summary` by default).
+    """
+    from meshmap.export import write_toolpath
+    from meshmap.export.json import dumps
+
+    report = toolpath.as_dict()
+    report["outputs"] = write_toolpath(toolpath, targets, inputs=inputs)
+    sys.stdout.write(dumps(report) if as_json else (summarize or path_summary)(report))
+
+
+def num(x: float | None, fmt: str = ".6g") -> str:
+    """A number for a summary; ``n/a`` for a missing one (JSON null)."""
+    return "n/a" if x is None else format(x, fmt)
+
+
+def surface_line(r: dict) -> str:
+    """``the sphere (R=38.1)`` from a report's surface document."""
+    s = r["surface"]
+    params = ", ".join(f"{k}={v:g}" for k, v in s.get("params", {}).items())
+    return f"the {s['type']} ({params})" if params else f"the {s['type']}"
+
+
+def distortion_lines(r: dict) -> list[str]:
+    """The summary lines on lengths, angles and areas."""
+    d = r["distortion"]
+    conf = d["conformal_max"]
+    return [
+        f"  lengths     scale {num(d['sigma_min'])} .. {num(d['sigma_max'])}  (1 = kept)",
+        f"  angles      worst sigma1/sigma2 {conf:.9g}" if conf is not None
+        else "  angles      unbounded",
+        f"  areas       scale {num(d['area_min'])} .. {num(d['area_max'])}",
+    ]
+
+
+def outputs_line(r: dict) -> list[str]:
+    """``wrote ...`` when files were written."""
+    return [f"  wrote       {', '.join(r['outputs'])}"] if r.get("outputs") else []
+
+
+def path_summary(r: dict) -> str:
+    """Human-readable summary of a pattern's path report."""
+    d = r["distortion"]
+    lines = [
+        f"{r['pattern']['name']} on {surface_line(r)} with the {r['map']} map ({r['map_kind']})",
+        f"  samples     {r['samples']}, theta {r['theta'][0]:g} .. {r['theta'][1]:g}",
+    ]
+    if r["length_2d"]:
+        lines.append(f"  length      {r['length_3d']:.6g} on the surface, {r['length_2d']:.6g}"
+                     f" in the plane ({100 * (r['length_3d'] / r['length_2d'] - 1):+.3g}%)")
+    lines += distortion_lines(r)
+    lines.append(f"  eq. (24)    E_i {d['E_i']:.3g}, E_c {d['E_c']:.3g} (consecutive samples)")
+    return "\n".join(lines + outputs_line(r)) + "\n"

@@ -1,0 +1,98 @@
+"""Writers of toolpaths: one module per format, one registry.
+
+Every format is a module of this package with a ``render(toolpath) -> str | bytes`` function,
+and one :class:`Writer` entry in :data:`WRITERS`; the command line offers ``--NAME FILE`` and
+``-o FILE.SUFFIX`` for each entry. A new format is one module and one line here.
+
+:func:`write_toolpath` renders the requested formats and writes them all or none
+(:class:`~meshmap.export.atomic.AtomicOutputs`). Importing this package is cheap: a format's
+module loads when it first renders.
+"""
+
+from __future__ import annotations
+
+import importlib
+import os
+from collections.abc import Iterable
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from meshmap.toolpath import Toolpath
+
+__all__ = ["WRITERS", "Writer", "write_toolpath", "writer_for"]
+
+
+@dataclass(frozen=True)
+class Writer:
+    """One output format for toolpaths.
+
+    Attributes
+    ----------
+    name : str
+        The format's name, also the command-line option (``--csv FILE``).
+    suffixes : tuple of str
+        File name endings that select it for ``-o FILE`` (lower case, with the dot).
+    help : str
+        What the file holds, for ``--help``.
+    module : str
+        The module whose ``render(toolpath)`` makes the file's content.
+    """
+
+    name: str
+    suffixes: tuple[str, ...]
+    help: str
+    module: str
+
+    def render(self, toolpath: Toolpath) -> str | bytes:
+        """The file's content for ``toolpath`` (text is written as UTF-8)."""
+        return importlib.import_module(self.module).render(toolpath)
+
+
+#: Every format, in the order ``--help`` lists them.
+WRITERS: dict[str, Writer] = {w.name: w for w in (
+    Writer("csv", (".csv",), "x,y,z,nx,ny,nz,u,v and the path parameter, one row per sample",
+           "meshmap.export.csv"),
+    Writer("ply", (".ply",), "the path as PLY: vertices with normals, edges between them",
+           "meshmap.export.ply"),
+    Writer("json", (".json",), "the report: surface, chart, pattern or points, distortion",
+           "meshmap.export.json"),
+)}
+
+
+def writer_for(path: str | os.PathLike[str]) -> Writer:
+    """The writer whose suffix ends ``path`` (case-insensitive), or :class:`ParameterError`."""
+    from meshmap.errors import ParameterError
+
+    name = os.fspath(path).lower()
+    for writer in WRITERS.values():
+        if name.endswith(writer.suffixes):
+            return writer
+    known = ", ".join(s for w in WRITERS.values() for s in w.suffixes)
+    raise ParameterError(f"-o {os.fspath(path)}: unknown format (use {known})")
+
+
+def write_toolpath(toolpath: Toolpath, targets: Iterable[tuple[Writer, str | os.PathLike[str]]],
+                   inputs: Iterable[str | os.PathLike[str]] = ()) -> list[str]:
+    """Render each ``(writer, path)`` target and write them all or none.
+
+    Parameters
+    ----------
+    toolpath : Toolpath
+        The path to write.
+    targets : iterable of (Writer, path)
+        The files to write; each path at most once.
+    inputs : iterable of path
+        Files the job read: none of them may be overwritten.
+
+    Returns
+    -------
+    list of str
+        The paths written, in order.
+    """
+    from meshmap.export.atomic import AtomicOutputs
+
+    out = AtomicOutputs(inputs=inputs)
+    for writer, path in targets:
+        out.add(path, writer.render(toolpath))
+    return out.commit()
