@@ -124,6 +124,26 @@ def test_paper_fig4_waypoints_as_printed():
     assert report["points"] == 6 and 0 < report["rms"] < 0.01
 
 
+#: The families written as sum_j s_j x_(k_j)^2 / p_j^2 = rhs (the torus is not a quadric).
+AXIS_FORM_CASES = [c for c in CASES if getattr(shape_class(c.values[0]), "AXIS_PARAMS", None)]
+
+
+@pytest.mark.parametrize("kind,params", AXIS_FORM_CASES)
+def test_axis_form_is_the_shapes_own_equation(kind, params):
+    # AXIS_PARAMS, NEGATIVE_PARAMS and axis_form_rhs restate the implicit equation: exact
+    # points of the surface satisfy sum_j s_j x_j^2 / p_j^2 = rhs.
+    cls = shape_class(kind)
+    named = [n for n in cls.AXIS_PARAMS if n is not None]
+    assert sorted(named) == sorted(spec.name for spec in cls.PARAMS)
+    assert set(cls.NEGATIVE_PARAMS) <= set(named)
+    p, pts = full(kind, params), sample(kind, params)
+    terms = [(-1.0 if n in cls.NEGATIVE_PARAMS else 1.0) * pts[:, k] ** 2 / p[n] ** 2
+             for k, n in enumerate(cls.AXIS_PARAMS) if n is not None]
+    rhs = cls.axis_form_rhs(pts)
+    scale = 1.0 + np.max(np.abs(terms), axis=0) + np.abs(rhs)
+    assert np.max(np.abs(sum(terms) - rhs) / scale) <= 1e-12
+
+
 def test_plane_has_no_parameters_and_reports_offsets():
     pts = np.array([[0.0, 0.0, 0.1], [1.0, 2.0, -0.1], [5.0, 1.0, 0.0], [3.0, 3.0, 0.0]])
     assert estimate_params("plane", pts) == {}

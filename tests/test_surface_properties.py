@@ -1,42 +1,39 @@
 """Property tests: random parameters, poses and chart centres (hypothesis), every family.
 
 The contract suite checks fixed examples tightly; this one draws sizes over five orders of
-magnitude and shapes from nearly round to strongly elongated, with the same tolerances on
-the implicit equation (1e-12 of the size), the inverse (1e-10) and the declared kind.
+magnitude and, through each family's own ``random_params``, shapes from nearly round to
+strongly elongated, with the same tolerances on the implicit equation (1e-12 of the size),
+the inverse (1e-10) and the declared kind.
 """
 
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from recentred import recentred_surface
 
 from meshmap import singular_values
+from meshmap.surfaces import SURFACES
 
 size = st.floats(0.01, 1000.0)
-ratio = st.floats(0.3, 3.0)
+
+
+class _Draws:
+    """``uniform(lo, hi)`` from hypothesis: what each Shape's ``random_params`` calls."""
+
+    def __init__(self, draw) -> None:
+        self._draw = draw
+
+    def uniform(self, lo: float, hi: float) -> float:
+        return self._draw(st.floats(lo, hi))
 
 
 @st.composite
-def surfaces(draw):
-    kind = draw(st.sampled_from(["plane", "cylinder", "cone", "sphere", "ellipsoid",
-                                 "paraboloid", "torus"]))
+def surfaces(draw, kind: str):
     s = draw(size)
-    if kind == "plane":
-        params = {}
-    elif kind == "sphere":
-        params = {"R": s}
-    elif kind == "ellipsoid":
-        round_ = draw(st.booleans())
-        params = {"a": s, "b": s if round_ else s * draw(ratio), "c": s * draw(ratio)}
-    elif kind == "torus":
-        params = {"c": s, "a": s * draw(st.floats(0.05, 0.9))}
-    elif kind == "cone":
-        a = draw(st.floats(0.2, 5.0))
-        params = {"a": a, "b": a if draw(st.booleans()) else a * draw(ratio)}
-    else:
-        params = {"a": s, "b": s if draw(st.booleans()) else s * draw(ratio)}
+    params = SURFACES[kind].random_params(s, _Draws(draw))
     seed = draw(st.integers(0, 2**32 - 1))
     rng = np.random.default_rng(seed)
     q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
@@ -45,10 +42,20 @@ def surfaces(draw):
     return kind, params, rotation, centre, rng
 
 
-@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(surfaces())
-def test_random_surfaces_keep_the_contract(case):
-    kind, params, rotation, centre, rng = case
+def test_every_family_draws_its_parameters():
+    """Each registered family says how to draw random parameters (all of them positive)."""
+    rng = np.random.default_rng(0)
+    for kind, cls in SURFACES.items():
+        params = cls.random_params(2.0, rng)
+        assert all(v > 0 for v in params.values()), kind
+        cls(**params)  # a surface of the family
+
+
+@pytest.mark.parametrize("kind", list(SURFACES))
+@settings(max_examples=22, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(data=st.data())
+def test_random_surfaces_keep_the_contract(kind, data):
+    kind, params, rotation, centre, rng = data.draw(surfaces(kind))
     surface, uv = recentred_surface(kind, params, rotation, centre, rng)
     pts = surface.point(uv)
     assert np.max(np.abs(surface.implicit(pts))) <= 1e-12 * surface.size + 1e-12 * np.max(

@@ -42,6 +42,19 @@ class Cone(QuadricShape):
         ParamSpec("b", "semi-axis along y at z = 1 (defaults to a: circular)", default_from="a"),
     )
     EXAMPLES = ({"a": 1.0}, {"a": 0.5}, {"a": 1.0, "b": 0.6})
+    AXIS_PARAMS = ("a", "b")
+
+    @classmethod
+    def axis_form_rhs(cls, p: Array) -> Array:
+        """``z^2``: the cone's equation ``x^2/a^2 + y^2/b^2 = z^2``."""
+        return p[:, 2] * p[:, 2]
+
+    @classmethod
+    def random_params(cls, size: float, rng: np.random.Generator) -> dict[str, float]:
+        """Parameters for property tests: ``a`` and ``b`` are slopes, whatever ``size``; only
+        ``rng.uniform(lo, hi)`` is called, so tests may pass their own draws."""
+        a = rng.uniform(0.2, 5.0)
+        return {"a": a, "b": a if rng.uniform(0.0, 1.0) < 0.5 else a * rng.uniform(0.3, 3.0)}
 
     def validate(self) -> None:
         """a, b > 0."""

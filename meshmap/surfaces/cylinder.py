@@ -33,6 +33,14 @@ class Cylinder(QuadricShape):
         ParamSpec("b", "semi-axis along y (defaults to a: circular)", default_from="a"),
     )
     EXAMPLES = ({"a": 1.0}, {"a": 2.5}, {"a": 2.0, "b": 1.0}, {"a": 1.0, "b": 1.6})
+    AXIS_PARAMS = ("a", "b")
+
+    @classmethod
+    def random_params(cls, size: float, rng: np.random.Generator) -> dict[str, float]:
+        """Parameters for property tests, a surface about ``size`` long; only
+        ``rng.uniform(lo, hi)`` is called, so tests may pass their own draws."""
+        b = size if rng.uniform(0.0, 1.0) < 0.5 else size * rng.uniform(0.3, 3.0)
+        return {"a": size, "b": b}
 
     def validate(self) -> None:
         """a, b > 0."""

@@ -155,6 +155,15 @@ class Ellipsoid(QuadricShape):
         {"a": 3.0, "b": 2.0, "c": 1.0},  # triaxial
         {"a": 1.5, "b": 1.5, "c": 1.5},  # sphere (special case)
     )
+    AXIS_PARAMS = ("a", "b", "c")
+
+    @classmethod
+    def random_params(cls, size: float, rng: np.random.Generator) -> dict[str, float]:
+        """Parameters for property tests (a spheroid half the time), a surface about ``size``
+        long; only ``rng.uniform(lo, hi)`` is called, so tests may pass their own draws."""
+        round_ = rng.uniform(0.0, 1.0) < 0.5
+        b = size if round_ else size * rng.uniform(0.3, 3.0)
+        return {"a": size, "b": b, "c": size * rng.uniform(0.3, 3.0)}
 
     def validate(self) -> None:
         """a, b, c > 0."""

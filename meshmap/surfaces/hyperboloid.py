@@ -234,6 +234,20 @@ class Hyperboloid(QuadricShape):
 
     #: The right-hand side sign: ``c`` of the standard form ``x^T D x + c = 0``.
     CONSTANT: float = -1.0
+    AXIS_PARAMS = ("a", "b", "c")
+    NEGATIVE_PARAMS = ("c",)
+
+    @classmethod
+    def axis_form_rhs(cls, p: Array) -> Array:
+        """``-CONSTANT``: 1 for one sheet, -1 for two."""
+        return np.full(len(p), -cls.CONSTANT)
+
+    @classmethod
+    def random_params(cls, size: float, rng: np.random.Generator) -> dict[str, float]:
+        """Parameters for property tests, a surface about ``size`` long; only
+        ``rng.uniform(lo, hi)`` is called, so tests may pass their own draws."""
+        b = size if rng.uniform(0.0, 1.0) < 0.5 else size * rng.uniform(0.3, 3.0)
+        return {"a": size, "b": b, "c": size * rng.uniform(0.3, 3.0)}
 
     def validate(self) -> None:
         """a, b, c > 0."""

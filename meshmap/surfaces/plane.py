@@ -18,6 +18,11 @@ class Plane(QuadricShape):
     equation = "z = 0"
     PARAMS = ()
 
+    @classmethod
+    def random_params(cls, size: float, rng: np.random.Generator) -> dict[str, float]:
+        """No parameters (property tests draw the pose)."""
+        return {}
+
     def coefficients_local(self) -> tuple[Array, Array, float]:
         """Standard form ``2 * (z / 2) = 0``."""
         return np.zeros(3), np.array([0.0, 0.0, 0.5]), 0.0

@@ -14,7 +14,24 @@ class QuadricShape(Shape):
 
     The implicit value is ``g / |grad g|``: zero on the surface with unit gradient there, so
     it reads as a first-order signed distance (negative inside).
+
+    Families whose equation reads ``sum_j s_j x_j^2 / p_j^2 = rhs(x)`` (a coordinate's square
+    over a parameter's, for some coordinates) say so in :attr:`AXIS_PARAMS`,
+    :attr:`NEGATIVE_PARAMS` and :meth:`axis_form_rhs`; ``meshmap.fitting`` solves that form
+    for the parameters.
     """
+
+    #: The parameter ``p_j`` each coordinate ``x_j`` goes with in the form above, x first
+    #: (None: no such term); empty for families not written in it.
+    AXIS_PARAMS: tuple[str | None, ...] = ()
+    #: The parameters whose term has the sign ``s_j = -1`` in that form.
+    NEGATIVE_PARAMS: tuple[str, ...] = ()
+
+    @classmethod
+    def axis_form_rhs(cls, p: Array) -> Array:
+        """The right side ``rhs`` of the form above at (n, 3) local points: 1 unless the
+        family says otherwise."""
+        return np.ones(len(p))
 
     def coefficients_local(self) -> tuple[Array, Array, float]:
         """``(d, b, c)`` of the standard form."""

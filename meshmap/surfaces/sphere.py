@@ -32,6 +32,12 @@ class Sphere(QuadricShape):
     PARAMS = (ParamSpec("R", "radius"),)
     EXAMPLES = ({"R": 38.1}, {"R": 1.0})
 
+    @classmethod
+    def random_params(cls, size: float, rng: np.random.Generator) -> dict[str, float]:
+        """Parameters for property tests, a surface about ``size`` long; only
+        ``rng.uniform(lo, hi)`` is called, so tests may pass their own draws."""
+        return {"R": size}
+
     def validate(self) -> None:
         """R > 0."""
         self.require_positive("R")

@@ -64,6 +64,12 @@ class Torus(Shape):
     )
     EXAMPLES = ({"c": 3.0, "a": 1.0}, {"c": 2.0, "a": 0.5})
 
+    @classmethod
+    def random_params(cls, size: float, rng: np.random.Generator) -> dict[str, float]:
+        """Parameters for property tests, ``c = size`` and a tube from thin to fat; only
+        ``rng.uniform(lo, hi)`` is called, so tests may pass their own draws."""
+        return {"c": size, "a": size * rng.uniform(0.05, 0.9)}
+
     def validate(self) -> None:
         """Require ``0 < a < c``."""
         self.require_positive("a", "c")
