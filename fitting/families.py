@@ -1,10 +1,11 @@
 """The candidate families of ``meshmap fit``: constraints, degrees of freedom, first guesses.
 
-Each :class:`Family` is one surface type of :mod:`meshmap.surfaces` with its own constraints
-(a circular cylinder ties ``b = a``), the pose freedoms that change the surface (a circular
-family cannot turn about its axis, a cylinder cannot slide along it) and a first guess by
-linear least squares in a candidate frame. Its number of degrees of freedom (shape parameters
-plus pose) is what the type selection charges for complexity.
+Each :class:`Family` is one variant of a surface type of :mod:`meshmap.surfaces` with its own
+constraints (a circular cylinder ties ``b = a``), the pose freedoms that change the surface (a
+circular family cannot turn about its axis, a cylinder cannot slide along it) and a first
+guess by linear least squares in a candidate frame. Its number of degrees of freedom (shape
+parameters plus pose) is what the type selection charges for complexity. The families of each
+type are listed in its entry of :data:`meshmap.fitting.rules.RULES`.
 
 All of this works in normalised coordinates (the cloud centred at its centroid, unit RMS
 radius); :meth:`Family.scaled` converts parameters back to the input's units (lengths scale
@@ -49,6 +50,15 @@ class Family:
         Local rotation and translation components that change the surface.
     units : dict
         Power of the length unit in each parameter (default 1).
+    guess : callable
+        ``guess(family, q, frame)``: first guesses (a list of :class:`Model`) from normalised
+        points ``q`` in one candidate frame.
+    variant : str
+        Which variant of its type the family is (``"circular"``, ``"elliptic"``, ...).
+    axial : bool
+        Whether the family has a distinguished local z axis that may lie along any principal
+        axis of the data, so that its first guesses are tried in each cyclic permutation of
+        the principal frame (not the plane, the sphere or the triaxial ellipsoid).
     """
 
     label: str
@@ -58,8 +68,14 @@ class Family:
     rotation_free: tuple[bool, bool, bool] = (True, True, True)
     translation_free: tuple[bool, bool, bool] = (True, True, True)
     units: dict[str, float] = field(default_factory=dict)
-    guess: Callable[[Array, Array], list[Model]] | None = None
+    guess: Callable[[Family, Array, Array], list[Model]] | None = None
     variant: str = ""
+    axial: bool = True
+
+    @property
+    def circular(self) -> bool:
+        """Whether ``b`` is tied to ``a`` (the surface turns about its z axis unchanged)."""
+        return "b" in self.ties
 
     @property
     def dof(self) -> int:
@@ -203,7 +219,8 @@ def guess_cone(fam: Family, q: Array, frame: Array) -> list[Model]:
     return [Model(fam, fam.full_params(params), _oriented(frame, z), frame @ c)]
 
 
-def guess_hyperboloid(fam: Family, q: Array, frame: Array) -> list[Model]:
+def _hyperboloid(fam: Family, q: Array, frame: Array, oriented: bool) -> list[Model]:
+    """Both hyperboloids; ``oriented``: +z towards the sheet holding most points."""
     got = _cone_like(fam, q, frame)
     if got is None:
         return []
@@ -212,13 +229,23 @@ def guess_hyperboloid(fam: Family, q: Array, frame: Array) -> list[Model]:
     params = {"a": np.sqrt(k / A[0]), "c": np.sqrt(k)}
     if not fam.ties:
         params["b"] = np.sqrt(k / A[1])
-    two = fam.kind == "hyperboloid-two-sheets"
-    out_frame = _oriented(frame, z) if two else frame
+    out_frame = _oriented(frame, z) if oriented else frame
     # the frame flip keeps the centre: it is a point, not a direction
     return [Model(fam, fam.full_params(params), out_frame.copy(), frame @ c)]
 
 
-def guess_paraboloid(fam: Family, q: Array, frame: Array) -> list[Model]:
+def guess_hyperboloid_one(fam: Family, q: Array, frame: Array) -> list[Model]:
+    """Hyperboloid of one sheet about the frame's z axis (symmetric in z: not oriented)."""
+    return _hyperboloid(fam, q, frame, oriented=False)
+
+
+def guess_hyperboloid_two(fam: Family, q: Array, frame: Array) -> list[Model]:
+    """Hyperboloid of two sheets about the frame's z axis, +z towards the fuller sheet."""
+    return _hyperboloid(fam, q, frame, oriented=True)
+
+
+def _graph(fam: Family, q: Array, frame: Array, saddle: bool) -> list[Model]:
+    """Both paraboloids, ``z = A x^2 + B y^2 + ...``; ``saddle``: A and B of opposite signs."""
     y = q @ frame
     X, Y, Z = y.T
     one = np.ones(len(y))
@@ -230,8 +257,7 @@ def guess_paraboloid(fam: Family, q: Array, frame: Array) -> list[Model]:
         s = _lstsq([X * X, Y * Y, X, Y, one], Z)
         A = s[:2]
         D, E, G = s[2:]
-    hyperbolic = fam.kind == "hyperbolic-paraboloid"
-    if hyperbolic:
+    if saddle:
         if A[0] * A[1] >= 0:
             return []
         sign = 1.0 if A[0] > 0 else -1.0
@@ -250,6 +276,16 @@ def guess_paraboloid(fam: Family, q: Array, frame: Array) -> list[Model]:
     return [Model(fam, fam.full_params(params), out.copy(), centre)]
 
 
+def guess_paraboloid(fam: Family, q: Array, frame: Array) -> list[Model]:
+    """Elliptic (or circular) paraboloid opening along the frame's z axis, either way."""
+    return _graph(fam, q, frame, saddle=False)
+
+
+def guess_hyperbolic_paraboloid(fam: Family, q: Array, frame: Array) -> list[Model]:
+    """Saddle ``z = x^2/a^2 - y^2/b^2`` in the frame (z flipped when x curves down)."""
+    return _graph(fam, q, frame, saddle=True)
+
+
 def guess_torus(fam: Family, q: Array, frame: Array) -> list[Model]:
     y = q @ frame
     X, Y, Z = y.T
@@ -264,55 +300,3 @@ def guess_torus(fam: Family, q: Array, frame: Array) -> list[Model]:
         return []
     a = min(np.sqrt(a2), 0.9 * c)
     return [_model(fam, {"c": c, "a": a}, frame, np.array([x0, y0, z0]))]
-
-
-_AXIAL = (True, True, False)
-_SLIDE = (True, True, False)
-
-#: Every candidate family, simplest first within each kind.
-FAMILIES: tuple[Family, ...] = (
-    Family("plane", "plane", (), rotation_free=_AXIAL, translation_free=(False, False, True),
-           guess=guess_plane),
-    Family("sphere", "sphere", ("R",), rotation_free=(False, False, False),
-           guess=guess_sphere),
-    Family("spheroid", "ellipsoid", ("a", "c"), ties={"b": "a"}, rotation_free=_AXIAL,
-           guess=guess_ellipsoid, variant="spheroid"),
-    Family("ellipsoid", "ellipsoid", ("a", "b", "c"), guess=guess_ellipsoid,
-           variant="triaxial"),
-    Family("circular cylinder", "cylinder", ("a",), ties={"b": "a"}, rotation_free=_AXIAL,
-           translation_free=_SLIDE, guess=guess_cylinder, variant="circular"),
-    Family("elliptic cylinder", "cylinder", ("a", "b"), translation_free=_SLIDE,
-           guess=guess_cylinder, variant="elliptic"),
-    Family("circular cone", "cone", ("a",), ties={"b": "a"}, rotation_free=_AXIAL,
-           units={"a": 0.0, "b": 0.0}, guess=guess_cone, variant="circular"),
-    Family("elliptic cone", "cone", ("a", "b"), units={"a": 0.0, "b": 0.0}, guess=guess_cone,
-           variant="elliptic"),
-    Family("circular paraboloid", "paraboloid", ("a",), ties={"b": "a"},
-           rotation_free=_AXIAL, units={"a": 0.5, "b": 0.5}, guess=guess_paraboloid,
-           variant="circular"),
-    Family("elliptic paraboloid", "paraboloid", ("a", "b"), units={"a": 0.5, "b": 0.5},
-           guess=guess_paraboloid, variant="elliptic"),
-    Family("hyperbolic paraboloid", "hyperbolic-paraboloid", ("a", "b"),
-           units={"a": 0.5, "b": 0.5}, guess=guess_paraboloid),
-    Family("circular hyperboloid of one sheet", "hyperboloid-one-sheet", ("a", "c"),
-           ties={"b": "a"}, rotation_free=_AXIAL, guess=guess_hyperboloid,
-           variant="circular"),
-    Family("hyperboloid of one sheet", "hyperboloid-one-sheet", ("a", "b", "c"),
-           guess=guess_hyperboloid, variant="elliptic"),
-    Family("circular hyperboloid of two sheets", "hyperboloid-two-sheets", ("a", "c"),
-           ties={"b": "a"}, rotation_free=_AXIAL, guess=guess_hyperboloid,
-           variant="circular"),
-    Family("hyperboloid of two sheets", "hyperboloid-two-sheets", ("a", "b", "c"),
-           guess=guess_hyperboloid, variant="elliptic"),
-    Family("torus", "torus", ("c", "a"), rotation_free=_AXIAL, guess=guess_torus),
-)
-
-
-def families_for(kind: str | None) -> tuple[Family, ...]:
-    """The candidates for a requested surface type (all when ``kind`` is None)."""
-    from meshmap.surfaces import SURFACES
-
-    known = [f for f in FAMILIES if f.kind in SURFACES]
-    if kind is None:
-        return tuple(known)
-    return tuple(f for f in known if f.kind == kind)

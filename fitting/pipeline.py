@@ -7,7 +7,7 @@ its RMS radius 1; the whole cloud's when it is small):
    then reweighted (Tukey's biweight on the first-order distance) on a random subsample so
    that outliers lose their pull. Its eigenvectors give the candidate axes, and points it
    gives zero weight start out as outliers.
-2. **Every family** (:data:`~meshmap.fitting.families.FAMILIES`) is fitted with its own
+2. **Every family** (:data:`~meshmap.fitting.rules.FAMILIES`) is fitted with its own
    constraints on a subsample of :data:`SCREEN_POINTS`: a first guess by linear least
    squares about each candidate axis (families whose best guess is more than :data:`PRUNE`
    times worse than the best families' stop here: they cannot be the answer), then
@@ -23,8 +23,11 @@ its RMS radius 1; the whole cloud's when it is small):
    refitted and scored again on :data:`REFINE_POINTS`; among those within :data:`EVIDENCE`
    of the best, the simplest wins.
 4. **Exact refinement** of the winner on the orthogonal distance (:data:`FINAL_POINTS`), so
-   noise does not bias its parameters; then the **standard form** by fixed rules
+   noise does not bias its parameters; then the **standard form** by its type's fixed rules
    (:func:`canonical`) and residuals, inliers and RMS over every point, chunk by chunk.
+
+Each type's families, first guesses and standard-form rules are its entry in
+:data:`~meshmap.fitting.rules.RULES`.
 """
 
 from __future__ import annotations
@@ -38,8 +41,10 @@ import numpy as np
 from meshmap.fitting import algebraic
 from meshmap.fitting.algebraic import robust_scale
 from meshmap.fitting.chunks import over_chunks
-from meshmap.fitting.families import FAMILIES, Family, Model, families_for
+from meshmap.fitting.families import Family, Model
+from meshmap.fitting.orientation import x_towards_data
 from meshmap.fitting.refine import FLOOR, refine_trimmed, residuals, signed_distance, thickness
+from meshmap.fitting.rules import FAMILIES, RULES, families_for
 from numpy.typing import ArrayLike
 
 from meshmap.build import make_surface
@@ -244,79 +249,31 @@ def _check_shape_of_cloud(n: int, spreads: Array, kind: str | None,
 
 
 # --- standard form -----------------------------------------------------------------------
-_SWAP_XY = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
-_SWAP_XY_FLIP_Z = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
-_FLIP_Z = np.diag([1.0, -1.0, -1.0])
-_FLIP_XY = np.diag([-1.0, -1.0, 1.0])
-
-
-def _about_z(R: Array, direction_local: Array) -> Array:
-    """R turned about its z axis so that local x points along ``direction_local`` (x, y)."""
-    d = np.array([direction_local[0], direction_local[1]])
-    norm = np.hypot(*d)
-    if norm < 1e-9:
-        world_x = np.array([1.0, 0.0, 0.0]) if abs(R[0, 2]) < 0.9 else np.array([0, 1.0, 0])
-        d = (R.T @ world_x)[:2]
-        norm = np.hypot(*d)
-    ca, sa = d / norm
-    P = np.array([[ca, -sa, 0.0], [sa, ca, 0.0], [0.0, 0.0, 1.0]])
-    return R @ P
-
-
-def _positive_axis(R: Array, col: int) -> bool:
-    """Whether the column's largest world component is positive."""
-    v = R[:, col]
-    return bool(v[np.argmax(np.abs(v))] > 0)
-
-
 def canonical(model: Model, q: Array) -> Model:
-    """The model in its standard form, by fixed rules (``q``: its inliers).
+    """The model in its standard form, by its type's fixed rules (``q``: its inliers).
 
-    ``b <= a`` (and ``c <= b`` for a triaxial ellipsoid); +z towards the data where the
-    surface is not symmetric in z (cone nappe, sheet of a two-sheet hyperboloid) and for
-    ellipsoids, else the axis' largest world component positive; the x axis of a circular
-    family towards the data's centroid; for a sphere +z towards the data; the centre of a
-    cylinder is the axis point nearest the data's centroid, of a plane the centroid's foot.
+    The rules are the type's :class:`~meshmap.fitting.orientation.StandardForm`, applied in
+    order: the semi-axes of a variant whose ``b`` is free in order (``b <= a``, and ``c <= b``
+    for a triaxial ellipsoid), the frame made right-handed, the sense of z (towards the data
+    where the surface is not symmetric in z, else the axis' largest world component
+    positive; for a sphere +z towards the data), the centre where the surface lets it slide
+    (of a cylinder the axis point nearest the data's centroid, of a plane the centroid's
+    foot), then the x axis (towards the data's centroid for circular families and the torus).
     """
-    fam, kind = model.family, model.family.kind
+    fam = model.family
+    form = RULES[fam.kind].form
     R, c, p = model.rotation.copy(), model.center.copy(), dict(model.params)
-    circular = "b" in fam.ties
-    if not circular and "b" in p and kind != "ellipsoid" and p["b"] > p["a"]:
-        R = R @ (_SWAP_XY_FLIP_Z if kind == "hyperbolic-paraboloid" else _SWAP_XY)
-        p["a"], p["b"] = p["b"], p["a"]
-    if kind == "ellipsoid" and not circular:
-        order = np.argsort([-p["a"], -p["b"], -p["c"]], kind="stable")
-        axes = np.array([p["a"], p["b"], p["c"]])[order]
-        R = R[:, order]
-        p = dict(zip("abc", axes.tolist()))
+    if form.order is not None and not fam.circular:
+        R, p = form.order(R, p)
     if np.linalg.det(R) < 0:
         R[:, 0] = -R[:, 0]
-    local_mean = ((q - c) @ R).mean(axis=0)
-    towards_data = kind in ("cone", "hyperboloid-two-sheets", "ellipsoid")
-    if (towards_data and local_mean[2] < 0) or (
-            kind in ("cylinder", "plane", "torus", "hyperboloid-one-sheet")
-            and not _positive_axis(R, 2)):
-        R = R @ _FLIP_Z
-    if kind == "sphere":
-        d = q.mean(axis=0) - c
-        z = d / np.linalg.norm(d) if np.linalg.norm(d) > 1e-9 else np.array([0.0, 0.0, 1.0])
-        x = np.array([1.0, 0.0, 0.0]) if abs(z[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-        x -= (x @ z) * z
-        x /= np.linalg.norm(x)
-        R = np.column_stack([x, np.cross(z, x), z])
-    local = (q - c) @ R
-    if kind == "plane":
-        m = local.mean(axis=0)
-        c = c + R[:, 0] * m[0] + R[:, 1] * m[1]
-        local = (q - c) @ R
-        _, v = np.linalg.eigh(np.cov(local[:, :2].T))
-        R = _about_z(R, v[:, 1])
-    elif kind == "cylinder":
-        c = c + R[:, 2] * local[:, 2].mean()
-    if circular or kind == "torus":
-        R = _about_z(R, ((q - c) @ R).mean(axis=0))
-    elif kind != "sphere" and kind != "plane" and not _positive_axis(R, 0):
-        R = R @ _FLIP_XY
+    if form.z_axis is not None:
+        R = form.z_axis(R, c, q)
+    if form.centre is not None:
+        c = form.centre(R, c, q)
+    x_axis = x_towards_data if fam.circular else form.x_axis
+    if x_axis is not None:
+        R = x_axis(R, c, q)
     return Model(fam, p, R, c)
 
 
@@ -335,10 +292,8 @@ def _bic(r: Array, dof: int) -> float:
 def _first_guesses(fam: Family, q: Array, frames: list[Array],
                    full_frames: list[Array]) -> list[tuple[float, Model]]:
     """A family's linear first guesses, best first, with their median first-order distance."""
-    axial = fam.kind not in ("sphere", "plane") and not (fam.kind == "ellipsoid"
-                                                        and not fam.ties)
     scored = []
-    for m in fam.guesses(q, full_frames if axial else frames):
+    for m in fam.guesses(q, full_frames if fam.axial else frames):
         r = np.abs(residuals(m, q, exact=False))
         # infinite distances (a cone's other nappe) count as large, NaN as infinite
         scored.append((float(np.median(np.where(np.isnan(r), np.inf, r))), m))
@@ -480,9 +435,8 @@ def fit(points: ArrayLike, type: str | None = None, *, seed: int = 0,
     points : (n, 3) array_like
         The cloud, in any units; rows with NaN or inf are dropped with a warning.
     type : str, optional
-        Force a surface type (``plane``, ``sphere``, ``ellipsoid``, ``cylinder``, ``cone``,
-        ``paraboloid``, ``hyperbolic-paraboloid``, ``hyperboloid-one-sheet``,
-        ``hyperboloid-two-sheets``, ``torus``); circular and elliptic variants still compete.
+        Force a surface type (one with an entry in :data:`~meshmap.fitting.rules.RULES`: every
+        type of :mod:`meshmap.surfaces`); circular and elliptic variants still compete.
     seed : int
         Seed of the subsampling (the result is deterministic for a seed).
     screen_points, refine_points, final_points : int

@@ -46,25 +46,6 @@ Array = NDArray[np.float64]
 
 __all__ = ["estimate_params", "estimate_report"]
 
-#: Families whose ``b`` defaults to ``a`` (circular when equal).
-_RADIAL = ("cylinder", "cone", "paraboloid")
-#: Quadric families solved as ``sum_j feature_j / param_j^2 = rhs``: the coordinate axis each
-#: parameter goes with (its feature is that coordinate squared).
-_AXES = {
-    "cylinder": {"a": 0, "b": 1},
-    "cone": {"a": 0, "b": 1},
-    "paraboloid": {"a": 0, "b": 1},
-    "ellipsoid": {"a": 0, "b": 1, "c": 2},
-    "hyperboloid-one-sheet": {"a": 0, "b": 1, "c": 2},
-    "hyperboloid-two-sheets": {"a": 0, "b": 1, "c": 2},
-    "hyperbolic-paraboloid": {"a": 0, "b": 1},
-}
-#: Parameters whose feature enters the equation with a minus sign (``- z^2 / c^2``).
-_NEGATIVE = {
-    "hyperboloid-one-sheet": ("c",),
-    "hyperboloid-two-sheets": ("c",),
-    "hyperbolic-paraboloid": ("b",),
-}
 #: ``a`` and ``b`` closer than this (relative) are returned as one ``a`` (circular).
 CIRCULAR_RTOL = 1e-9
 #: Scaled singular values below this fraction of the largest mean the points determine nothing.
@@ -119,158 +100,245 @@ def _not_like(kind: str, why: str) -> ParameterError:
     )
 
 
-def _why_degenerate(kind: str, p: Array, extent: float) -> str:
-    """Plain words for why ``p`` cannot determine the parameters of ``kind``."""
-    if np.max(np.ptp(p, axis=0)) <= 1e-12 * extent:
-        return f"all {len(p)} points are at one place"
-    s = np.linalg.svd(p - p.mean(axis=0), compute_uv=False)
-    if s[1] <= 1e-9 * s[0]:
-        return "all points lie on one straight line"
-    if kind in _AXES:
-        s = np.linalg.svd(p[:, :2], compute_uv=False)
-        if s[1] <= 1e-9 * s[0]:
-            return "all points lie in one plane through the z axis"
-    if kind == "torus":
-        rho = np.hypot(p[:, 0], p[:, 1])
-        if np.ptp(rho) <= _ZERO * extent:
-            return "all points are at the same distance from the z axis"
-    return "their positions do not separate the unknowns"
-
-
-def _solve(kind: str, names: list[str], columns: list[Array], rhs: Array, p: Array) -> Array:
-    """Least-squares ``columns @ x = rhs`` with the columns scaled to unit length, checked."""
-    n, k = len(p), len(columns)
-    if n < k:
-        raise ParameterError(
-            f"{kind}: estimating {_join(names)} needs at least {k} points, got {n}"
-        )
-    extent = float(np.max(np.abs(p)))
-    matrix = np.column_stack(columns)
-    norms = np.linalg.norm(matrix, axis=0)
-    reason = None
-    if np.any(norms == 0):
-        reason = _why_degenerate(kind, p, extent)
-    else:
-        x, _, rank, sv = np.linalg.lstsq(matrix / norms, rhs, rcond=None)
-        if rank < k or sv[-1] < _RCOND * sv[0]:
-            reason = _why_degenerate(kind, p, extent)
-    if reason is not None:
-        raise ParameterError(
-            f"{kind}: the points cannot determine {_join(names)}: {reason}; give points"
-            " spread over the surface, or fix the parameters you know"
-        )
-    return x / norms
-
-
 def _close(x: float, y: float) -> bool:
     return abs(x - y) <= CIRCULAR_RTOL * max(abs(x), abs(y))
 
 
-def _quadric(kind: str, p: Array, fixed: dict[str, float], extent: float) -> dict[str, float]:
-    """Quadric families: ``sum_j coordinate_j^2 / param_j^2 = rhs`` (see the module table)."""
-    axes = _AXES[kind]
-    sq = p * p
-    if kind == "cone":
-        base = sq[:, 2].copy()
-    elif kind in ("paraboloid", "hyperbolic-paraboloid"):
-        base = p[:, 2].copy()
-    elif kind == "hyperboloid-two-sheets":
-        base = -np.ones(len(p))
-    else:
-        base = np.ones(len(p))
-    sign = {n: -1.0 if n in _NEGATIVE.get(kind, ()) else 1.0 for n in axes}
-    free = [name for name in axes if name not in fixed]
-    if len(p) < len(free):
-        raise ParameterError(
-            f"{kind}: estimating {_join(free)} needs at least {len(free)} points,"
-            f" got {len(p)}"
-        )
-    for name in free:
-        axis = axes[name]
-        if np.max(np.abs(p[:, axis])) <= _ZERO * extent:
-            coord = "xyz"[axis]
+class Estimator:
+    """How one surface type's parameters are estimated from points in standard position.
+
+    Each type's entry in :data:`meshmap.fitting.rules.RULES` holds one; subclasses give
+    :meth:`solve` and, where the type has one, a :meth:`reason` particular to it why points
+    determine nothing.
+    """
+
+    def estimate(self, kind: str, p: Array, fixed: dict[str, float],
+                 extent: float) -> dict[str, float]:
+        """The parameters of ``kind`` from points ``p`` (``fixed`` ones kept).
+
+        Parameters
+        ----------
+        kind : str
+            The surface type.
+        p : (n, 3) float
+            Finite points, at least one.
+        fixed : dict of str to float
+            Checked parameters known beforehand.
+        extent : float
+            ``max |p|``.
+
+        Returns
+        -------
+        dict of str to float
+        """
+        if len(fixed) < len(shape_class(kind).PARAMS) and extent == 0:
             raise ParameterError(
-                f"{kind}: the points determine nothing about {name}: all have {coord} = 0;"
-                f" add points away from {coord} = 0, or fix {name}"
+                f"{kind}: the points cannot determine the parameters: all {len(p)} are at the"
+                " origin"
             )
+        return self.solve(kind, p, fixed, extent)
 
-    def fit(groups: list[list[str]], known: dict[str, float]) -> dict[str, float]:
-        """Solve for one value per group of equal parameters, the ``known`` ones moved over."""
-        if not groups:
-            return dict(known)
-        rhs = base - sum(
-            (sign[n] * sq[:, axes[n]] / v**2 for n, v in known.items()), np.zeros(len(p))
-        )
-        columns = [sum(sign[n] * sq[:, axes[n]] for n in group) for group in groups]
-        labels = [" = ".join(group) for group in groups]
-        w = _solve(kind, labels, columns, rhs, p)
-        out = dict(known)
-        for label, group, wj in zip(labels, groups, w):
-            if not wj > 0:
-                raise _not_like(kind, f"the least-squares fit gives 1/{label}^2 = {wj:.3g} <= 0")
-            out.update({n: 1.0 / math.sqrt(wj) for n in group})
-        return out
+    def solve(self, kind: str, p: Array, fixed: dict[str, float],
+              extent: float) -> dict[str, float]:
+        """The least-squares solution (points not all at the origin)."""
+        raise NotImplementedError
 
-    params = fit([[n] for n in free], fixed)
-    # Axes that agree to CIRCULAR_RTOL are made exactly equal (the surfaces' exact fast paths:
-    # circular sections, spheroids): refit with them tied, or set to the fixed one's value.
-    if _close(params["a"], params["b"]) and free:
-        tied = ["a", "b"]
-        if kind == "ellipsoid" and _close(params["c"], params["a"]) and _close(
-            params["c"], params["b"]
-        ):
-            tied.append("c")
-        pinned = [n for n in tied if n in fixed]
-        known = dict(fixed)
-        if pinned:
-            known.update({n: fixed[pinned[0]] for n in tied if n not in fixed})
-            groups = [[n] for n in free if n not in tied]
+    def reason(self, p: Array, extent: float) -> str | None:
+        """Why ``p`` cannot determine this type's parameters, in plain words, or None."""
+        return None
+
+    def _why_degenerate(self, p: Array, extent: float) -> str:
+        """Plain words for why ``p`` cannot determine the parameters."""
+        if np.max(np.ptp(p, axis=0)) <= 1e-12 * extent:
+            return f"all {len(p)} points are at one place"
+        s = np.linalg.svd(p - p.mean(axis=0), compute_uv=False)
+        if s[1] <= 1e-9 * s[0]:
+            return "all points lie on one straight line"
+        return self.reason(p, extent) or "their positions do not separate the unknowns"
+
+    def _solve(self, kind: str, names: list[str], columns: list[Array], rhs: Array,
+               p: Array) -> Array:
+        """Least-squares ``columns @ x = rhs`` with the columns scaled to unit length, checked."""
+        n, k = len(p), len(columns)
+        if n < k:
+            raise ParameterError(
+                f"{kind}: estimating {_join(names)} needs at least {k} points, got {n}"
+            )
+        extent = float(np.max(np.abs(p)))
+        matrix = np.column_stack(columns)
+        norms = np.linalg.norm(matrix, axis=0)
+        reason = None
+        if np.any(norms == 0):
+            reason = self._why_degenerate(p, extent)
         else:
-            groups = [tied] + [[n] for n in free if n not in tied]
-        params = fit(groups, known)
-    if kind in _RADIAL and params["a"] == params["b"]:
-        return {"a": params["a"]}
-    return {name: params[name] for name in axes}
+            x, _, rank, sv = np.linalg.lstsq(matrix / norms, rhs, rcond=None)
+            if rank < k or sv[-1] < _RCOND * sv[0]:
+                reason = self._why_degenerate(p, extent)
+        if reason is not None:
+            raise ParameterError(
+                f"{kind}: the points cannot determine {_join(names)}: {reason}; give points"
+                " spread over the surface, or fix the parameters you know"
+            )
+        return x / norms
 
 
-def _torus(p: Array, fixed: dict[str, float]) -> dict[str, float]:
-    rho = np.hypot(p[:, 0], p[:, 1])
-    r2 = np.einsum("ij,ij->i", p, p)
-    if "c" in fixed and "a" in fixed:
-        return {"c": fixed["c"], "a": fixed["a"]}
-    if "c" in fixed:
-        c = fixed["c"]
-        (k,) = _solve("torus", ["a"], [np.ones(len(p))], r2 - 2 * c * rho, p)
-    elif "a" in fixed:
-        # r2 - a^2 = 2 rho c - c^2: linear in (c, c^2) taken apart (checks that the points
-        # determine c), then the exact minimiser over c of the same residual (a cubic).
-        q = r2 - fixed["a"] ** 2
-        _solve("torus", ["c"], [2 * rho, -np.ones(len(p))], q, p)
+class SphereRadius(Estimator):
+    """``R^2 = |p|^2``: ``R`` is the root mean square distance from the centre."""
+
+    def estimate(self, kind: str, p: Array, fixed: dict[str, float],
+                 extent: float) -> dict[str, float]:
+        """``R`` from the points (see :meth:`Estimator.estimate`)."""
+        if "R" in fixed:
+            return fixed
+        if extent == 0:
+            raise _not_like(kind, f"all {len(p)} points are at the centre")
+        return {"R": math.sqrt(float(np.mean(np.einsum("ij,ij->i", p, p))))}
+
+
+class AxisForm(Estimator):
+    """Quadrics ``sum_j s_j x_j^2 / param_j^2 = rhs``, solved for the ``1 / param_j^2``.
+
+    The Shape class gives the form: ``AXIS_PARAMS`` (the parameter each coordinate goes with),
+    ``NEGATIVE_PARAMS`` (the terms with ``s_j = -1``) and ``axis_form_rhs`` (the right side).
+
+    Parameters
+    ----------
+    equal_axes : tuple of str
+        Semi-axes made exactly equal when they agree to :data:`CIRCULAR_RTOL`: ``a`` and ``b``,
+        and any further one that agrees with both (an ellipsoid's ``c``).
+    drop_equal_b : bool
+        Report ``{"a": ...}`` alone when ``a == b`` (the type's ``b`` defaults to ``a``).
+    """
+
+    def __init__(self, equal_axes: tuple[str, ...] = ("a", "b"),
+                 drop_equal_b: bool = False) -> None:
+        self.equal_axes = equal_axes
+        self.drop_equal_b = drop_equal_b
+
+    def reason(self, p: Array, extent: float) -> str | None:
+        """Points in one plane through the z axis cannot separate x from y."""
+        s = np.linalg.svd(p[:, :2], compute_uv=False)
+        if s[1] <= 1e-9 * s[0]:
+            return "all points lie in one plane through the z axis"
+        return None
+
+    def solve(self, kind: str, p: Array, fixed: dict[str, float],
+              extent: float) -> dict[str, float]:
+        """Solve for the free ``1 / param^2`` (see the module table)."""
+        cls = shape_class(kind)
+        axes = {name: k for k, name in enumerate(cls.AXIS_PARAMS) if name is not None}
+        sq = p * p
+        base = cls.axis_form_rhs(p)
+        sign = {n: -1.0 if n in cls.NEGATIVE_PARAMS else 1.0 for n in axes}
+        free = [name for name in axes if name not in fixed]
+        self._check_spread(kind, p, axes, free, extent)
+
+        def fit(groups: list[list[str]], known: dict[str, float]) -> dict[str, float]:
+            """Solve for one value per group of equal parameters, the ``known`` ones moved over."""
+            if not groups:
+                return dict(known)
+            rhs = base - sum(
+                (sign[n] * sq[:, axes[n]] / v**2 for n, v in known.items()), np.zeros(len(p))
+            )
+            columns = [sum(sign[n] * sq[:, axes[n]] for n in group) for group in groups]
+            labels = [" = ".join(group) for group in groups]
+            w = self._solve(kind, labels, columns, rhs, p)
+            out = dict(known)
+            for label, group, wj in zip(labels, groups, w):
+                if not wj > 0:
+                    raise _not_like(kind, f"the least-squares fit gives 1/{label}^2 = {wj:.3g} <= 0")
+                out.update({n: 1.0 / math.sqrt(wj) for n in group})
+            return out
+
+        params = fit([[n] for n in free], fixed)
+        # Axes that agree to CIRCULAR_RTOL are made exactly equal (the surfaces' exact fast
+        # paths: circular sections, spheroids): refit with them tied, or set to the fixed one's.
+        if _close(params["a"], params["b"]) and free:
+            tied = ["a", "b"] + [n for n in self.equal_axes[2:] if _close(params[n], params["a"])
+                                 and _close(params[n], params["b"])]
+            pinned = [n for n in tied if n in fixed]
+            known = dict(fixed)
+            if pinned:
+                known.update({n: fixed[pinned[0]] for n in tied if n not in fixed})
+                groups = [[n] for n in free if n not in tied]
+            else:
+                groups = [tied] + [[n] for n in free if n not in tied]
+            params = fit(groups, known)
+        if self.drop_equal_b and params["a"] == params["b"]:
+            return {"a": params["a"]}
+        return {name: params[name] for name in axes}
+
+    @staticmethod
+    def _check_spread(kind: str, p: Array, axes: dict[str, int], free: list[str],
+                      extent: float) -> None:
+        """Enough points, and off the plane ``x_j = 0`` of every free parameter."""
+        if len(p) < len(free):
+            raise ParameterError(
+                f"{kind}: estimating {_join(free)} needs at least {len(free)} points,"
+                f" got {len(p)}"
+            )
+        for name in free:
+            axis = axes[name]
+            if np.max(np.abs(p[:, axis])) <= _ZERO * extent:
+                coord = "xyz"[axis]
+                raise ParameterError(
+                    f"{kind}: the points determine nothing about {name}: all have {coord} = 0;"
+                    f" add points away from {coord} = 0, or fix {name}"
+                )
+
+
+class TorusRadii(Estimator):
+    """``x^2 + y^2 + z^2 = 2 rho c + k`` with ``k = a^2 - c^2`` (a cubic when ``a`` is fixed)."""
+
+    def reason(self, p: Array, extent: float) -> str | None:
+        """Points all at one distance from the axis cannot separate ``c`` from ``a``."""
+        rho = np.hypot(p[:, 0], p[:, 1])
+        if np.ptp(rho) <= _ZERO * extent:
+            return "all points are at the same distance from the z axis"
+        return None
+
+    def solve(self, kind: str, p: Array, fixed: dict[str, float],
+              extent: float) -> dict[str, float]:
+        """``c`` and ``a`` from the points (see the module table)."""
+        rho = np.hypot(p[:, 0], p[:, 1])
+        r2 = np.einsum("ij,ij->i", p, p)
+        if "c" in fixed and "a" in fixed:
+            return {"c": fixed["c"], "a": fixed["a"]}
+        if "c" in fixed:
+            c = fixed["c"]
+            (k,) = self._solve(kind, ["a"], [np.ones(len(p))], r2 - 2 * c * rho, p)
+        elif "a" in fixed:
+            c = self._c_for_fixed_a(kind, p, rho, r2 - fixed["a"] ** 2)
+            k = fixed["a"] ** 2 - c * c
+        else:
+            c, k = self._solve(kind, ["c", "a"], [2 * rho, np.ones(len(p))], r2, p)
+        if not c > 0:
+            raise _not_like(kind, f"the least-squares fit gives c = {c:.3g} <= 0")
+        a2 = k + c * c
+        if not a2 > 0:
+            raise _not_like(kind, f"the least-squares fit gives a^2 = {a2:.3g} <= 0")
+        a = math.sqrt(a2)
+        if not a < c:
+            raise _not_like(
+                kind,
+                f"the least-squares fit gives a tube radius a = {a:.4g} >= c = {c:.4g} (the"
+                " tube would cross the axis)",
+            )
+        return {"c": float(c), "a": fixed.get("a", a)}
+
+    def _c_for_fixed_a(self, kind: str, p: Array, rho: Array, q: Array) -> float:
+        """``c`` minimising ``sum (c^2 - 2 rho c + q)^2``, ``q = |p|^2 - a^2``."""
+        # linear in (c, c^2) taken apart first: checks that the points determine c
+        self._solve(kind, ["c"], [2 * rho, -np.ones(len(p))], q, p)
         n = len(p)
         cubic = [n, -3 * rho.sum(), 2 * np.dot(rho, rho) + q.sum(), -np.dot(q, rho)]
         roots = np.roots(cubic)
         real = roots[np.abs(roots.imag) <= 1e-9 * np.abs(roots)].real
         real = real[real > 0]
         if not real.size:
-            raise _not_like("torus", "no positive c fits the points")
+            raise _not_like(kind, "no positive c fits the points")
         cost = [np.sum((cc * cc - 2 * rho * cc + q) ** 2) for cc in real]
-        c = float(real[int(np.argmin(cost))])
-        k = fixed["a"] ** 2 - c * c
-    else:
-        c, k = _solve("torus", ["c", "a"], [2 * rho, np.ones(len(p))], r2, p)
-    if not c > 0:
-        raise _not_like("torus", f"the least-squares fit gives c = {c:.3g} <= 0")
-    a2 = k + c * c
-    if not a2 > 0:
-        raise _not_like("torus", f"the least-squares fit gives a^2 = {a2:.3g} <= 0")
-    a = math.sqrt(a2)
-    if not a < c:
-        raise _not_like(
-            "torus",
-            f"the least-squares fit gives a tube radius a = {a:.4g} >= c = {c:.4g} (the tube"
-            " would cross the axis)",
-        )
-    return {"c": float(c), "a": fixed.get("a", a)}
+        return float(real[int(np.argmin(cost))])
 
 
 def estimate_params(
@@ -281,7 +349,7 @@ def estimate_params(
     Parameters
     ----------
     kind : str
-        The surface family: plane, cylinder, cone, sphere, ellipsoid, paraboloid, torus.
+        The surface family, a type of :mod:`meshmap.surfaces` (``meshmap surfaces`` lists them).
     points : (n, 3) float
         Points on (or near) the surface, in its standard position (see
         :mod:`meshmap.surfaces`: e.g. the cone's apex at the origin and its axis along z).
@@ -292,7 +360,8 @@ def estimate_params(
     -------
     params : dict of str to float
         The family's parameters, fixed ones included, ready for :func:`meshmap.make_surface`.
-        For cylinder, cone and paraboloid, ``b`` is left out when it agrees with ``a`` to
+        For the families whose estimator says so (:class:`AxisForm` ``drop_equal_b``: the
+        cylinder, cone and paraboloid), ``b`` is left out when it agrees with ``a`` to
         ``1e-9`` relative (circular: the surfaces take exact fast paths), and ``a`` is then the
         best circular fit. A plane has no parameters: ``{}`` (check the points' offsets with
         :func:`estimate_report`).
@@ -327,26 +396,20 @@ def estimate_params(
         raise ParameterError(f"{kind}: no points to estimate the parameters from")
     if not cls.PARAMS:
         return {}
-    extent = float(np.max(np.abs(p)))
-    if kind == "sphere":
-        if "R" in given:
-            params = given
-        elif extent == 0:
-            raise _not_like(kind, f"all {len(p)} points are at the centre")
-        else:
-            params = {"R": math.sqrt(float(np.mean(np.einsum("ij,ij->i", p, p))))}
-    elif len(given) < len(cls.PARAMS) and extent == 0:
-        raise ParameterError(
-            f"{kind}: the points cannot determine the parameters: all {len(p)} are at the origin"
-        )
-    elif kind == "torus":
-        params = _torus(p, given)
-    elif kind in _AXES:
-        params = _quadric(kind, p, given, extent)
-    else:  # pragma: no cover - a family added without an estimator
+    estimator = _estimator(kind)
+    if estimator is None:  # pragma: no cover - a family added without an estimator
         raise ParameterError(f"{kind}: estimating its parameters is not supported")
+    params = estimator.estimate(kind, p, given, float(np.max(np.abs(p))))
     cls(**params)  # the family's own checks (e.g. fixed values that clash)
     return {name: float(value) for name, value in params.items()}
+
+
+def _estimator(kind: str) -> Estimator | None:
+    """The estimator of a surface type's fitting entry (None without one)."""
+    from meshmap.fitting.rules import RULES  # the entries refer to this module's estimators
+
+    rules = RULES.get(kind)
+    return None if rules is None else rules.estimator
 
 
 def estimate_report(

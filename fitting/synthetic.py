@@ -51,13 +51,15 @@ Noise and outliers
 ``noise`` is relative: every coordinate gets Gaussian noise of ``sigma = noise * S``, where
 ``S`` (:attr:`Cloud.scale`) is the surface's characteristic size, the ``size`` of its
 :class:`meshmap.Shape` (sphere ``R``, cylinder ``max(a, b)``, ellipsoid the largest axis,
-torus ``c + a``, cone ``sqrt(1 + max(a, b)²)``, paraboloid ``max(a, b)``, plane 1). For a
-family meshmap does not know (yet), ``S`` is ``max`` of its parameters (``max(a, b, c)`` for
-the hyperboloids, ``max(a, b)`` for the hyperbolic paraboloid). ``outliers`` is the fraction
+torus ``c + a``, cone ``sqrt(1 + max(a, b)²)``, paraboloid and hyperbolic paraboloid
+``max(a, b)``, hyperboloids ``max(a, b, c)``, plane 1). ``outliers`` is the fraction
 of the ``n`` points (``round(outliers * n)`` of them) replaced by points uniform in the
 inliers' world bounding box enlarged by 20 % of its extent on every side.
 
 Everything is drawn from ``np.random.default_rng(seed)``: one seed, one cloud.
+
+Each type's sampler and default patch (a :class:`Sampler`) are in its entry of
+:data:`meshmap.fitting.rules.RULES`; its parameters and their defaults are its Shape's.
 """
 
 from __future__ import annotations
@@ -72,7 +74,7 @@ from numpy.typing import ArrayLike, NDArray
 
 Array = NDArray[np.float64]
 
-__all__ = ["FAMILIES", "Cloud", "random_rotation", "sample_cloud"]
+__all__ = ["Cloud", "Sampler", "random_rotation", "sample_cloud"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -230,7 +232,9 @@ def _z_range(region: Mapping[str, Any]) -> tuple[float, float]:
 
 
 # --- the families --------------------------------------------------------------------------
-def _plane(p, n, rng, region):
+def sample_plane(p: dict[str, float], n: int, rng: np.random.Generator,
+                 region: Mapping[str, Any]) -> Array:
+    """A disk (or sector) of ``radius`` about the origin of ``z = 0``."""
     radius = float(region["radius"])
     if not radius > 0:
         raise ValueError("radius must be > 0")
@@ -251,11 +255,15 @@ def _cap(n, rng, region) -> Array:
     return _rotate(_frame_to(region["cap_direction"]), u)
 
 
-def _sphere(p, n, rng, region):
+def sample_sphere(p: dict[str, float], n: int, rng: np.random.Generator,
+                  region: Mapping[str, Any]) -> Array:
+    """A cap of half-width ``coverage`` about ``cap_direction``."""
     return p["R"] * _cap(n, rng, region)
 
 
-def _ellipsoid(p, n, rng, region):
+def sample_ellipsoid(p: dict[str, float], n: int, rng: np.random.Generator,
+                     region: Mapping[str, Any]) -> Array:
+    """A cap of the parametric sphere ``(x/a, y/b, z/c)``, uniform on the ellipsoid."""
     # Area of the ellipsoid D u (u on the unit sphere) is |det D| |D^-1 u| times the sphere's.
     axes = np.array([p["a"], p["b"], p["c"]])
     inv = 1.0 / axes
@@ -269,7 +277,9 @@ def _ellipsoid(p, n, rng, region):
     return u * axes
 
 
-def _cylinder(p, n, rng, region):
+def sample_cylinder(p: dict[str, float], n: int, rng: np.random.Generator,
+                    region: Mapping[str, Any]) -> Array:
+    """``coverage`` degrees of the parametric angle, ``|z| <= length / 2``."""
     a, b = p["a"], p["b"]
     length = float(region["length"])
     if not length > 0:
@@ -285,7 +295,9 @@ def _cylinder(p, n, rng, region):
     return np.column_stack([a * np.cos(t), b * np.sin(t), z])
 
 
-def _cone(p, n, rng, region):
+def sample_cone(p: dict[str, float], n: int, rng: np.random.Generator,
+                region: Mapping[str, Any]) -> Array:
+    """``coverage`` degrees of the parametric angle, ``z`` in ``z_range``."""
     # P(z, t) = z (a cos t, b sin t, 1): |P_z x P_t| = |z| sqrt(b^2 cos^2 + a^2 sin^2 + a^2 b^2)
     a, b = p["a"], p["b"]
     z0, z1 = _z_range(region)
@@ -323,15 +335,21 @@ def _graph_over_ellipse(p, n, rng, region, height):
     return np.column_stack([a * r * np.cos(t), b * r * np.sin(t), height(r, t)])
 
 
-def _paraboloid(p, n, rng, region):
+def sample_paraboloid(p: dict[str, float], n: int, rng: np.random.Generator,
+                      region: Mapping[str, Any]) -> Array:
+    """The graph over ``x^2/a^2 + y^2/b^2 <= extent^2``."""
     return _graph_over_ellipse(p, n, rng, region, lambda r, t: r * r)
 
 
-def _hyperbolic_paraboloid(p, n, rng, region):
+def sample_hyperbolic_paraboloid(p: dict[str, float], n: int, rng: np.random.Generator,
+                                 region: Mapping[str, Any]) -> Array:
+    """The saddle over ``x^2/a^2 + y^2/b^2 <= extent^2``."""
     return _graph_over_ellipse(p, n, rng, region, lambda r, t: r * r * np.cos(2 * t))
 
 
-def _hyperboloid_one(p, n, rng, region):
+def sample_hyperboloid_one(p: dict[str, float], n: int, rng: np.random.Generator,
+                           region: Mapping[str, Any]) -> Array:
+    """``coverage`` degrees of the parametric angle, ``z`` in ``z_range``."""
     # P(z, t) = (a q cos t, b q sin t, z), q = sqrt(1 + z^2/c^2), q q' = z / c^2:
     # |P_z x P_t|^2 = q^2 (b^2 cos^2 t + a^2 sin^2 t) + a^2 b^2 z^2 / c^4, increasing in |z|.
     a, b, c = p["a"], p["b"], p["c"]
@@ -351,7 +369,9 @@ def _hyperboloid_one(p, n, rng, region):
     return np.column_stack([a * q * np.cos(t), b * q * np.sin(t), z])
 
 
-def _hyperboloid_two(p, n, rng, region):
+def sample_hyperboloid_two(p: dict[str, float], n: int, rng: np.random.Generator,
+                           region: Mapping[str, Any]) -> Array:
+    """The upper sheet for ``z`` in ``z_range`` (both with ``both_sheets``)."""
     # Upper sheet z = c sqrt(1 + r^2) over (a r cos t, b r sin t): dx dy = a b r dr dt and
     # |grad z|^2 = c^2 r^2 / (1 + r^2) (cos^2 t / a^2 + sin^2 t / b^2), increasing in r.
     a, b, c = p["a"], p["b"], p["c"]
@@ -378,7 +398,9 @@ def _hyperboloid_two(p, n, rng, region):
     return np.column_stack([a * r * np.cos(t), b * r * np.sin(t), z])
 
 
-def _torus(p, n, rng, region):
+def sample_torus(p: dict[str, float], n: int, rng: np.random.Generator,
+                 region: Mapping[str, Any]) -> Array:
+    """``coverage`` degrees of longitude, the whole tube circle."""
     c, a = p["c"], p["a"]
 
     def propose(m):
@@ -391,91 +413,74 @@ def _torus(p, n, rng, region):
     return np.column_stack([rho * np.cos(u), rho * np.sin(u), a * np.sin(v)])
 
 
+def tube_inside(p: dict[str, float]) -> None:
+    """The torus's own check: its tube must not reach the axis."""
+    if not p["a"] < p["c"]:
+        raise ValueError("torus: the tube radius a must be smaller than c")
+
+
 @dataclass(frozen=True)
-class _Family:
-    params: tuple[str, ...]
-    defaults_from: dict[str, str]
-    region: Callable[[dict[str, float]], dict[str, Any]]  # params -> default region
+class Sampler:
+    """How :func:`sample_cloud` draws one surface type (its entry in the fitting rules).
+
+    Attributes
+    ----------
+    sample : callable
+        ``sample(params, n, rng, region)``: ``n`` points uniform by area on the patch, in
+        standard position.
+    region : callable
+        ``region(params)``: the default patch options (``coverage`` and the type's others).
+    check : callable, optional
+        ``check(params)`` raises ``ValueError`` for parameters the sampler cannot use beyond
+        being finite and positive.
+    """
+
     sample: Callable[..., Array]
-    scale: Callable[[dict[str, float]], float]  # S when meshmap has no Shape for the family
+    region: Callable[[dict[str, float]], dict[str, Any]]
+    check: Callable[[dict[str, float]], None] | None = None
 
 
-_AB = {"b": "a"}
-_RADIAL = {"coverage": 360.0, "azimuth": 0.0}
+def _sampler(kind: str) -> Sampler:
+    from meshmap.fitting.rules import RULES  # the entries refer to this module's samplers
 
-#: The families :func:`sample_cloud` knows, with their parameters and default patches.
-FAMILIES: dict[str, _Family] = {
-    "plane": _Family((), {}, lambda p: {**_RADIAL, "radius": 1.0}, _plane, lambda p: 1.0),
-    "sphere": _Family(
-        ("R",), {}, lambda p: {"coverage": 180.0, "cap_direction": (0.0, 0.0, 1.0)},
-        _sphere, lambda p: p["R"],
-    ),
-    "ellipsoid": _Family(
-        ("a", "b", "c"), {}, lambda p: {"coverage": 180.0, "cap_direction": (0.0, 0.0, 1.0)},
-        _ellipsoid, lambda p: max(p.values()),
-    ),
-    "cylinder": _Family(
-        ("a", "b"), _AB, lambda p: {**_RADIAL, "length": 2 * max(p["a"], p["b"])},
-        _cylinder, lambda p: max(p.values()),
-    ),
-    "cone": _Family(
-        ("a", "b"), _AB, lambda p: {**_RADIAL, "z_range": (0.3, 1.3)}, _cone,
-        lambda p: math.sqrt(1 + max(p.values()) ** 2),
-    ),
-    "paraboloid": _Family(
-        ("a", "b"), _AB, lambda p: {**_RADIAL, "extent": 1.0}, _paraboloid,
-        lambda p: max(p.values()),
-    ),
-    "hyperbolic-paraboloid": _Family(
-        ("a", "b"), _AB, lambda p: {**_RADIAL, "extent": 1.0}, _hyperbolic_paraboloid,
-        lambda p: max(p.values()),
-    ),
-    "hyperboloid-one-sheet": _Family(
-        ("a", "b", "c"), _AB, lambda p: {**_RADIAL, "z_range": (-2 * p["c"], 2 * p["c"])},
-        _hyperboloid_one, lambda p: max(p.values()),
-    ),
-    "hyperboloid-two-sheets": _Family(
-        ("a", "b", "c"), _AB,
-        lambda p: {**_RADIAL, "z_range": (p["c"], 3 * p["c"]), "both_sheets": False},
-        _hyperboloid_two, lambda p: max(p.values()),
-    ),
-    "torus": _Family(("c", "a"), {}, lambda p: dict(_RADIAL), _torus, lambda p: p["c"] + p["a"]),
-}
+    if kind not in RULES:
+        raise ValueError(f"unknown family {kind!r} (families: {', '.join(RULES)})")
+    return RULES[kind].sampler
 
 
-def _resolve_params(kind: str, fam: _Family, params: Mapping[str, float] | None) -> dict:
+def _resolve_params(kind: str, sampler: Sampler, params: Mapping[str, float] | None) -> dict:
+    """The parameters of the type's Shape, ``b = a`` style defaults filled in, checked."""
+    from meshmap.surfaces import shape_class
+
+    specs = shape_class(kind).PARAMS
+    names = [spec.name for spec in specs]
     given = dict(params or {})
-    unknown = sorted(set(given) - set(fam.params))
+    unknown = sorted(set(given) - set(names))
     if unknown:
         raise ValueError(f"{kind}: unknown parameter {unknown[0]!r} (parameters:"
-                         f" {', '.join(fam.params) or 'none'})")
+                         f" {', '.join(names) or 'none'})")
     out: dict[str, float] = {}
-    for name in fam.params:
-        if name in given:
-            value = float(given[name])
-        elif name in fam.defaults_from:
-            value = out[fam.defaults_from[name]]
+    for spec in specs:
+        if spec.name in given:
+            value = float(given[spec.name])
+        elif spec.default_from is not None:
+            value = out[spec.default_from]
         else:
-            raise ValueError(f"{kind}: missing parameter {name}")
+            raise ValueError(f"{kind}: missing parameter {spec.name}")
         if not (math.isfinite(value) and value > 0):
-            raise ValueError(f"{kind}: parameter {name} must be finite and > 0, got {value:g}")
-        out[name] = value
-    if kind == "torus" and not out["a"] < out["c"]:
-        raise ValueError("torus: the tube radius a must be smaller than c")
+            raise ValueError(f"{kind}: parameter {spec.name} must be finite and > 0, got"
+                             f" {value:g}")
+        out[spec.name] = value
+    if sampler.check is not None:
+        sampler.check(out)
     return out
 
 
-def _scale(kind: str, params: dict[str, float], fam: _Family) -> float:
-    """The Shape's ``size`` where meshmap knows the family, else the family's fallback."""
-    try:
-        from meshmap.surfaces import SURFACES
+def _scale(kind: str, params: dict[str, float]) -> float:
+    """The Shape's ``size``."""
+    from meshmap.surfaces import shape_class
 
-        cls = SURFACES.get(kind)
-        if cls is not None:
-            return float(cls(**params).size)
-    except Exception:  # noqa: BLE001, S110 - an unfinished family class must not stop sampling
-        pass
-    return float(fam.scale(params))
+    return float(shape_class(kind)(**params).size)
 
 
 def sample_cloud(
@@ -496,7 +501,8 @@ def sample_cloud(
     Parameters
     ----------
     kind : str
-        A family of :data:`FAMILIES` (the module doc lists them with their patches).
+        A surface type with a fitting entry (:data:`meshmap.fitting.rules.RULES`: every type
+        of :mod:`meshmap.surfaces`; the module doc lists them with their patches).
     params : mapping
         The family's parameters (``b`` defaults to ``a`` where the table says so).
     n : int
@@ -524,10 +530,7 @@ def sample_cloud(
     -------
     Cloud
     """
-    try:
-        fam = FAMILIES[kind]
-    except KeyError:
-        raise ValueError(f"unknown family {kind!r} (families: {', '.join(FAMILIES)})") from None
+    sampler = _sampler(kind)
     n = int(n)
     if n < 1:
         raise ValueError("n must be >= 1")
@@ -535,8 +538,8 @@ def sample_cloud(
         raise ValueError("outliers is a fraction in [0, 1)")
     if not (noise >= 0 and math.isfinite(noise)):
         raise ValueError("noise must be >= 0")
-    p = _resolve_params(kind, fam, params)
-    opts = fam.region(p)
+    p = _resolve_params(kind, sampler, params)
+    opts = sampler.region(p)
     unknown = sorted(set(region) - set(opts))
     if unknown:
         raise TypeError(f"{kind}: unknown region option {unknown[0]!r} (options:"
@@ -561,10 +564,10 @@ def sample_cloud(
     n_in = n - n_out
     if n_in < 1:
         raise ValueError("no inliers left: lower `outliers`")
-    local = fam.sample(p, n_in, rng, opts)
+    local = sampler.sample(p, n_in, rng, opts)
     pts = _rotate(rot, local) if not np.array_equal(rot, np.eye(3)) else local
     pts += ctr
-    scale = _scale(kind, p, fam)
+    scale = _scale(kind, p)
     sigma = float(noise) * scale
     if sigma > 0:
         pts += rng.normal(0.0, sigma, size=pts.shape)

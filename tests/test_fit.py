@@ -18,6 +18,7 @@ from hypothesis import strategies as st
 from meshmap import SURFACES
 from meshmap.errors import InputError, ParameterError, UnknownNameError
 from meshmap.fitting import fit, sample_cloud
+from meshmap.fitting.rules import FAMILIES, RULES, families_for, fittable_types
 from meshmap.fitting.synthetic import random_rotation
 
 # (kind, params, family label, region): every family, on partial patches
@@ -160,6 +161,17 @@ def test_random_poses_noise_and_outliers_keep_the_type(case, noise, outliers, co
         region["coverage"] += cover * (full - region["coverage"])
     cloud = _cloud(kind, params, region, n=4000, noise=noise, outliers=outliers, seed=seed)
     assert fit(cloud.points).family == label
+
+
+def test_every_surface_type_has_one_fitting_entry():
+    assert set(RULES) == set(SURFACES)
+    assert fittable_types() == tuple(RULES)
+    for kind, rules in RULES.items():
+        assert rules.kind == kind and rules.variants
+        assert families_for(kind) == rules.variants
+    assert families_for(None) == FAMILIES
+    assert [f for rules in RULES.values() for f in rules.variants] == list(FAMILIES)
+    assert {c[2] for c in CASES} == {f.label for f in FAMILIES}  # CASES covers every family
 
 
 def test_forced_type_and_candidates():

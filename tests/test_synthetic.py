@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from meshmap.fitting.synthetic import FAMILIES, Cloud, random_rotation, sample_cloud
+from meshmap.fitting.rules import RULES
+from meshmap.fitting.synthetic import Cloud, random_rotation, sample_cloud
 
 #: One non-circular parameter set per family.
 PARAMS = {
@@ -37,7 +38,7 @@ def closed_form(kind: str, p: dict, q: np.ndarray) -> np.ndarray:
 
 
 def test_families_are_the_ones_asked_for():
-    assert set(FAMILIES) == set(PARAMS)
+    assert set(RULES) == set(PARAMS)
 
 
 @pytest.mark.parametrize("kind", sorted(PARAMS))
