@@ -24,13 +24,39 @@ sphere stays a sphere. The surface file works with every --surface option:
 """
 
 
+class _TypeOption(argparse.Action):
+    """``--type TYPE``: stores the name; its help lists the types ``meshmap fit`` takes.
+
+    The list comes from the surface registry, which loads numpy, so it is looked up only when
+    the help is shown: ``help`` is a template whose ``{types}`` is filled in on reading. It is
+    set after the option is added, as Python 3.14 expands help texts when an option is added.
+    """
+
+    template: str | None = None
+
+    @property
+    def help(self) -> str | None:  # type: ignore[override]
+        """The help text, the types filled in (None until a template is set)."""
+        if self.template is None:
+            return None
+        from meshmap.fitting.rules import fittable_types
+
+        return self.template.format(types=", ".join(fittable_types()))
+
+    @help.setter
+    def help(self, value: str | None) -> None:
+        self.template = value
+
+    def __call__(self, parser: argparse.ArgumentParser, namespace: argparse.Namespace,
+                 values: str, option_string: str | None = None) -> None:
+        setattr(namespace, self.dest, values)
+
+
 def add_args(p: argparse.ArgumentParser) -> None:
     """Options of ``meshmap fit``."""
     p.add_argument("scan", metavar="SCAN", help="point cloud or mesh file")
-    p.add_argument("--type", metavar="TYPE",
-                   help="force a surface type (plane, sphere, ellipsoid, cylinder, cone,"
-                        " paraboloid, hyperbolic-paraboloid, hyperboloid-one-sheet,"
-                        " hyperboloid-two-sheets, torus)")
+    option = p.add_argument("--type", metavar="TYPE", action=_TypeOption)
+    option.help = "force a surface type ({types})"
     p.add_argument("-o", "--output", action="append", metavar="FILE",
                    help="write FILE: .json (the fit, usable as --surface) or .png (picture);"
                         " repeatable")

@@ -174,6 +174,19 @@ def test_every_surface_type_has_one_fitting_entry():
     assert {c[2] for c in CASES} == {f.label for f in FAMILIES}  # CASES covers every family
 
 
+def test_type_help_lists_every_type():
+    import argparse
+
+    from meshmap.cli import fit_cmd
+
+    parser = argparse.ArgumentParser()
+    fit_cmd.add_args(parser)
+    (option,) = [a for a in parser._actions if "--type" in a.option_strings]
+    assert option.help == f"force a surface type ({', '.join(fittable_types())})"
+    assert all(kind in option.help for kind in SURFACES)
+    assert parser.parse_args(["scan.ply", "--type", "cone"]).type == "cone"
+
+
 def test_forced_type_and_candidates():
     cloud = _cloud("cylinder", {"a": 2.0}, {"coverage": 180}, noise=0.002)
     f = fit(cloud.points, type="cylinder")
