@@ -1,0 +1,231 @@
+"""A piecewise-linear surface built in the tests: a triangulated grid with its own flat chart.
+
+It implements the whole :class:`meshmap.surface.Surface` contract the way a mesh surface does:
+flat coordinates are those of the grid's vertices, a point is the barycentric interpolation of
+its triangle's corners, the Jacobian is constant on each triangle and jumps across edges, so
+``smooth`` is False. The tests run the pipeline on it (map, place, spline, every writer) to
+show the contract is all the pipeline needs, and that methods needing curvature refuse.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from meshmap.errors import InputError, ParameterError
+from meshmap.surface import Array, Domain, MapOption, Surface, as_points
+from meshmap.surface_io import SCHEMA_VERSION, register_surface_kind
+
+KIND = "test-triangulated"
+MAP = "piecewise-linear"
+
+
+class TriangulatedSurface(Surface):
+    """Triangles over a rectangle of flat coordinates, each mapped affinely to 3D.
+
+    Parameters
+    ----------
+    uv : (m, 2) float
+        Flat coordinates of the vertices: a regular grid over ``[u0, u1] x [v0, v1]``.
+    xyz : (m, 3) float
+        The vertices in the world.
+    faces : (f, 3) int
+        Triangles, counter-clockwise in flat coordinates.
+    kind : str
+        The map's kind (``isometric`` for a flat grid laid on a plane, else ``none``).
+    name : str
+        What the grid approximates, for people.
+    """
+
+    smooth = False
+
+    def __init__(self, uv: Array, xyz: Array, faces: np.ndarray, kind: str, name: str) -> None:
+        self.uv, self.xyz, self.faces = (np.asarray(uv, float), np.asarray(xyz, float),
+                                         np.asarray(faces, np.int64))
+        self._kind, self._name = kind, name
+        lo, hi = self.uv.min(axis=0), self.uv.max(axis=0)
+        self._domain = Domain(u=(lo[0], hi[0]), v=(lo[1], hi[1]),
+                              description=f"the grid's rectangle {lo} .. {hi}")
+        a, b, c = (self.uv[self.faces[:, k]] for k in range(3))
+        # flat -> barycentric, per face: [l1, l2] = inv([b - a, c - a]) (uv - a)
+        self._flat_inv = np.linalg.inv(np.stack([b - a, c - a], axis=-1))
+        A, B, C = (self.xyz[self.faces[:, k]] for k in range(3))
+        self._jac = np.stack([B - A, C - A], axis=-1) @ self._flat_inv  # (f, 3, 2)
+        n = np.cross(B - A, C - A)
+        self._normals = n / np.linalg.norm(n, axis=1, keepdims=True)
+
+    # the chart ---------------------------------------------------------------------------
+    @property
+    def map_name(self) -> str:
+        return MAP
+
+    @property
+    def map_kind(self) -> str:
+        return self._kind
+
+    def _face(self, uv: Array) -> tuple[Array, Array]:
+        """Each flat point's face and barycentric coordinates (l0, l1, l2)."""
+        flat = uv.reshape(-1, 2)
+        a = self.uv[self.faces[:, 0]]
+        lam = np.einsum("fij,nfj->nfi", self._flat_inv, flat[:, None, :] - a[None])
+        full = np.concatenate([1 - lam.sum(-1, keepdims=True), lam], axis=-1)  # (n, f, 3)
+        face = np.argmax(np.min(full, axis=-1), axis=1)  # the face containing it (or nearest)
+        bary = full[np.arange(len(flat)), face]
+        return face.reshape(uv.shape[:-1]), bary.reshape(uv.shape[:-1] + (3,))
+
+    def evaluate(self, uv):
+        uv = as_points(uv, "uv", 2)
+        face, bary = self._face(uv)
+        corners = self.xyz[self.faces[face]]  # (..., 3, 3)
+        points = np.einsum("...k,...kj->...j", bary, corners)
+        return points, self._normals[face], self._jac[face]
+
+    def inverse(self, xyz):
+        _, face, bary = self._closest(as_points(xyz))
+        return np.einsum("...k,...kj->...j", bary, self.uv[self.faces[face]])
+
+    def domain(self) -> Domain:
+        return self._domain
+
+    def contains(self, uv):
+        return self._domain.contains(as_points(uv, "uv", 2))
+
+    @property
+    def chart_center(self) -> Array:
+        return self.point(np.zeros(2))
+
+    def singular_points(self) -> Array:
+        return np.zeros((0, 3))
+
+    def maps(self) -> list[MapOption]:
+        return [MapOption(MAP, self._kind, centred=False)]
+
+    def with_chart(self, map: str = "auto", center=None) -> TriangulatedSurface:
+        if map not in ("auto", MAP):
+            raise ParameterError(f"unknown map {map!r} for a {self._name} (maps: auto, {MAP})")
+        if center is not None:
+            raise ParameterError(f"the {MAP} map keeps the grid's own flat coordinates")
+        return self
+
+    # the surface -------------------------------------------------------------------------
+    def _closest(self, p: Array) -> tuple[Array, Array, Array]:
+        """Nearest point on the triangles, its face and barycentric coordinates (brute force:
+        the test grids have a few hundred triangles)."""
+        flat = p.reshape(-1, 3)
+        A, B, C = (self.xyz[self.faces[:, k]] for k in range(3))
+        best_d = np.full(len(flat), np.inf)
+        best_q = np.zeros_like(flat)
+        best_f = np.zeros(len(flat), np.int64)
+        best_b = np.zeros((len(flat), 3))
+        for f in range(len(self.faces)):  # a loop over faces, vectorised over the points
+            q, bary = _closest_on_triangle(flat, A[f], B[f], C[f])
+            d = np.linalg.norm(flat - q, axis=1)
+            better = d < best_d
+            best_d[better], best_q[better], best_f[better] = d[better], q[better], f
+            best_b[better] = bary[better]
+        shape = p.shape[:-1]
+        return best_q.reshape(p.shape), best_f.reshape(shape), best_b.reshape(shape + (3,))
+
+    def project(self, xyz):
+        p = as_points(xyz)
+        q, _, _ = self._closest(p)
+        return q, np.linalg.norm(q - p, axis=-1)
+
+    def support(self, direction):
+        d = np.asarray(direction, dtype=np.float64)
+        values = self.xyz @ d
+        k = int(np.argmax(values))
+        return float(values[k]), self.xyz[k].copy()
+
+    @property
+    def size(self) -> float:
+        return float(np.linalg.norm(np.ptp(self.xyz, axis=0)))
+
+    @property
+    def label(self) -> str:
+        return f"{self._name} ({len(self.faces)} triangles)"
+
+    def to_dict(self) -> dict:
+        return {"version": SCHEMA_VERSION, "kind": KIND, "name": self._name,
+                "map_kind": self._kind, "uv": self.uv.tolist(), "xyz": self.xyz.tolist(),
+                "faces": self.faces.tolist()}
+
+
+def _closest_on_triangle(p: Array, a: Array, b: Array, c: Array) -> tuple[Array, Array]:
+    """Closest points on triangle abc to points p (n, 3), and their barycentric coordinates
+    (Ericson, Real-Time Collision Detection, 5.1.5), vectorised over p."""
+    ab, ac = b - a, c - a
+    ap = p - a
+    d1, d2 = ap @ ab, ap @ ac
+    bp = p - b
+    d3, d4 = bp @ ab, bp @ ac
+    cp = p - c
+    d5, d6 = cp @ ab, cp @ ac
+    va = d3 * d6 - d5 * d4
+    vb = d5 * d2 - d1 * d6
+    vc = d1 * d4 - d3 * d2
+    with np.errstate(divide="ignore", invalid="ignore"):
+        denom = 1.0 / (va + vb + vc)
+        v, w = vb * denom, vc * denom  # inside the face
+        bary = np.stack([1 - v - w, v, w], axis=1)
+        regions = [
+            ((d1 <= 0) & (d2 <= 0), np.stack([np.ones_like(d1), 0 * d1, 0 * d1], 1)),
+            ((d3 >= 0) & (d4 <= d3), np.stack([0 * d1, np.ones_like(d1), 0 * d1], 1)),
+            ((d6 >= 0) & (d5 <= d6), np.stack([0 * d1, 0 * d1, np.ones_like(d1)], 1)),
+        ]
+        t_ab = d1 / (d1 - d3)
+        t_ac = d2 / (d2 - d6)
+        t_bc = (d4 - d3) / ((d4 - d3) + (d5 - d6))
+        regions += [
+            ((vc <= 0) & (d1 >= 0) & (d3 <= 0), np.stack([1 - t_ab, t_ab, 0 * d1], 1)),
+            ((vb <= 0) & (d2 >= 0) & (d6 <= 0), np.stack([1 - t_ac, 0 * d1, t_ac], 1)),
+            ((va <= 0) & (d4 - d3 >= 0) & (d5 - d6 >= 0), np.stack([0 * d1, 1 - t_bc, t_bc], 1)),
+        ]
+    done = np.zeros(len(p), bool)
+    for mask, value in regions:
+        take = mask & ~done
+        bary[take] = value[take]
+        done |= take
+    return bary @ np.stack([a, b, c]), bary
+
+
+def grid(u: tuple[float, float], v: tuple[float, float], nu: int, nv: int
+         ) -> tuple[Array, np.ndarray]:
+    """Vertices (nu * nv, 2) of a regular grid and its triangles (two per cell)."""
+    uu, vv = np.meshgrid(np.linspace(*u, nu), np.linspace(*v, nv), indexing="ij")
+    uv = np.stack([uu.ravel(), vv.ravel()], axis=1)
+    i, j = np.meshgrid(np.arange(nu - 1), np.arange(nv - 1), indexing="ij")
+    k = (i * nv + j).ravel()
+    faces = np.concatenate([np.stack([k, k + nv, k + nv + 1], 1), np.stack([k, k + nv + 1, k + 1], 1)])
+    return uv, faces
+
+
+def triangulated_plane(half: float = 2.0, n: int = 9) -> TriangulatedSurface:
+    """The plane z = 0.5, tilted by nothing, as a grid over [-half, half]^2: isometric."""
+    uv, faces = grid((-half, half), (-half, half), n, n)
+    xyz = np.column_stack([uv, np.full(len(uv), 0.5)])
+    return TriangulatedSurface(uv, xyz, faces, "isometric", "triangulated plane")
+
+
+def triangulated_cylinder(radius: float = 1.0, length: float = 3.0, n_around: int = 24,
+                          n_along: int = 7) -> TriangulatedSurface:
+    """Half of the cylinder x^2 + y^2 = radius^2 (x > 0), unrolled: u along z, v the arc
+    length around; each triangle's corners on the cylinder (chords: not isometric)."""
+    half_arc = 0.5 * math.pi * radius
+    uv, faces = grid((-0.5 * length, 0.5 * length), (-half_arc, half_arc), n_along, n_around)
+    phi = uv[:, 1] / radius
+    xyz = np.column_stack([radius * np.cos(phi), radius * np.sin(phi), uv[:, 0]])
+    return TriangulatedSurface(uv, xyz, faces, "none", "triangulated cylinder")
+
+
+def _read(doc: dict, label: str, map: str | None, chart_center) -> TriangulatedSurface:
+    try:
+        surface = TriangulatedSurface(doc["uv"], doc["xyz"], doc["faces"], doc["map_kind"],
+                                      doc["name"])
+    except (KeyError, TypeError, ValueError) as err:
+        raise InputError(f"{label}: not a triangulated surface ({err})") from None
+    return surface.with_chart(map or "auto", chart_center)
+
+
+register_surface_kind(KIND, _read)
