@@ -15,14 +15,13 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from meshmap.tolerances import ROOT_STEP
+
 Array = NDArray[np.float64]
 
 #: ``coords(theta) -> (values (n, c), d values / d theta (n, c))``: functions along the path
 #: (world coordinates, flat coordinates), one column each.
 Coords = Callable[[Array], tuple[Array, Array]]
-
-#: Root-finding stops when the estimate moves less than this (relative to max(|theta|, 1)).
-STEP = 1e-13
 
 
 @dataclass
@@ -117,7 +116,7 @@ def _illinois(coords: Coords, axes: Array, signs: Array, lo: Array, hi: Array,
         scale = np.maximum(np.abs(x), 1.0)
         # Illinois converges superlinearly: a step this small is the error left (an
         # extreme's value is off by its square; a corner sits on a sample)
-        settled = np.abs(x - previous[idx]) <= STEP * scale
+        settled = np.abs(x - previous[idx]) <= ROOT_STEP * scale
         previous[idx] = x
         found = (gx == 0) | settled
         hi[idx[found]] = x[found]

@@ -20,13 +20,12 @@ from numpy.typing import ArrayLike, NDArray
 
 from meshmap.errors import ParameterError
 from meshmap.surface import Surface
+from meshmap.tolerances import RIDGE_LINE, RIM, WAYPOINT_OFFSET
 
 Array = NDArray[np.float64]
 
 AXES = ("x", "y", "z")
 BOUND_MODES = ("exact", "inside")
-#: A bound within this fraction of the surface's size of its extreme is that extreme (a rim).
-RIM_TOLERANCE = 1e-6
 _BOUND = re.compile(r"^\s*([xyzXYZ])\s*=\s*([^:]*):([^:]*)$")
 
 
@@ -97,7 +96,7 @@ def project_waypoints(
         raise ParameterError(f"way points must be rows of x, y, z, got shape {pts.shape}")
     if not np.all(np.isfinite(pts)):
         raise ParameterError("way points must be finite numbers")
-    tol = 1e-3 * surface.size if tolerance is None else float(tolerance)
+    tol = WAYPOINT_OFFSET * surface.size if tolerance is None else float(tolerance)
     if not tol >= 0:
         raise ParameterError(f"the way point tolerance must be >= 0, got {tolerance}")
     foot, offset = surface.project(pts)
@@ -151,7 +150,7 @@ def bound_sides(surface: Surface, bounds: list[Bound], mode: str) -> list[BoundS
         raise ParameterError(f"unknown bounds mode {mode!r} (modes: {', '.join(BOUND_MODES)})")
     seen: set[str] = set()
     out = []
-    tol = RIM_TOLERANCE * surface.size
+    tol = RIM * surface.size
     for bound in bounds:
         if bound.axis in seen:
             raise ParameterError(f"--bounds gives {bound.axis} twice; give each axis once")
@@ -202,7 +201,7 @@ def _rim(surface: Surface, axis: int, side: float, extreme: float, at: Array | N
     big = np.max(np.abs(values))
     if big == 0:  # the coordinate is constant on the surface (a plane): always met
         return BoundSide(axis, side, extreme, kind="always")
-    if np.min(np.abs(values)) < 1e-6 * big:
+    if np.min(np.abs(values)) < RIDGE_LINE * big:
         across = vectors[:, np.argmax(np.abs(values))]
         return BoundSide(axis, side, extreme, kind="rim-line", ridge_uv=uv, across=across)
     return BoundSide(axis, side, extreme, kind="rim-point", ridge_uv=uv)

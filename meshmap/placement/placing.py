@@ -17,13 +17,9 @@ from meshmap.placement.problem import ExtremeGoal, FlatTarget, Problem, Solution
 from meshmap.placement.solver import solve
 from meshmap.placement.transforms import Transform
 from meshmap.surface import Surface
+from meshmap.tolerances import AXIS_ALIGNED, COLLAPSED, GOAL_MET, RANK_ONE
 
 Array = NDArray[np.float64]
-
-#: A goal counts as met when it is within this fraction of the surface's size.
-MET = 1e-9
-#: M counts as rank 1 (the pattern flattened onto a line) below this ratio of its singular values.
-FLAT = 1e-6
 
 
 @dataclass
@@ -216,22 +212,22 @@ def _side_goals(sides: list[BoundSide], mode: str, periods: tuple[float | None, 
             across.append(s.across)
             value = float(s.across @ s.ridge_uv)
             period = next((abs(per) for axis, per in enumerate(periods)
-                           if per and abs(abs(s.across[axis]) - 1) < 1e-9), None)
+                           if per and abs(abs(s.across[axis]) - 1) < AXIS_ALIGNED), None)
             for which in (1.0, -1.0):  # the path's range across the line contains it
                 goals.append(ExtremeGoal(column, which, value, "reach", s, period))
     return rims, goals, across
 
 
 def _check_not_collapsed(K: Array, pattern_size: float, surface_size: float) -> bool:
-    """Refuse an M of rank 0 (the placed pattern smaller than 1e-9 of the surface); warn
-    (and return True) when M has rank 1."""
+    """Refuse an M of rank 0 (the placed pattern at most ``COLLAPSED`` of the surface's
+    size); warn (and return True) when M has rank 1."""
     sv = np.linalg.svd(K[:2, :2], compute_uv=False)
-    if sv[0] * pattern_size <= 1e-9 * surface_size:
+    if sv[0] * pattern_size <= COLLAPSED * surface_size:
         raise ParameterError(
             "the placement collapses the pattern to a point (M = 0): the goals do not fix its"
             " size; add goals, use exact bounds, or --transform rigid"
         )
-    if sv[1] > FLAT * sv[0]:
+    if sv[1] > RANK_ONE * sv[0]:
         return False
     warnings.warn(
         f"the least ||K||^2 flattens the pattern onto a line (M has rank 1: singular values"
@@ -270,7 +266,7 @@ def _report(problem: Problem, sol: Solution, K: Array, path: MappedPath, wps: li
     max_error = float(np.max(errors_arr))
     if over:
         verdict = "over-determined"
-    elif max_error <= MET * surface.size:
+    elif max_error <= GOAL_MET * surface.size:
         verdict = "feasible"
     else:
         verdict = "infeasible"

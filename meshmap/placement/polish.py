@@ -23,6 +23,23 @@ from meshmap.placement.problem import (
     target_shifts,
     target_thetas,
 )
+from meshmap.tolerances import (
+    AT_CORNER,
+    FTOL_TRACKED,
+    FTOL_WINDOW,
+    MOVED_LEAST_SQUARES,
+    MOVED_TRACKED,
+    MOVED_WINDOW,
+    OBJECTIVE_SETTLED,
+    POLISH_MET,
+    PROJECTED,
+    TRACK_STEP,
+)
+
+#: Weight of ``p^T Q p`` beside the least-squares misses (it only breaks their ties).
+LEAST_SQUARES_WEIGHT = 1e-9
+#: The windows' spacing shrinks to no less than this fraction of the theta range.
+WINDOW_FLOOR = 1e-9
 
 
 class _Cached:
@@ -109,7 +126,7 @@ class _Window(_Cached):
         g = np.zeros_like(z)
         if self.pr.least_squares:
             res, jac = self.residuals(z)
-            reg = 1e-9
+            reg = LEAST_SQUARES_WEIGHT
             g = 2 * res @ jac
             g[:d] += reg * Q @ p / scale
             return float(res @ res) + 0.5 * reg * float(p @ Q @ p) / scale, g
@@ -216,13 +233,13 @@ def polish(problem: Problem, p: Array, rounds: int = 8) -> Solution:
     th = target_thetas(problem, p)
     lo, hi = problem.theta_range
     delta = 8 * (hi - lo) / max(problem.samples - 1, 1)
-    floor = 1e-9 * (hi - lo)
+    floor = WINDOW_FLOOR * (hi - lo)
     sol = evaluate(problem, p, th, 0)
     for it in range(rounds):
         touches = _touches(sol)
         win = _Window(problem, sol, target_shifts(problem, p, th), delta)
         z0 = np.r_[p, th]
-        res = _slsqp(win, z0, len(p), (lo, hi), maxiter=100, ftol=1e-14)
+        res = _slsqp(win, z0, len(p), (lo, hi), maxiter=100, ftol=FTOL_WINDOW)
         z = res.x if np.all(np.isfinite(res.x)) else z0
         z = _project(win, z, lo, hi)
         z[: len(p)] = problem.transform.feasible(z[: len(p)])
@@ -231,13 +248,14 @@ def polish(problem: Problem, p: Array, rounds: int = 8) -> Solution:
         before = sol.objective
         sol = evaluate(problem, p, th, it + 1)
         shift = np.max(np.abs(_touches(sol) - touches), initial=0.0)
-        settled = abs(before - sol.objective) <= 1e-9 * abs(before) and shift < 0.5 * delta
+        settled = (abs(before - sol.objective) <= OBJECTIVE_SETTLED * abs(before)
+                   and shift < 0.5 * delta)
         if settled:  # the extremes and the objective have settled: tighten the window
             delta = max(0.25 * delta, floor)
         if problem.least_squares:
-            if moved < 1e-10:
+            if moved < MOVED_LEAST_SQUARES:
                 break
-        elif moved < 1e-11 and sol.violation <= 1e-12 * problem.scale:
+        elif moved < MOVED_WINDOW and sol.violation <= POLISH_MET * problem.scale:
             break
     return sol
 
@@ -286,7 +304,7 @@ class _Tracked(_Cached):
         self.value = values[self.owner] if len(self.owner) else np.zeros(0)
         ends = np.r_[lo, hi, problem.pattern.breakpoints(lo, hi)]
         self.fixed = np.any(np.abs(self.theta0[:, None] - ends[None, :])
-                            <= 1e-9 * (1 + abs(hi)), axis=1)
+                            <= AT_CORNER * (1 + abs(hi)), axis=1)
         # exact bounds: equality at the touch point, inequalities at the others
         self.is_eq = self.touch & (self.mode == "equal")
         if problem.least_squares:
@@ -334,7 +352,7 @@ class _Tracked(_Cached):
             step = np.clip(np.where(ok, -g[:n] / np.where(ok, curv, -1.0), 0.0),
                            -self.max_move, self.max_move)
             t = np.clip(t + step, lo, hi)
-            if np.max(np.abs(step)) < 1e-12 * (1 + abs(hi)):
+            if np.max(np.abs(step)) < TRACK_STEP * (1 + abs(hi)):
                 break
         theta[free] = t
         self.last = theta
@@ -374,7 +392,7 @@ class _Tracked(_Cached):
             v1, j1 = self._pieces(z, "targets")
             v2, j2 = self._pieces(z, "equal")
             res, jac = np.concatenate(v1 + v2), np.concatenate(j1 + j2)
-            reg = 1e-9 * self.norm
+            reg = LEAST_SQUARES_WEIGHT * self.norm
             g = 2 * res @ jac
             g[:d] += 2 * reg * Q @ p
             return float(res @ res) + reg * float(p @ Q @ p), g
@@ -411,7 +429,7 @@ def _polish_tracked(problem: Problem, p: Array, th: Array, rounds: int = 8,
         shifts = target_shifts(problem, p, th)
         exact = _Tracked(problem, sol.extremes, sol.values, shifts, p_ref)
         z0 = np.r_[p, th]
-        res = _slsqp(exact, z0, len(p), (lo, hi), maxiter=maxiter, ftol=1e-12)
+        res = _slsqp(exact, z0, len(p), (lo, hi), maxiter=maxiter, ftol=FTOL_TRACKED)
         z = res.x if np.all(np.isfinite(res.x)) else z0
         if not problem.least_squares:
             z = _project(exact, z, lo, hi)
@@ -420,9 +438,10 @@ def _polish_tracked(problem: Problem, p: Array, th: Array, rounds: int = 8,
         p, th = z[: len(p)], z[len(p):]
         sol = evaluate(problem, p, th, it + 1)
         if problem.least_squares:
-            if moved < 1e-10:
+            if moved < MOVED_LEAST_SQUARES:
                 break
-        elif res.status == 0 and moved < 1e-9 and sol.violation <= 1e-12 * problem.scale:
+        elif (res.status == 0 and moved < MOVED_TRACKED
+              and sol.violation <= POLISH_MET * problem.scale):
             break
     return sol
 
@@ -439,7 +458,7 @@ def _project(win: _Window | _Tracked, z: Array, lo: float, hi: float,
         return z
     for _ in range(steps):
         c, jac = win.equalities(z)
-        if c.size == 0 or np.max(np.abs(c)) < 1e-15 * win.pr.scale:
+        if c.size == 0 or np.max(np.abs(c)) < PROJECTED * win.pr.scale:
             break
         z = z + np.linalg.lstsq(jac, -c, rcond=None)[0]
         z[win.d:] = np.clip(z[win.d:], lo, hi)

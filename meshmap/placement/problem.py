@@ -26,11 +26,9 @@ from meshmap.placement.extremes import Extremes, locate_extremes
 from meshmap.placement.goals import BoundSide, Waypoint
 from meshmap.placement.transforms import Transform
 from meshmap.surface import Surface
+from meshmap.tolerances import GOAL_MET
 
 Array = NDArray[np.float64]
-
-#: A solution is feasible when every goal is met to this fraction of the surface's size.
-FEASIBLE = 1e-9
 
 
 @dataclass
@@ -274,6 +272,6 @@ def rank_key(problem: Problem, sol: Solution) -> tuple:
     """Sort key of solutions: feasible first, then the objective (least squares: the SSE)."""
     if problem.least_squares:
         return (sol.sse, sol.objective)
-    if sol.violation > FEASIBLE * problem.scale:  # infeasible: the smallest miss first
+    if sol.violation > GOAL_MET * problem.scale:  # infeasible: the smallest miss first
         return (True, sol.violation, sol.objective)
     return (False, sol.objective, sol.violation)

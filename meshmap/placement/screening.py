@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from meshmap.placement.problem import Array, Problem
+from meshmap.tolerances import SCREEN_NEAR, SCREEN_RCOND, SCREEN_SLACK
 
 #: Samples and iterations of the screening.
 SCREEN_SAMPLES = 384
@@ -89,7 +90,7 @@ def screen(problem: Problem, p: Array) -> tuple[Array, Array]:
     mu = np.full(len(p), 1e-2)
     rows, rhs, viol = _linearise(problem, p, theta, basis)
     for _ in range(SCREEN_ITERATIONS):
-        near = viol < 1e-2 * problem.scale
+        near = viol < SCREEN_NEAR * problem.scale
         ata = np.einsum("smi,smj->sij", rows, rows)
         damp = (mu * (np.einsum("sii->s", ata) / len(Q) + 1e-300))[:, None]
         q = np.linalg.solve(ata + damp[:, :, None] * Q,
@@ -97,11 +98,11 @@ def screen(problem: Problem, p: Array) -> tuple[Array, Array]:
         if np.any(near):
             with np.errstate(invalid="ignore", over="ignore"):
                 q[near] = np.einsum("ij,sjk,sk->si", W,
-                                    np.linalg.pinv(rows[near] @ W, rcond=1e-10), rhs[near])
+                                    np.linalg.pinv(rows[near] @ W, rcond=SCREEN_RCOND), rhs[near])
         q = np.where(np.all(np.isfinite(q), axis=1)[:, None], q, p)
         q = problem.transform.feasible(q)
         new_rows, new_rhs, new_viol = _linearise(problem, q, theta, basis)
-        better = new_viol < np.where(near, viol + 1e-9 * problem.scale, viol)
+        better = new_viol < np.where(near, viol + SCREEN_SLACK * problem.scale, viol)
         mu = np.where(better, mu / 3, mu * 4)
         p = np.where(better[:, None], q, p)
         rows = np.where(better[:, None, None], new_rows, rows)

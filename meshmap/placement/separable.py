@@ -23,6 +23,7 @@ from __future__ import annotations
 import numpy as np
 
 from meshmap.placement.problem import Array, Problem
+from meshmap.tolerances import NO_EXTENT
 
 #: Directions of the dense search, the finer ones tried within a step of the best, and the
 #: directions of the pass that finds the support points.
@@ -89,7 +90,7 @@ def _row_cost(phi: Array, support: Array, low: Array, width: Array, Qr: Array,
     proj = u @ support.T  # (., D, m)
     h, g = proj.max(axis=-1), proj.min(axis=-1)
     spread = h - g
-    ok = spread > 1e-12 * max(float(np.max(spread)), 1e-300)
+    ok = spread > NO_EXTENT * max(float(np.max(spread)), 1e-300)
     scale = width[:, None] / np.where(ok, spread, np.inf)  # (s, D)
     shift = low[:, None] - scale * g
     # v^T Q_r v term by term

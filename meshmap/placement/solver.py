@@ -13,7 +13,6 @@ import numpy as np
 from meshmap.placement import targets
 from meshmap.placement.polish import polish, refine
 from meshmap.placement.problem import (
-    FEASIBLE,
     Array,
     Problem,
     Solution,
@@ -23,14 +22,13 @@ from meshmap.placement.problem import (
 )
 from meshmap.placement.screening import screen, starts
 from meshmap.placement.separable import reaim, separable_rows
+from meshmap.tolerances import DIVERGED, GOAL_MET, NEAR_FEASIBLE, SAME_START
 
 #: Starts for the screening, and how many of the best are polished (way points alone are
 #: cheap to polish, and their local optima many: more of them).
 STARTS = 32
 POLISHED = 3
 POLISHED_TARGETS_ONLY = 12
-#: A polished start that misses a goal by more than this many sizes has diverged.
-DIVERGED = 1e3
 
 
 def solve(problem: Problem, seed: int = 0, n_starts: int = STARTS,
@@ -51,27 +49,27 @@ def solve(problem: Problem, seed: int = 0, n_starts: int = STARTS,
     if rows:
         p = reaim(problem, p, rows)
     objective = np.einsum("si,ij,sj->s", p, problem.Q, p)
-    near = violation < 1e-3 * problem.scale
+    near = violation < NEAR_FEASIBLE * problem.scale
     rank = np.lexsort((objective, np.where(near, 0.0, violation)))
     chosen: list[Array] = []
     for i in rank:
         if len(chosen) == n_polished:
             break
         if np.all(np.isfinite(p[i])) and all(
-                np.linalg.norm(p[i] - c) > 1e-6 * (1 + np.linalg.norm(c)) for c in chosen):
+                np.linalg.norm(p[i] - c) > SAME_START * (1 + np.linalg.norm(c)) for c in chosen):
             chosen.append(p[i])
     solution = None
     if targets.applies(problem):
         # way points alone: K in closed form, the thetas searched from every start (each is
         # cheap, and the local optima many)
         direct = targets.solve_targets(problem, [p[i] for i in rank if np.all(np.isfinite(p[i]))])
-        if direct.violation <= FEASIBLE * problem.scale:
+        if direct.violation <= GOAL_MET * problem.scale:
             solution = dataclasses.replace(direct, method="way points")
     if rows:
         # re-aimed starts are at the best orientation for their ranges with every goal
         # nearly met: the windows' careful walk is not needed, the tracked solve finishes
         direct = refine(problem, evaluate(problem, chosen[0], target_thetas(problem, chosen[0])))
-        if direct.violation <= FEASIBLE * problem.scale:
+        if direct.violation <= GOAL_MET * problem.scale:
             solution = dataclasses.replace(direct, method="separable")
     polished = [] if solution is not None else sorted(
         (polish(problem, c) for c in chosen), key=lambda x: rank_key(problem, x))
@@ -83,10 +81,10 @@ def solve(problem: Problem, seed: int = 0, n_starts: int = STARTS,
         refined = refine(problem, candidate)
         if solution is None or rank_key(problem, refined) < rank_key(problem, solution):
             solution = refined
-        if problem.least_squares or solution.violation <= FEASIBLE * problem.scale:
+        if problem.least_squares or solution.violation <= GOAL_MET * problem.scale:
             break
     assert solution is not None
-    if not problem.least_squares and solution.violation > FEASIBLE * problem.scale:
+    if not problem.least_squares and solution.violation > GOAL_MET * problem.scale:
         # no start meets every goal: the best compromise is the least-squares one
         compromise = dataclasses.replace(problem, least_squares=True)
         fallback = min((refine(compromise, polish(compromise, c.p)) for c in polished[:2]),

@@ -34,15 +34,14 @@ from meshmap.placement.problem import (
     target_shifts,
     target_thetas,
 )
+from meshmap.tolerances import DEPENDENT, DEPENDENT_GRID, FTOL_TARGETS, GRID_NEAR, PROJECTED
 
 #: Grid per theta for the dense search over pairs of way points.
 PAIR_GRID = 192
-#: Grid per theta of the first size/2 way points (by their count), how many grid placements
-#: become starts, and how near (a fraction of the placed pattern's size) they must pass the
-#: others.
+#: Grid per theta of the first size/2 way points (by their count), and how many grid
+#: placements become starts (those that pass the others within ``GRID_NEAR``).
 GRID = {2: 96, 3: 24}
 GRID_STARTS = 16
-NEAR = 0.05
 SCREENED_WITH_GRID = 8
 #: SLSQP iterations for every start, how many of the best continue, and their iterations.
 FIRST = 60
@@ -116,7 +115,7 @@ def _onto_goals(pr: Problem, z: Array, y: Array, steps: int = 4) -> Array:
     yy = y if order is None else y[order]
     for _ in range(steps):
         _, _, miss, dmiss = (_rigid_p(pr, x, yy) if lead else _square_p(pr, x, yy))
-        if miss is None or miss.size == 0 or np.max(np.abs(miss)) <= 1e-15 * pr.scale:
+        if miss is None or miss.size == 0 or np.max(np.abs(miss)) <= PROJECTED * pr.scale:
             break
         x = x - np.linalg.lstsq(dmiss, miss, rcond=None)[0]
         x[lead:] = np.clip(x[lead:], lo, hi)
@@ -160,7 +159,7 @@ def _least_p(pr: Problem, Qinv: Array, theta: Array, y: Array):
     S = BQ @ np.swapaxes(B, -1, -2)
     yv = np.broadcast_to(y.ravel(), theta.shape[:-1] + (2 * k,))
     with np.errstate(all="ignore"):
-        cond_ok = np.linalg.cond(S) < 1e12
+        cond_ok = np.linalg.cond(S) < DEPENDENT
         S = np.where(cond_ok[..., None, None], S, np.eye(2 * k))
         w = np.linalg.solve(S, yv[..., None])[..., 0]
     w = np.where(cond_ok[..., None], w, np.nan)
@@ -192,7 +191,7 @@ def _finish(pr: Problem, Qinv: Array, theta: Array, y: Array, maxiter: int) -> A
         return f / scale, g / scale
 
     res = minimize(fun, theta, jac=True, method="SLSQP", bounds=[(lo, hi)] * k,
-                   constraints=cons, options={"maxiter": maxiter, "ftol": 1e-15})
+                   constraints=cons, options={"maxiter": maxiter, "ftol": FTOL_TARGETS})
     out = np.clip(res.x, lo, hi) if np.all(np.isfinite(res.x)) else theta
     return out if fun(out)[0] <= fun(theta)[0] else theta
 
@@ -294,7 +293,7 @@ def _finish_constrained(pr: Problem, z: Array, at_z, lead: int, maxiter: int) ->
     scale = max(fun(z)[0], 1e-300)
     res = minimize(lambda x: tuple(v / scale for v in fun(x)), z, jac=True,
                    method="SLSQP", bounds=[(None, None)] * lead + [(lo, hi)] * k,
-                   constraints=cons, options={"maxiter": maxiter, "ftol": 1e-15})
+                   constraints=cons, options={"maxiter": maxiter, "ftol": FTOL_TARGETS})
     if not np.all(np.isfinite(res.x)):
         return z
     out = res.x.copy()
@@ -352,7 +351,7 @@ def _grid_starts(pr: Problem, y: Array) -> list[Array]:
     grid = np.stack(np.meshgrid(*[axis] * m, indexing="ij"), axis=-1).reshape(-1, m)
     B = pr.transform.basis(pr.pattern(grid)).reshape(len(grid), d, d)
     with np.errstate(all="ignore"):
-        ok = np.linalg.cond(B) < 1e10
+        ok = np.linalg.cond(B) < DEPENDENT_GRID
         p = np.linalg.solve(np.where(ok[:, None, None], B, np.eye(d)),
                             np.broadcast_to(y[:m].ravel(), (len(grid), d))[..., None])[..., 0]
     grid, p = grid[ok], p[ok]
@@ -366,6 +365,6 @@ def _grid_starts(pr: Problem, y: Array) -> list[Array]:
         miss = np.maximum(miss, np.sqrt(gap[np.arange(len(grid)), at]))
     extent = float(np.ptp(pr.pattern(samples), axis=0).max())
     cost = np.einsum("ni,ij,nj->n", p, pr.Q, p)
-    near = miss <= NEAR * extent * np.sqrt(cost / max(float(np.min(cost)), 1e-300))
+    near = miss <= GRID_NEAR * extent * np.sqrt(cost / max(float(np.min(cost)), 1e-300))
     pick = np.flatnonzero(near)[np.argsort(cost[near])][:GRID_STARTS]
     return [np.r_[grid[i], [r[i] for r in rest]] for i in pick]
