@@ -13,8 +13,9 @@ from hypothesis import strategies as st
 from quiet_place import place_quietly as _place
 
 from meshmap import ParameterError, make_surface
+from meshmap.errors import UnknownNameError
 from meshmap.patterns import make_pattern
-from meshmap.placement import Bound, parse_bound, place
+from meshmap.placement import TRANSFORMS, Bound, parse_bound, place
 from meshmap.tables import read_points
 
 DATA = Path(__file__).resolve().parent.parent / "data" / "waypoints"
@@ -204,6 +205,18 @@ def test_far_waypoints_and_no_goals_are_refused():
         place(make_pattern("spiral", {}), sphere, [[0, 0, 40.0]])
     with pytest.raises(ParameterError, match="nothing to place"):
         place(make_pattern("spiral", {}), sphere)
+
+
+def test_transforms_by_name_or_family():
+    pattern = make_pattern("spiral", {"alpha": 0.02, "omega": 2.0})
+    plane = make_surface("plane", {})
+    by_name = _place(pattern, plane, [[0.5, 0.0, 0.0]], theta_range=(0, 6 * math.pi),
+                     transform="similarity")
+    by_family = _place(pattern, plane, [[0.5, 0.0, 0.0]], theta_range=(0, 6 * math.pi),
+                       transform=TRANSFORMS["similarity"])
+    assert by_family.transform == "similarity" and np.array_equal(by_family.K, by_name.K)
+    with pytest.raises(UnknownNameError, match="transforms: affine, similarity, rigid"):
+        place(pattern, plane, [[0.5, 0.0, 0.0]], transform="shear")
 
 
 @pytest.mark.parametrize("text", ["z=abc:1", "q=0:1", "z=2:1", "z=:", "z 0:1"])

@@ -7,6 +7,15 @@ pattern passes through way points and meets bounds on world coordinates, with th
 
 from meshmap.placement.goals import Bound, parse_bound
 from meshmap.placement.placing import Placement, place
-from meshmap.placement.transforms import OBJECTIVES, TRANSFORMS, Transform
+from meshmap.placement.transforms import (
+    OBJECTIVES,
+    TRANSFORMS,
+    Affine,
+    Rigid,
+    Similarity,
+    Transform,
+    transform_family,
+)
 
-__all__ = ["OBJECTIVES", "TRANSFORMS", "Bound", "Placement", "Transform", "parse_bound", "place"]
+__all__ = ["OBJECTIVES", "TRANSFORMS", "Affine", "Bound", "Placement", "Rigid", "Similarity",
+           "Transform", "parse_bound", "place", "transform_family"]

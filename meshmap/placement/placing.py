@@ -15,7 +15,7 @@ from meshmap.placement.extremes import locate_extremes
 from meshmap.placement.goals import AXES, Bound, BoundSide, Waypoint, bound_sides, project_waypoints
 from meshmap.placement.problem import ExtremeGoal, FlatTarget, Problem, Solution
 from meshmap.placement.solver import solve
-from meshmap.placement.transforms import Transform
+from meshmap.placement.transforms import Transform, transform_family
 from meshmap.surface import Surface
 from meshmap.tolerances import AXIS_ALIGNED, COLLAPSED, GOAL_MET, RANK_ONE
 
@@ -99,7 +99,7 @@ def place(
     *,
     theta_range: tuple[float, float] | None = None,
     bounds_mode: str = "exact",
-    transform: str = "affine",
+    transform: str | Transform = "affine",
     objective: str = "paper",
     ordered: bool = False,
     waypoint_tolerance: float | None = None,
@@ -123,8 +123,9 @@ def place(
         The pattern's range; its default when omitted.
     bounds_mode : {"exact", "inside"}
         ``exact`` (the paper): the path's extremes equal the bounds; ``inside``: stay within.
-    transform : {"affine", "similarity", "rigid"}
-        The family of K (6, 4 or 3 degrees of freedom).
+    transform : {"affine", "similarity", "rigid"} or Transform
+        The family of K (6, 4 or 3 degrees of freedom), by name or as one of
+        :data:`~meshmap.placement.TRANSFORMS`.
     objective : {"paper", "shape"}
         ``paper``: min ||K||_F^2; ``shape``: least departure of M from a scaled rotation.
     ordered : bool
@@ -152,8 +153,10 @@ def place(
     ParameterError
         Way points off the surface, bounds outside it, no goals, or a placement that would
         collapse the pattern.
+    UnknownNameError
+        An unknown transform or objective.
     """
-    tr = Transform(transform)
+    tr = transform_family(transform)
     Q, q0 = tr.objective(objective)
     if theta_range is None:
         theta_range = pattern.default_theta

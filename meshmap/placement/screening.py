@@ -18,15 +18,16 @@ SCREEN_ITERATIONS = 25
 
 
 def starts(problem: Problem, count: int, rng: np.random.Generator) -> Array:
-    """(count, size) deterministic starts: orientations around the circle, mirrored or not,
-    rows tilted independently (affine), sized and centred on the goals."""
+    """(count, size) deterministic starts: orientations around the circle, mirrored or not
+    (families with mirror images), rows tilted independently (families whose rows are
+    parameters of their own), sized and centred on the goals."""
     tr = problem.transform
     r = problem.pattern(np.linspace(*problem.theta_range, 512))
     centre = r.mean(axis=0)
     radius = max(float(np.sqrt(np.mean(np.sum((r - centre) ** 2, axis=1)))), 1e-300)
     goal_uv, goal_radius = _goal_extent(problem)
     scale = goal_radius / radius
-    n_angles = max(count // 2, 1) if tr.name == "affine" else count
+    n_angles = max(count // 2, 1) if tr.mirrored_starts else count
     angles = np.linspace(0, 2 * np.pi, n_angles, endpoint=False)
     # one way point: it may sit anywhere along the pattern (the least ||K|| usually puts it
     # far from the pattern's centre), so each start puts it at its own theta
@@ -41,7 +42,7 @@ def starts(problem: Problem, count: int, rng: np.random.Generator) -> Array:
         p = tr.start(scale * np.exp(0.3 * rng.standard_normal()), angle, k >= n_angles,
                      np.zeros(2))
         m = tr.linear_part(p)
-        if tr.name == "affine":  # tilt the second row on its own: the rows may differ
+        if tr.row_slices is not None:  # tilt the second row on its own: the rows may differ
             tilt = rng.uniform(-0.6, 0.6)
             m[1] = np.array([[np.cos(tilt), -np.sin(tilt)], [np.sin(tilt), np.cos(tilt)]]) @ m[1]
         out.append(tr.params(m, goal_uv - m @ (at[k] if single else centre)))

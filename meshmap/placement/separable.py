@@ -38,10 +38,10 @@ def separable_rows(problem: Problem, p: Array) -> list[int] | None:
     a column depends on one flat coordinate when its derivative in the other is exactly zero
     there (a structural zero of an analytic chart; a posed surface mixes the coordinates)."""
     pr = problem
-    if pr.transform.name != "affine" or pr.targets or not pr.goals:
+    if pr.transform.row_slices is None or pr.targets or not pr.goals:
         return None
-    rows_q = np.abs(pr.Q[np.ix_([0, 1, 2], [3, 4, 5])])
-    if np.any(rows_q > 0):
+    first, second = pr.transform.row_slices
+    if np.any(np.abs(pr.Q[first, second]) > 0):
         return None
     theta = pr.theta[:: max(1, len(pr.theta) // 64)]
     _, grad, _ = pr.path(p, theta)  # (s, n, c, 2)
@@ -66,7 +66,7 @@ def reaim(problem: Problem, p: Array, rows: list[int]) -> Array:
     out = np.array(p, dtype=np.float64, copy=True)
     pick = np.arange(len(out))
     for row in rows:
-        cols = slice(3 * row, 3 * row + 3)
+        cols = problem.transform.row_slices[row]
         w = r @ out[:, cols][:, :2].T + out[:, cols][:, 2]  # (n, s)
         low, width = w.min(axis=0), np.ptp(w, axis=0)
         Qr = problem.Q[cols, cols]

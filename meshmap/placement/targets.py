@@ -58,10 +58,6 @@ def applies(problem: Problem) -> bool:
     return bool(pr.targets) and not pr.goals and len(pr.targets) < pr.transform.dof
 
 
-def _is_rigid(pr: Problem) -> bool:
-    return pr.transform.name == "rigid"
-
-
 def solve_targets(problem: Problem, starts: list[Array]) -> Solution:
     """The best placement searched from each start (see the module docstring): every start
     gets ``FIRST`` SLSQP iterations, the ``FINISHED`` best of them ``LAST`` more and, where
@@ -72,7 +68,7 @@ def solve_targets(problem: Problem, starts: list[Array]) -> Solution:
     for p in starts:
         theta = target_thetas(pr, p)
         y = _targets(pr, p, theta)
-        z = np.r_[np.arctan2(p[1], p[0]), theta] if _is_rigid(pr) else theta
+        z = np.r_[np.arctan2(p[1], p[0]), theta] if pr.transform.unit_scale else theta
         if not any(np.allclose(z, t) and np.allclose(y, v) for t, v in tries):
             tries.append((z, y))
     dense = _dense_start(pr, Qinv, tries[0][1])
@@ -92,7 +88,7 @@ def _search(pr: Problem, Qinv: Array, z: Array, y: Array, maxiter: int) -> Array
     """The search variables after SLSQP from ``z`` (the thetas; rigid: ``[phi, thetas]``):
     on ``F`` alone (at most half as many goal equations as parameters), else with the other
     way points' misses as equalities."""
-    if _is_rigid(pr):
+    if pr.transform.unit_scale:
         return _finish_constrained(pr, z, lambda x: _rigid_p(pr, x, y), 1, maxiter)
     if 2 * len(z) <= pr.transform.size:
         return _finish(pr, Qinv, z, y, maxiter)
@@ -105,7 +101,7 @@ def _onto_goals(pr: Problem, z: Array, y: Array, steps: int = 4) -> Array:
     """Gauss-Newton steps (minimum-norm) that put the other way points' misses at machine
     precision, where they are constraints (more way points than half the parameters, rigid)."""
     lo, hi = pr.theta_range
-    if _is_rigid(pr):
+    if pr.transform.unit_scale:
         lead, order, back = 1, None, None
     elif 2 * len(z) > pr.transform.size:
         lead, (order, back) = 0, _square_order(pr, z)
@@ -124,8 +120,8 @@ def _onto_goals(pr: Problem, z: Array, y: Array, steps: int = 4) -> Array:
 
 def _solution(pr: Problem, Qinv: Array, z: Array, y: Array) -> Solution:
     """The evaluated placement for the search variables ``z``."""
-    theta = z[1:] if _is_rigid(pr) else z
-    if _is_rigid(pr):
+    theta = z[1:] if pr.transform.unit_scale else z
+    if pr.transform.unit_scale:
         p = _rigid_p(pr, z, y)[0]
     elif 2 * len(theta) <= pr.transform.size:
         p = _least_p(pr, Qinv, theta[None, :], y)[0][0]
@@ -210,7 +206,7 @@ def _order(pr: Problem, k: int, lead: int) -> list[dict]:
 def _dense_start(pr: Problem, Qinv: Array, y: Array) -> Array | None:
     """The best thetas on the samples (one way point) or on a grid of pairs (two), or None."""
     k = len(pr.targets)
-    if _is_rigid(pr):
+    if pr.transform.unit_scale:
         if k != 1:
             return None
         # one way point: M r(theta) turned onto it is the least |T| for every theta
@@ -345,7 +341,7 @@ def _grid_starts(pr: Problem, y: Array) -> list[Array]:
     ``GRID_STARTS`` least-objective ones that nearly meet every way point."""
     d, k = pr.transform.size, len(pr.targets)
     m = d // 2
-    if _is_rigid(pr) or 2 * k <= d:
+    if pr.transform.unit_scale or 2 * k <= d:
         return []
     axis = pr.theta[:: max(1, len(pr.theta) // GRID[m])]
     grid = np.stack(np.meshgrid(*[axis] * m, indexing="ij"), axis=-1).reshape(-1, m)
