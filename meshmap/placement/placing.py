@@ -11,6 +11,7 @@ from numpy.typing import ArrayLike, NDArray
 from meshmap.errors import ParameterError
 from meshmap.mapping import MappedPath, map_pattern
 from meshmap.patterns import Pattern
+from meshmap.placement.combination import CONSTRAINED, LEAST_SQUARES
 from meshmap.placement.extremes import locate_extremes
 from meshmap.placement.goals import AXES, Bound, BoundSide, Waypoint, bound_sides, project_waypoints
 from meshmap.placement.problem import ExtremeGoal, FlatTarget, Problem, Solution
@@ -183,7 +184,7 @@ def place(
     problem = Problem(
         pattern=pattern, surface=surface, transform=tr, Q=Q, q0=q0, theta_range=theta_range,
         targets=targets, goals=goals, across=across, ordered=ordered, samples=solver_samples,
-        least_squares=over, periods=periods, scale=surface.size,
+        combination=LEAST_SQUARES if over else CONSTRAINED, periods=periods, scale=surface.size,
     )
     if starts < 1:
         raise ParameterError(f"starts must be >= 1, got {starts}")

@@ -27,11 +27,9 @@ from meshmap.tolerances import (
     AT_CORNER,
     FTOL_TRACKED,
     FTOL_WINDOW,
-    MOVED_LEAST_SQUARES,
     MOVED_TRACKED,
     MOVED_WINDOW,
     OBJECTIVE_SETTLED,
-    POLISH_MET,
     PROJECTED,
     TRACK_STEP,
 )
@@ -90,9 +88,10 @@ class _Window(_Cached):
             if goal.mode == "reach":  # side * (f - value) >= 0 at the global extreme
                 add(best, -goal.side, False, goal, v)
                 continue
-            if goal.mode == "equal" and not pr.least_squares:
+            constrained = pr.combination.constrains(goal.mode)
+            if goal.mode == "equal" and constrained:
                 add(best, goal.side, True, goal, v)
-            if goal.mode == "below" or not pr.least_squares:
+            if constrained:
                 add(np.unique(np.clip((ext.theta[:, None] + offsets).ravel(), lo, hi)),
                     goal.side, False, goal, v)
         cat = (lambda x, dt=float: np.concatenate(x).astype(dt) if x else np.zeros(0, dt))
@@ -100,7 +99,7 @@ class _Window(_Cached):
         self.sign, self.value, self.is_eq = cat(row_sign), cat(value), cat(is_eq, bool)
         self.basis = pr.transform.basis(pr.pattern(self.theta))
         self.ls_goals = [(g, e) for g, (goal, e) in enumerate(zip(pr.goals, sol.extremes))
-                         if goal.mode == "equal" and pr.least_squares]
+                         if goal.mode == "equal" and not pr.combination.constrains(goal.mode)]
 
     def _compute(self, z: Array) -> dict:
         pr, d, k = self.pr, self.d, self.k
@@ -123,15 +122,15 @@ class _Window(_Cached):
         d, Q = self.d, self.pr.Q
         p = z[:d]
         scale = float(np.max(np.linalg.eigvalsh(Q)))
-        g = np.zeros_like(z)
-        if self.pr.least_squares:
-            res, jac = self.residuals(z)
-            reg = LEAST_SQUARES_WEIGHT
-            g = 2 * res @ jac
-            g[:d] += reg * Q @ p / scale
-            return float(res @ res) + 0.5 * reg * float(p @ Q @ p) / scale, g
-        g[:d] = Q @ p / scale
-        return 0.5 * float(p @ Q @ p) / scale, g
+        if self.pr.combination.equations_constrained:
+            g = np.zeros_like(z)
+            g[:d] = Q @ p / scale
+            return 0.5 * float(p @ Q @ p) / scale, g
+        res, jac = self.residuals(z)
+        reg = LEAST_SQUARES_WEIGHT
+        g = 2 * res @ jac
+        g[:d] += reg * Q @ p / scale
+        return float(res @ res) + 0.5 * reg * float(p @ Q @ p) / scale, g
 
     def residuals(self, z: Array) -> tuple[Array, Array]:
         """Least squares: the flat targets' misses and the exact bounds' misses."""
@@ -155,7 +154,7 @@ class _Window(_Cached):
         """Flat targets, exact bounds at their global extremes, the rigid norm."""
         st = self.state(z)
         vals, jacs = [], []
-        if not self.pr.least_squares:
+        if self.pr.combination.equations_constrained:
             if "t_val" in st:
                 vals.append(st["t_val"])
                 jacs.append(st["t_jac"])
@@ -252,10 +251,7 @@ def polish(problem: Problem, p: Array, rounds: int = 8) -> Solution:
                    and shift < 0.5 * delta)
         if settled:  # the extremes and the objective have settled: tighten the window
             delta = max(0.25 * delta, floor)
-        if problem.least_squares:
-            if moved < MOVED_LEAST_SQUARES:
-                break
-        elif moved < MOVED_WINDOW and sol.violation <= POLISH_MET * problem.scale:
+        if problem.combination.round_settled(moved, sol, problem.scale, step=MOVED_WINDOW):
             break
     return sol
 
@@ -307,10 +303,8 @@ class _Tracked(_Cached):
                             <= AT_CORNER * (1 + abs(hi)), axis=1)
         # exact bounds: equality at the touch point, inequalities at the others
         self.is_eq = self.touch & (self.mode == "equal")
-        if problem.least_squares:
-            self.is_ineq = self.mode == "below"
-        else:
-            self.is_ineq = ~self.is_eq
+        constrained = np.array([problem.combination.constrains(m) for m in self.mode], bool)
+        self.is_ineq = constrained & ~self.is_eq
         self.step = 1e-6 * (hi - lo)
         self.max_move = 10 * (hi - lo) / max(problem.samples, 2)
         self.last = self.theta0.copy()
@@ -388,23 +382,23 @@ class _Tracked(_Cached):
     def objective(self, z: Array) -> tuple[float, Array]:
         d, Q = self.d, self.pr.Q
         p = z[:d]
-        if self.pr.least_squares:
-            v1, j1 = self._pieces(z, "targets")
-            v2, j2 = self._pieces(z, "equal")
-            res, jac = np.concatenate(v1 + v2), np.concatenate(j1 + j2)
-            reg = LEAST_SQUARES_WEIGHT * self.norm
-            g = 2 * res @ jac
-            g[:d] += 2 * reg * Q @ p
-            return float(res @ res) + reg * float(p @ Q @ p), g
-        g = np.zeros_like(z)
-        # scaled so its Hessian is Q / max eig(Q): SLSQP's first quasi-Newton matrix is I
-        g[:d] = Q @ p / self.norm
-        return 0.5 * float(p @ Q @ p) / self.norm, g
+        if self.pr.combination.equations_constrained:
+            g = np.zeros_like(z)
+            # scaled so its Hessian is Q / max eig(Q): SLSQP's first quasi-Newton matrix is I
+            g[:d] = Q @ p / self.norm
+            return 0.5 * float(p @ Q @ p) / self.norm, g
+        v1, j1 = self._pieces(z, "targets")
+        v2, j2 = self._pieces(z, "equal")
+        res, jac = np.concatenate(v1 + v2), np.concatenate(j1 + j2)
+        reg = LEAST_SQUARES_WEIGHT * self.norm
+        g = 2 * res @ jac
+        g[:d] += 2 * reg * Q @ p
+        return float(res @ res) + reg * float(p @ Q @ p), g
 
     def equalities(self, z: Array) -> tuple[Array, Array]:
         """Flat targets, exact bounds at their tracked extremes, the rigid norm."""
         vals, jacs = [], []
-        if not self.pr.least_squares:
+        if self.pr.combination.equations_constrained:
             v1, j1 = self._pieces(z, "targets")
             v2, j2 = self._pieces(z, "equal")
             vals, jacs = v1 + v2, j1 + j2
@@ -431,17 +425,13 @@ def _polish_tracked(problem: Problem, p: Array, th: Array, rounds: int = 8,
         z0 = np.r_[p, th]
         res = _slsqp(exact, z0, len(p), (lo, hi), maxiter=maxiter, ftol=FTOL_TRACKED)
         z = res.x if np.all(np.isfinite(res.x)) else z0
-        if not problem.least_squares:
-            z = _project(exact, z, lo, hi)
+        z = _project(exact, z, lo, hi)
         z[: len(p)] = problem.transform.feasible(z[: len(p)])
         moved = np.linalg.norm(z[: len(p)] - p) / (1 + np.linalg.norm(p))
         p, th = z[: len(p)], z[len(p):]
         sol = evaluate(problem, p, th, it + 1)
-        if problem.least_squares:
-            if moved < MOVED_LEAST_SQUARES:
-                break
-        elif (res.status == 0 and moved < MOVED_TRACKED
-              and sol.violation <= POLISH_MET * problem.scale):
+        if problem.combination.round_settled(moved, sol, problem.scale, step=MOVED_TRACKED,
+                                             converged=res.status == 0):
             break
     return sol
 
@@ -453,8 +443,9 @@ def _touches(sol: Solution) -> Array:
 
 def _project(win: _Window | _Tracked, z: Array, lo: float, hi: float,
              steps: int = 4) -> Array:
-    """Gauss-Newton steps onto the equalities (minimum-norm corrections)."""
-    if win.pr.least_squares:
+    """Gauss-Newton steps onto the equalities (minimum-norm corrections); none in the
+    least-squares sense, where the equations are not constraints."""
+    if not win.pr.combination.equations_constrained:
         return z
     for _ in range(steps):
         c, jac = win.equalities(z)

@@ -22,6 +22,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from meshmap.patterns import Pattern
+from meshmap.placement.combination import CONSTRAINED, GoalCombination
 from meshmap.placement.extremes import Extremes, locate_extremes
 from meshmap.placement.goals import BoundSide, Waypoint
 from meshmap.placement.transforms import Transform
@@ -69,7 +70,8 @@ class Problem:
     across: list[Array] = field(default_factory=list)
     ordered: bool = False
     samples: int = 2000
-    least_squares: bool = False
+    #: How the goals are combined: met as constraints, or least squares (over-determined).
+    combination: GoalCombination = CONSTRAINED
     periods: tuple[float | None, float | None] = (None, None)
     scale: float = 1.0
     theta: Array = field(init=False)
@@ -128,6 +130,10 @@ class Problem:
             return vals, np.einsum("...cj,...j->...c", grad, duv)
 
         return f
+
+    def met(self, sol: Solution) -> bool:
+        """Whether ``sol`` meets every goal (to ``GOAL_MET`` of the surface's size)."""
+        return sol.violation <= GOAL_MET * self.scale
 
     @property
     def waypoint_count(self) -> int:
@@ -269,9 +275,5 @@ def paired_values(problem: Problem, extremes: list[Extremes]) -> Array:
 
 
 def rank_key(problem: Problem, sol: Solution) -> tuple:
-    """Sort key of solutions: feasible first, then the objective (least squares: the SSE)."""
-    if problem.least_squares:
-        return (sol.sse, sol.objective)
-    if sol.violation > GOAL_MET * problem.scale:  # infeasible: the smallest miss first
-        return (True, sol.violation, sol.objective)
-    return (False, sol.objective, sol.violation)
+    """Sort key of solutions, the best first, as the problem's goal combination ranks them."""
+    return problem.combination.rank_key(sol, problem.scale)

@@ -11,6 +11,7 @@ import time
 import numpy as np
 
 from meshmap.placement import targets
+from meshmap.placement.combination import LEAST_SQUARES
 from meshmap.placement.polish import polish, refine
 from meshmap.placement.problem import (
     Array,
@@ -22,7 +23,7 @@ from meshmap.placement.problem import (
 )
 from meshmap.placement.screening import screen, starts
 from meshmap.placement.separable import reaim, separable_rows
-from meshmap.tolerances import DIVERGED, GOAL_MET, NEAR_FEASIBLE, SAME_START
+from meshmap.tolerances import DIVERGED, NEAR_FEASIBLE, SAME_START
 
 #: Starts for the screening, and how many of the best are polished (way points alone are
 #: cheap to polish, and their local optima many: more of them).
@@ -63,13 +64,13 @@ def solve(problem: Problem, seed: int = 0, n_starts: int = STARTS,
         # way points alone: K in closed form, the thetas searched from every start (each is
         # cheap, and the local optima many)
         direct = targets.solve_targets(problem, [p[i] for i in rank if np.all(np.isfinite(p[i]))])
-        if direct.violation <= GOAL_MET * problem.scale:
+        if problem.met(direct):
             solution = dataclasses.replace(direct, method="way points")
     if rows:
         # re-aimed starts are at the best orientation for their ranges with every goal
         # nearly met: the windows' careful walk is not needed, the tracked solve finishes
         direct = refine(problem, evaluate(problem, chosen[0], target_thetas(problem, chosen[0])))
-        if direct.violation <= GOAL_MET * problem.scale:
+        if problem.met(direct):
             solution = dataclasses.replace(direct, method="separable")
     polished = [] if solution is not None else sorted(
         (polish(problem, c) for c in chosen), key=lambda x: rank_key(problem, x))
@@ -81,12 +82,12 @@ def solve(problem: Problem, seed: int = 0, n_starts: int = STARTS,
         refined = refine(problem, candidate)
         if solution is None or rank_key(problem, refined) < rank_key(problem, solution):
             solution = refined
-        if problem.least_squares or solution.violation <= GOAL_MET * problem.scale:
+        if problem.combination.settled(solution, problem.scale):
             break
     assert solution is not None
-    if not problem.least_squares and solution.violation > GOAL_MET * problem.scale:
+    if not problem.combination.settled(solution, problem.scale):
         # no start meets every goal: the best compromise is the least-squares one
-        compromise = dataclasses.replace(problem, least_squares=True)
+        compromise = dataclasses.replace(problem, combination=LEAST_SQUARES)
         fallback = min((refine(compromise, polish(compromise, c.p)) for c in polished[:2]),
                        key=lambda x: rank_key(compromise, x))
         if fallback.sse < solution.sse:

@@ -1,0 +1,110 @@
+"""How a placement's goals are combined: met as constraints, or their misses least squares.
+
+The *equations* of a placement are its flat targets (way points, point rims) and its exact
+bounds at their global extremes. Two regimes:
+
+==============  ======================================  ========================================
+regime          equations                               solutions ranked by
+==============  ======================================  ========================================
+constrained     equality constraints; the objective     feasible first (every goal met), then
+                ``p^T Q p`` is minimised subject to      the objective; infeasible ones by their
+                them and to the inequalities            worst miss
+least squares   their misses' sum of squares is the     that sum (the objective breaks ties)
+                objective (with a tiny ``p^T Q p``)
+==============  ======================================  ========================================
+
+``inside`` bounds stay inequality constraints in both; the other local extremes of an exact
+bound, and (in the tracked polish) ridge lines, are inequalities of the constrained regime only.
+:func:`meshmap.placement.place` solves an over-determined placement (more equations than the
+transform's degrees of freedom) in the least-squares sense, any other constrained; a
+constrained solve that meets no goal set falls back to the least-squares compromise.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from typing import TYPE_CHECKING, ClassVar
+
+from meshmap.tolerances import GOAL_MET, MOVED_LEAST_SQUARES, POLISH_MET
+
+if TYPE_CHECKING:
+    from meshmap.placement.problem import Solution
+
+
+class GoalCombination(ABC):
+    """One regime of combining goals (see the module docstring); stateless."""
+
+    #: The regime's name.
+    name: ClassVar[str]
+    #: Equations are equality constraints (else their misses are minimised).
+    equations_constrained: ClassVar[bool]
+
+    def __repr__(self) -> str:
+        return f"<goals combined: {self.name}>"
+
+    def constrains(self, mode: str) -> bool:
+        """Whether the polish keeps an extreme goal of ``mode`` (``equal``, ``below``,
+        ``reach``) as a constraint (equality at its global extreme, inequalities at the
+        others); else its miss is minimised, or (``reach``) left to the ranking."""
+        return self.equations_constrained or mode == "below"
+
+    @abstractmethod
+    def rank_key(self, sol: Solution, scale: float) -> tuple:
+        """Sort key of solutions (the best first) on a surface of size ``scale``."""
+
+    @abstractmethod
+    def settled(self, sol: Solution, scale: float) -> bool:
+        """Whether the search may stop at ``sol`` rather than refine the next candidate."""
+
+    @abstractmethod
+    def round_settled(self, moved: float, sol: Solution, scale: float, step: float,
+                      converged: bool = True) -> bool:
+        """Whether a polish round that moved ``p`` by ``moved`` (relative) and reached
+        ``sol`` ends the polish; ``step`` is the constrained regime's move tolerance and
+        ``converged`` whether the round's solver said it converged."""
+
+
+class Constrained(GoalCombination):
+    """Equations met exactly as constraints, the objective least."""
+
+    name = "constrained"
+    equations_constrained = True
+
+    def rank_key(self, sol: Solution, scale: float) -> tuple:
+        """Feasible first, then the objective; infeasible ones by their worst miss."""
+        if sol.violation > GOAL_MET * scale:  # infeasible: the smallest miss first
+            return (True, sol.violation, sol.objective)
+        return (False, sol.objective, sol.violation)
+
+    def settled(self, sol: Solution, scale: float) -> bool:
+        """Every goal is met (the next candidate is refined only while the best misses one)."""
+        return sol.violation <= GOAL_MET * scale
+
+    def round_settled(self, moved: float, sol: Solution, scale: float, step: float,
+                      converged: bool = True) -> bool:
+        """The round converged, barely moved, and every goal is met to ``POLISH_MET``."""
+        return converged and moved < step and sol.violation <= POLISH_MET * scale
+
+
+class LeastSquares(GoalCombination):
+    """The equations' misses least in the least-squares sense."""
+
+    name = "least squares"
+    equations_constrained = False
+
+    def rank_key(self, sol: Solution, scale: float) -> tuple:
+        """The sum of squared misses, then the objective."""
+        return (sol.sse, sol.objective)
+
+    def settled(self, sol: Solution, scale: float) -> bool:
+        """Always: the best polished start's refinement is the compromise."""
+        return True
+
+    def round_settled(self, moved: float, sol: Solution, scale: float, step: float,
+                      converged: bool = True) -> bool:
+        """The round barely moved ``p``."""
+        return moved < MOVED_LEAST_SQUARES
+
+
+CONSTRAINED = Constrained()
+LEAST_SQUARES = LeastSquares()
