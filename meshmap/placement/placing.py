@@ -169,8 +169,7 @@ def place(
     sides = bound_sides(surface, list(bounds or []), bounds_mode)
     if not wps and not any(s.kind != "always" for s in sides):
         raise ParameterError("nothing to place: give way points or bounds the path must meet")
-    dom = surface.domain() if hasattr(surface, "domain") else None
-    periods = dom.periods if dom is not None else (None, None)
+    periods = surface.domain().periods
     rims, goals, across = _side_goals(sides, bounds_mode, periods)
     targets = [FlatTarget(w.uv, waypoint=w) for w in wps] + rims
     equations = len(wps) + (sum(s.kind != "always" for s in sides) if bounds_mode == "exact"

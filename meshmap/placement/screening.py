@@ -65,7 +65,7 @@ def _goal_extent(problem: Problem) -> tuple[Array, float]:
     for t in problem.targets:
         if t.side is not None:
             (hi if t.side.side > 0 else lo)[t.side.axis] = t.side.value
-    centre = np.array(getattr(surface, "chart_center", np.zeros(3)), dtype=np.float64)
+    centre = np.array(surface.chart_center, dtype=np.float64)
     both = np.isfinite(lo) & np.isfinite(hi)
     centre[both] = 0.5 * (lo[both] + hi[both])
     one = np.isfinite(lo) ^ np.isfinite(hi)
