@@ -207,6 +207,26 @@ def test_far_waypoints_and_no_goals_are_refused():
         place(make_pattern("spiral", {}), sphere)
 
 
+def test_bounds_need_a_smooth_chart_and_way_points_do_not():
+    """A piecewise-linear chart (a triangulated mesh's) has no curvature for classifying rims
+    and tracking extremes: bounds are refused, way points still placed."""
+    plane = make_surface("plane", {})
+
+    class Faceted(type(plane)):
+        smooth = False
+
+    faceted = Faceted(plane.shape, plane.chart, plane.rotation, plane.center)
+    pattern = make_pattern("spiral", {"alpha": 0.02, "omega": 2.0})
+    message = (f"bounds need a smooth chart: this surface's {faceted.map_name} chart is"
+               " piecewise linear")
+    with pytest.raises(ParameterError, match=message):
+        place(pattern, faceted, [[0.5, 0.0, 0.0]], [Bound("x", -1, 1)])
+    placed = _place(pattern, faceted, [[0.5, 0.0, 0.0], [0.0, 0.3, 0.0]],
+                    theta_range=(0, 6 * math.pi))
+    assert placed.verdict == "feasible"
+    assert max(w["distance"] for w in placed.waypoints) < 1e-9
+
+
 def test_transforms_by_name_or_family():
     pattern = make_pattern("spiral", {"alpha": 0.02, "omega": 2.0})
     plane = make_surface("plane", {})

@@ -152,13 +152,15 @@ def place(
     Raises
     ------
     ParameterError
-        Way points off the surface, bounds outside it, no goals, or a placement that would
-        collapse the pattern.
+        Way points off the surface, bounds outside it or on a surface without a smooth chart,
+        no goals, or a placement that would collapse the pattern.
     UnknownNameError
         An unknown transform or objective.
     """
     tr = transform_family(transform)
     Q, q0 = tr.objective(objective)
+    if bounds:
+        _require_smooth(surface)
     if theta_range is None:
         theta_range = pattern.default_theta
     theta_range = (float(theta_range[0]), float(theta_range[1]))
@@ -195,6 +197,16 @@ def place(
     path = map_pattern(surface, pattern, theta_range, samples=samples, K=K,
                        include_theta=np.concatenate(extra), allow_flat=flat)
     return _report(problem, sol, K, path, wps, sides, bounds_mode, objective, equations, over)
+
+
+def _require_smooth(surface: Surface) -> None:
+    """Refuse bounds on a piecewise-linear chart: rims are classified by the flat Hessian and
+    extremes tracked by Newton steps, and such a chart's Hessian is zero inside each face."""
+    if not surface.smooth:
+        raise ParameterError(
+            f"bounds need a smooth chart: this surface's {surface.map_name} chart is piecewise"
+            " linear (no curvature to find the path's extremes); way points work on it"
+        )
 
 
 def _side_goals(sides: list[BoundSide], mode: str, periods: tuple[float | None, float | None]
