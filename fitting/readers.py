@@ -14,11 +14,10 @@ extension                   read as
 ``.pcd``                    PCD (PCL): ``ascii`` and ``binary`` read here with NumPy,
                             ``binary_compressed`` with Open3D
 ``.xyz``, ``.pts``, ``.txt``  text rows whose first three cells are ``x y z`` (extra columns such
-                            as intensity, colour or normals are ignored); a ``.pts`` first line
-                            holding one integer (the point count) is skipped
-``.csv``                    the same text rows (commas or whitespace); as with
-                            :func:`meshmap.tables.read_points` the first row may be a header
-                            naming ``x``, ``y`` and ``z`` (any order and case)
+``.csv``                    as intensity, colour or normals are ignored), separated by commas or
+                            whitespace; as with :func:`meshmap.tables.read_points` the first row
+                            may be a header naming ``x``, ``y`` and ``z`` (any order and case); a
+                            ``.pts`` first line holding one integer (the point count) is skipped
 ``.stl``, ``.obj``, ``.off``  meshes: their vertices (the STL's repeated corners merged); STL
                             and OFF read with trimesh, OBJ here (every ``v`` line, used by a
                             face or not)
@@ -30,6 +29,10 @@ sampled on its surface, area-weighted (:func:`trimesh.sample.sample_surface` wit
 a coarse CAD mesh still covers its surface densely enough to fit. Meshes with at least
 ``min_points`` vertices, and all point clouds, give just their vertices, in file order.
 
+**Text.** The text formats, and the vertex rows of ASCII PLY and PCD files, are read by
+:func:`meshmap.tables.load_table`, the reader of way points and patterns too: the same cells,
+header, comments, messages, and NumPy's C parser for files of millions of rows.
+
 Every problem is an :class:`~meshmap.errors.InputError` with a one-line message naming the
 file: missing, a directory, unreadable, empty, truncated (fewer bytes or lines than the header
 promises), mislabelled (a CSV named ``.ply``, binary data named ``.xyz``), a header without
@@ -39,13 +42,11 @@ or infinite coordinate are dropped with one :class:`UserWarning` that counts the
 
 from __future__ import annotations
 
-import io
 import itertools
 import operator
 import os
 import re
-import warnings
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -54,8 +55,17 @@ import numpy as np
 from numpy.typing import NDArray
 
 from meshmap.errors import InputError, ParameterError
-from meshmap.numerics import finite_rows
-from meshmap.tables import _existing_file, _read_text, _show
+from meshmap.tables import (
+    _existing_file,
+    _file_label,
+    _is_number,
+    _kind,
+    _read_text,
+    _rows,
+    _show,
+    drop_nonfinite,
+    load_table,
+)
 
 if TYPE_CHECKING:
     import trimesh
@@ -70,6 +80,8 @@ __all__ = ["SUPPORTED_EXTENSIONS", "load_points", "point_count"]
 #: The extensions :func:`load_points` reads (compared case-insensitively).
 SUPPORTED_EXTENSIONS = (".ply", ".pcd", ".xyz", ".pts", ".txt", ".csv", ".stl", ".obj", ".off")
 _TEXT_EXTENSIONS = (".xyz", ".pts", ".txt", ".csv")
+#: What messages call the file: ``scan 'a.xyz' ...``.
+_WHAT = "scan"
 #: Rows converted per step of a binary read (the raw records of one chunk are the only
 #: memory used beyond the output array).
 CHUNK_ROWS = 1 << 20
@@ -85,7 +97,6 @@ _PLY_TYPES = {
 _PLY_FORMATS = {"ascii": "", "binary_little_endian": "<", "binary_big_endian": ">"}
 _PCD_KEYWORDS = ("VERSION", "FIELDS", "SIZE", "TYPE", "COUNT", "WIDTH", "HEIGHT", "VIEWPOINT",
                  "POINTS", "DATA")  # fmt: skip
-_SEPARATORS = " (cells are separated by commas or whitespace, not semicolons)"
 
 
 # --------------------------------------------------------------------------------------------
@@ -182,14 +193,14 @@ def load_points(
     elif ext == ".pcd":
         points, where = _pcd_points(path, label, progress)
     elif ext in _TEXT_EXTENSIONS:
-        points, where = _text_points(path, label, ext)
+        points, where = _text_points(path, ext)
     elif ext == ".stl":
         points, where = _mesh_points(*_stl_mesh(path, label), min_points, seed)
     elif ext == ".obj":
         points, where = _obj_points(path, label, min_points, seed)
     else:  # .off
         points, where = _mesh_points(*_off_mesh(path, label), min_points, seed)
-    return _finite(points, label, where)
+    return drop_nonfinite(points, label, where, noun="point", stacklevel=2)
 
 
 def point_count(path: str | os.PathLike[str]) -> int | None:
@@ -230,7 +241,7 @@ def point_count(path: str | os.PathLike[str]) -> int | None:
 
 
 def _label(path: str | os.PathLike[str]) -> str:
-    return f"scan {str(os.fspath(path))!r}"
+    return _file_label(_WHAT, path)
 
 
 def _extension(path: str | os.PathLike[str], label: str) -> str:
@@ -253,27 +264,6 @@ def _check_file(path: str | os.PathLike[str], label: str) -> None:
         raise InputError(f"{label} cannot be read ({err.strerror or err})") from None
     if not first:
         raise InputError(f"{label} is empty (0 bytes)")
-
-
-def _finite(points: Array, label: str, where: _Where) -> Array:
-    """Drop rows with NaN or infinite values (one warning); the result is C-contiguous."""
-    n = len(points)
-    if n == 0:
-        raise InputError(f"{label} has no points")
-    finite = finite_rows(points)
-    kept = n if finite is None else int(np.count_nonzero(finite))
-    if finite is None or kept == n:
-        return np.ascontiguousarray(points, dtype=np.float64)
-    if kept == 0:
-        raise InputError(f"{label} has no usable points: all {n} have NaN or infinite coordinates")
-    first = int(np.argmin(finite))
-    warnings.warn(
-        f"{label}: dropped {n - kept} point(s) with NaN or infinite coordinates, {kept} left"
-        f" (the first at {where(first)})",
-        UserWarning,
-        stacklevel=3,
-    )
-    return np.ascontiguousarray(points[finite], dtype=np.float64)
 
 
 def _truncated(label: str, expected: int, unit: str, found: int, detail: str = "") -> InputError:
@@ -320,138 +310,6 @@ def _read_records(
     return out
 
 
-def _split_cells(line: str, delimiter: str | None) -> list[str]:
-    if delimiter is None:
-        return line.split()
-    return [c.strip() for c in line.split(delimiter)]
-
-
-def _is_number(cell: str) -> bool:
-    try:
-        float(cell)
-    except ValueError:
-        return False
-    return True
-
-
-def _diagnose(
-    lines: list[str],
-    label: str,
-    *,
-    first_lineno: int,
-    skip: int,
-    usecols: tuple[int, ...],
-    delimiter: str | None,
-    comments: str | None,
-    names: tuple[str, ...] = ("x", "y", "z"),
-    max_rows: int | None = None,
-) -> InputError | None:
-    """Find the first data line NumPy could not parse and describe it (the slow, error path)."""
-    need = max(usecols) + 1
-    rows = 0
-    for i, line in enumerate(lines):
-        if i < skip:
-            continue
-        body = line.split(comments, 1)[0] if comments else line
-        body = body.strip()
-        if not body:
-            continue
-        lineno = first_lineno + i
-        cells = _split_cells(body, delimiter)
-        if len(cells) < need:
-            hint = _SEPARATORS if ";" in body else ""
-            return InputError(
-                f"{label}: line {lineno}: expected at least {need} values, got {len(cells)}"
-                f" ({_show(body)}){hint}"
-            )
-        for name, j in zip(names, usecols):
-            cell = cells[j]
-            if not _is_number(cell):
-                if not cell:
-                    return InputError(
-                        f"{label}: line {lineno}: empty cell (column {name}) in {_show(body)}"
-                    )
-                hint = _SEPARATORS if ";" in cell else f" (column {name})"
-                return InputError(f"{label}: line {lineno}: {_show(cell)} is not a number{hint}")
-        rows += 1
-        if max_rows is not None and rows >= max_rows:
-            break
-    return None
-
-
-def _loadtxt(
-    text: str,
-    label: str,
-    *,
-    first_lineno: int,
-    skip: int = 0,
-    max_rows: int | None = None,
-    usecols: tuple[int, ...],
-    delimiter: str | None = None,
-    comments: str | None = None,
-) -> Array:
-    """Parse columns ``usecols`` of the lines of ``text`` (its first line is ``first_lineno``).
-
-    ``skip`` lines are skipped first and at most ``max_rows`` non-blank rows read. A cell that
-    is not a number, or a row too short, raises :class:`InputError` with the line.
-    """
-    try:
-        with warnings.catch_warnings():  # max_rows and blank lines: NumPy 1.23 behaviour note
-            warnings.simplefilter("ignore", UserWarning)
-            values = np.loadtxt(
-                io.StringIO(text),
-                dtype=np.float64,
-                comments=comments,
-                delimiter=delimiter,
-                skiprows=skip,
-                usecols=usecols,
-                max_rows=max_rows,
-                ndmin=2,
-            )
-    except ValueError as err:
-        found = _diagnose(
-            text.split("\n"),
-            label,
-            first_lineno=first_lineno,
-            skip=skip,
-            usecols=usecols,
-            delimiter=delimiter,
-            comments=comments,
-            max_rows=max_rows,
-        )
-        if found is not None:
-            raise found from None
-        raise InputError(f"{label} cannot be parsed ({str(err).splitlines()[0]})") from None
-    return values.reshape(-1, len(usecols))
-
-
-def _line_of_row(text: str, first_lineno: int, skip: int, comments: str | None) -> _Where:
-    """``where(i)``: the line of the ``i``-th non-blank row after ``skip`` lines (error path)."""
-
-    def where(row: int) -> str:
-        seen = 0
-        for i, line in enumerate(text.split("\n")):
-            if i < skip:
-                continue
-            body = line.split(comments, 1)[0] if comments else line
-            if body.strip():
-                if seen == row:
-                    return f"line {first_lineno + i}"
-                seen += 1
-        return f"row {row + 1}"  # pragma: no cover
-
-    return where
-
-
-def _tail_text(path: str | os.PathLike[str], offset: int) -> str:
-    """The file's text from byte ``offset`` on (undecodable bytes replaced, line ends ``\\n``)."""
-    with open(path, "rb") as f:
-        f.seek(offset)
-        raw = f.read()
-    text = raw.decode("utf-8", errors="replace")
-    return text.replace("\r\n", "\n").replace("\r", "\n")
-
-
 def _read_header_bytes(path: str | os.PathLike[str], end: re.Pattern[bytes]) -> tuple[bytes, int]:
     """The first bytes of the file up to the end of its header, and the header's length.
 
@@ -469,23 +327,6 @@ def _read_header_bytes(path: str | os.PathLike[str], end: re.Pattern[bytes]) -> 
             if not chunk:
                 break
     return data, -1
-
-
-_KINDS = (
-    (re.compile(rb"ply[ \t]*\r?\n"), "a PLY file"),
-    (re.compile(rb"(# \.PCD|VERSION[ \t]|FIELDS[ \t])"), "a PCD file"),
-    (re.compile(rb"solid\b"), "an ASCII STL file"),
-    (re.compile(rb"[A-Z]*OFF\b"), "an OFF file"),
-)
-
-
-def _kind(data: bytes) -> str:
-    """``" (a PLY file?)"`` when ``data`` starts like another scan format, else ``""``."""
-    head = data[:256].lstrip()
-    for pattern, kind in _KINDS:
-        if pattern.match(head):
-            return f" ({kind}?)"
-    return ""
 
 
 def _starts_with(data: bytes) -> str:
@@ -823,13 +664,14 @@ def _ply_points(
     if header.format == "ascii":
         if any(p.count_dtype is not None for p in vertex.properties[: max(ix) + 1]):
             return _ply_fallback(path, label, n, min_points, seed)
-        skip = sum(el.count for el in before)
-        text = _tail_text(path, header.offset)
-        first = header.lines + 1
-        vertices = _loadtxt(text, label, first_lineno=first, skip=skip, max_rows=n, usecols=ix)
+        table = load_table(
+            path, ("x", "y", "z"), what=_WHAT, header=False, extra_columns=True, positions=ix,
+            offset=header.offset, first_lineno=header.lines + 1,
+            skip_lines=sum(el.count for el in before), max_rows=n, comments=None,
+        )  # fmt: skip
+        vertices, where = table.values, table.where
         if len(vertices) < n:
             raise _truncated(label, n, "vertices", len(vertices), " vertex lines")
-        where = _line_of_row(text, first, skip, None)
     else:
         if vertex.has_list or any(el.has_list for el in before):
             return _ply_fallback(path, label, n, min_points, seed)
@@ -993,13 +835,14 @@ def _pcd_points(
         raise InputError(f"{label} has no points (its PCD header says POINTS 0)")
 
     if h.data == "ascii":
-        cols = tuple(sum(h.counts[:i]) for i in ix)
-        text = _tail_text(path, h.offset)
-        first = h.lines + 1
-        points = _loadtxt(text, label, first_lineno=first, max_rows=n, usecols=cols)
-        if len(points) < n:
-            raise _truncated(label, n, "points", len(points), " lines")
-        return points, _line_of_row(text, first, 0, None)
+        table = load_table(
+            path, ("x", "y", "z"), what=_WHAT, header=False, extra_columns=True,
+            positions=tuple(sum(h.counts[:i]) for i in ix), offset=h.offset,
+            first_lineno=h.lines + 1, max_rows=n, comments=None,
+        )  # fmt: skip
+        if len(table.values) < n:
+            raise _truncated(label, n, "points", len(table.values), " lines")
+        return table.values, table.where
 
     if h.data == "binary":
         kinds = {"F": "f", "I": "i", "U": "u"}
@@ -1033,72 +876,11 @@ def _pcd_points(
 # text: .xyz .pts .txt .csv
 # --------------------------------------------------------------------------------------------
 
-_CELL_SPLIT = re.compile(r"\s*,\s*|\s+")
 
-
-def _rows(text: str) -> Iterator[tuple[int, str]]:
-    """``(lineno, body)`` of the non-blank lines of ``text``, comments removed, lazily."""
-    start, lineno, size = 0, 1, len(text)
-    while start <= size:
-        end = text.find("\n", start)
-        if end < 0:
-            end = size
-        body = text[start:end].split("#", 1)[0].strip()
-        if body:
-            yield lineno, body
-        start, lineno = end + 1, lineno + 1
-
-
-def _text_points(path: str | os.PathLike[str], label: str, ext: str) -> tuple[Array, _Where]:
+def _text_points(path: str | os.PathLike[str], ext: str) -> tuple[Array, _Where]:
     """Rows of numbers whose first three cells (or the header's x, y, z columns) are read."""
-    text = _read_text(path, label)
-    rows = _rows(text)
-    lineno, first = next(rows, (0, ""))
-    if not first:
-        raise InputError(
-            f"{label} is empty" + (" (only blank lines and comments)" if text.strip() else "")
-        )
-    if ext == ".pts" and re.fullmatch(r"\d+", first):  # the point count
-        count_line = lineno
-        lineno, first = next(rows, (0, ""))
-        if not first:
-            raise InputError(f"{label} has no data rows, only the point count (line {count_line})")
-    cells = [c for c in _CELL_SPLIT.split(first) if c]
-    if all(_is_number(c) for c in cells):
-        if len(cells) < 3:
-            hint = _SEPARATORS if ";" in first else ""
-            raise InputError(
-                f"{label}: line {lineno}: expected at least 3 values (x y z), got {len(cells)}"
-                f" ({_show(first)}){hint}"
-            )
-        usecols, skip, data_row = (0, 1, 2), lineno - 1, first
-    else:
-        named = [c.strip() for c in first.split(",")] if "," in first else first.split()
-        header = [c.strip("\"'").strip().lower() for c in named]  # keeps empty cells: ",x,y,z"
-        if header[0].startswith("//"):  # CloudCompare writes //X,Y,Z,R,G,B
-            header[0] = header[0][2:].strip()
-        missing = [c for c in "xyz" if c not in header]
-        if missing:
-            if any(_is_number(c) for c in cells):  # a data row with a bad cell
-                j = next(j for j, c in enumerate(cells) if not _is_number(c))
-                hint = (
-                    _SEPARATORS if ";" in cells[j] else (f" (column {'xyz'[j]})" if j < 3 else "")
-                )
-                raise InputError(f"{label}: line {lineno}: {_show(cells[j])} is not a number{hint}")
-            raise InputError(
-                f"{label}: line {lineno}: expected a header naming columns x, y and z, or"
-                f" numbers, got {_show(first)}"
-                + (_SEPARATORS if ";" in first else _kind(text[:256].encode()))
-            )
-        for c in "xyz":
-            if header.count(c) > 1:
-                raise InputError(f"{label}: line {lineno}: the header names column {c} twice")
-        usecols, skip = tuple(header.index(c) for c in "xyz"), lineno
-        data_row = next(rows, (0, ""))[1]
-        if not data_row:
-            raise InputError(f"{label} has no data rows, only a header (line {lineno})")
-    delimiter = "," if "," in data_row else None
-    points = _loadtxt(
-        text, label, first_lineno=1, skip=skip, usecols=usecols, delimiter=delimiter, comments="#"
-    )
-    return points, _line_of_row(text, 1, skip, "#")
+    table = load_table(
+        path, ("x", "y", "z"), what=_WHAT, extra_columns=True, count_line=ext == ".pts",
+        min_rows=1,
+    )  # fmt: skip
+    return table.values, table.where
