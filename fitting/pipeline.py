@@ -461,10 +461,11 @@ def fit(points: ArrayLike, type: str | None = None, *, seed: int = 0,
 
     Examples
     --------
-    >>> from meshmap.fitting import fit, sample_cloud      # doctest: +SKIP
-    >>> cloud = sample_cloud("sphere", {"R": 38.1}, 5000, coverage=60, noise=0.002)
-    >>> fit(cloud.points).params                             # doctest: +SKIP
-    {'R': 38.09...}
+    >>> from meshmap.fitting import sample_cloud
+    >>> cloud = sample_cloud("sphere", {"R": 38.1}, 5000, coverage=60, noise=0.002, seed=1)
+    >>> result = fit(cloud.points)
+    >>> result.family, round(result.params["R"], 1)
+    ('sphere', 38.1)
     """
     if type is not None:
         from meshmap.surfaces import shape_class
@@ -559,5 +560,6 @@ def fit(points: ArrayLike, type: str | None = None, *, seed: int = 0,
     r = surface_distances(surface, p, progress=lambda d, t: report("residuals", d, t))
     inliers = np.abs(r) <= threshold
     rms = float(np.sqrt(np.mean(r[inliers] ** 2))) if inliers.any() else float("nan")
-    return Fit(surface, best.family.label, best.family.output_params(params), rms, inliers,
+    reported = {k: float(v) for k, v in best.family.output_params(params).items()}
+    return Fit(surface, best.family.label, reported, rms, inliers,
                threshold, candidates)

@@ -11,11 +11,17 @@ they lie behind it (beyond a small tolerance) they show only faintly. Text uses 
 
 Examples
 --------
->>> fig = Figure(640, 480)                                    # doctest: +SKIP
->>> fig.surface(samples, normals)
->>> fig.points(cloud, values=residual, cmap="coolwarm", label="residual [mm]")
->>> fig.title("sphere fit, rms 0.12 mm")
->>> png = fig.to_png()
+>>> import numpy as np
+>>> t = np.linspace(0, 1, 50)
+>>> u, v = np.meshgrid(t, t)
+>>> samples = np.stack([u.ravel(), v.ravel(), 0.2 * u.ravel() ** 2], axis=1)
+>>> normals = np.tile([0.0, 0.0, 1.0], (len(samples), 1))
+>>> fig = Figure(320, 240)
+>>> _ = fig.surface(samples, normals)
+>>> _ = fig.points(samples[::7] + [0, 0, 0.01], values=samples[::7, 2], label="height")
+>>> _ = fig.title("a patch")
+>>> fig.to_png()[1:4]
+b'PNG'
 """
 
 from __future__ import annotations
