@@ -26,14 +26,9 @@ from numpy.typing import ArrayLike, NDArray
 from meshmap.errors import ParameterError, UnknownNameError
 from meshmap.numerics import rotate, rotate_jacobian
 from meshmap.surface import MAP_KINDS, Array, Domain, MapOption, Surface, as_points
+from meshmap.tolerances import ORTHONORMAL
 
 __all__ = ["AnalyticSurface", "Chart", "ParamSpec", "Shape", "unit_normal"]
-
-#: Relative tolerance of :meth:`Shape.support` on a direction's components: a component
-#: below ``SUPPORT_TOL * |d|`` that alone decides boundedness (e.g. ``d_z`` on a cylinder)
-#: is taken as zero.
-SUPPORT_TOL = 1e-12
-
 
 @dataclass(frozen=True)
 class ParamSpec:
@@ -164,8 +159,9 @@ class Shape(ABC):
             A local surface point with ``d . x = sup``. Where several tie (a line, a circle,
             a whole generator) the one nearest :meth:`default_center` is returned. None when
             the supremum is not attained: always when it is infinite, and on the two-sheet
-            hyperboloid for directions normal to an asymptote (within :data:`SUPPORT_TOL`).
-            Components of ``d`` below ``SUPPORT_TOL * |d|`` that alone decide boundedness are
+            hyperboloid for directions normal to an asymptote (within
+            :data:`meshmap.tolerances.SUPPORT`).
+            Components of ``d`` below ``SUPPORT * |d|`` that alone decide boundedness are
             taken as zero.
         """
         raise NotImplementedError(f"{self.name}: no support function")
@@ -315,6 +311,20 @@ def unit_normal(jac: Array, orientation: float = 1.0) -> Array:
     return n
 
 
+def _check_pose(rotation: ArrayLike | None, center: ArrayLike | None) -> tuple[Array, Array]:
+    """Copies of ``rotation`` (a proper rotation) and ``center`` (three finite numbers); the
+    identity and the origin when None; :class:`ParameterError` otherwise."""
+    if center is None:
+        center = np.zeros(3)
+    try:
+        c = np.array(center, dtype=np.float64).reshape(3)
+    except (TypeError, ValueError):
+        raise ParameterError("center must be three numbers") from None
+    if not np.all(np.isfinite(c)):
+        raise ParameterError("center must be three finite numbers")
+    return _check_rotation(rotation), c
+
+
 def _check_rotation(rotation: ArrayLike | None) -> Array:
     """A copy of ``rotation`` as a proper 3x3 rotation, or :class:`ParameterError`."""
     if rotation is None:
@@ -327,7 +337,7 @@ def _check_rotation(rotation: ArrayLike | None) -> Array:
         raise ParameterError(f"rotation must be a 3x3 matrix, got shape {r.shape}")
     if not np.all(np.isfinite(r)):
         raise ParameterError("rotation must be finite numbers")
-    if not np.allclose(r @ r.T, np.eye(3), atol=1e-9) or np.linalg.det(r) < 0:
+    if not np.allclose(r @ r.T, np.eye(3), atol=ORTHONORMAL) or np.linalg.det(r) < 0:
         raise ParameterError("rotation must be a proper rotation matrix (orthonormal, det +1)")
     return r
 
@@ -349,13 +359,7 @@ class AnalyticSurface(Surface):
     _posed: bool = field(default=True, init=False, repr=False)
 
     def __post_init__(self) -> None:
-        rotation = _check_rotation(self.rotation)
-        try:
-            center = np.array(self.center, dtype=np.float64).reshape(3)
-        except (TypeError, ValueError):
-            raise ParameterError("center must be three numbers") from None
-        if not np.all(np.isfinite(center)):
-            raise ParameterError("center must be three finite numbers")
+        rotation, center = _check_pose(self.rotation, self.center)
         rotation.flags.writeable = False
         center.flags.writeable = False
         object.__setattr__(self, "rotation", rotation)
@@ -369,12 +373,10 @@ class AnalyticSurface(Surface):
               ) -> AnalyticSurface:
         """The shape posed by ``rotation`` and ``center``, with the chart ``map`` centred at
         the world point ``chart_center`` (projected; the family's default when None)."""
-        rotation = _check_rotation(rotation)
-        translation = np.zeros(3) if center is None else center
-        posed = cls(shape, shape.chart("auto"), rotation, translation)
-        local = None if chart_center is None else posed.to_local(
-            as_points(chart_center, "chart_center"))
-        return cls(shape, shape.chart(map, local), posed.rotation, posed.center)
+        rotation, center = _check_pose(rotation, center)
+        local = None if chart_center is None else rotate(
+            rotation.T, as_points(chart_center, "chart_center") - center)
+        return cls(shape, shape.chart(map, local), rotation, center)
 
     # frames ----------------------------------------------------------------------------
     def to_local(self, xyz: ArrayLike) -> Array:

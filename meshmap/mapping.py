@@ -18,6 +18,7 @@ from meshmap.errors import ParameterError
 from meshmap.patterns import Pattern
 from meshmap.sampling import Curve, sample_arclength
 from meshmap.surface import Surface
+from meshmap.tolerances import SINGULAR_M
 from meshmap.toolpath import Toolpath, unit_tangents
 
 Array = NDArray[np.float64]
@@ -37,7 +38,7 @@ def check_K(K: ArrayLike | None, allow_flat: bool = False) -> Array:
     if not np.allclose(k[2], [0.0, 0.0, 1.0]):
         raise ParameterError("K must have last row [0, 0, 1] (eq. 9)")
     sv = np.linalg.svd(k[:2, :2], compute_uv=False)
-    if sv[0] == 0 or (not allow_flat and abs(np.linalg.det(k[:2, :2])) < 1e-12):
+    if sv[0] == 0 or (not allow_flat and abs(np.linalg.det(k[:2, :2])) < SINGULAR_M):
         raise ParameterError("K's linear part M is singular: the pattern would collapse")
     return k
 

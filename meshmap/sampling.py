@@ -20,6 +20,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from meshmap.errors import ParameterError
+from meshmap.tolerances import RANGE_ROUNDING
 
 Array = NDArray[np.float64]
 
@@ -155,7 +156,7 @@ def sample_arclength(
     count = _check_count(n)
     lo, hi = curve.bounds
     span = max(1.0, abs(lo), abs(hi))
-    if start < lo - 1e-12 * span or end > hi + 1e-12 * span:
+    if start < lo - RANGE_ROUNDING * span or end > hi + RANGE_ROUNDING * span:
         raise ParameterError(
             f"theta range {start:g}:{end:g} is outside the pattern, which is defined on"
             f" {lo:g}:{hi:g}"

@@ -20,6 +20,7 @@ from meshmap.errors import InputError, ParameterError
 from meshmap.distortion import distortion
 from meshmap.sampling import Curve, sample_between
 from meshmap.surface import MAP_KINDS, Domain, Surface, as_points
+from meshmap.tolerances import FOLLOWS, REPEATED_POINT, SPLINE_OFFSET
 from meshmap.toolpath import Toolpath, unit_tangents
 
 Array = NDArray[np.float64]
@@ -119,7 +120,7 @@ def _follows(surface: Surface, uv: Array, sequence: Array) -> bool:
     """
     if not (np.all(np.isfinite(uv)) and np.all(surface.contains(uv))):
         return False
-    if np.max(np.linalg.norm(surface.point(uv) - sequence, axis=-1)) > 1e-9 * surface.size:
+    if np.max(np.linalg.norm(surface.point(uv) - sequence, axis=-1)) > FOLLOWS * surface.size:
         return False
     f = np.linspace(0.0, 1.0, 9)[1:-1, None, None]
     mid_uv = uv[:-1] + f * np.diff(uv, axis=0)
@@ -283,15 +284,15 @@ def fit_spline(
         warnings.warn(f"dropped {int(np.sum(~finite))} row(s) with NaN or inf", stacklevel=2)
         pts = pts[finite]
     extent = float(np.linalg.norm(np.ptp(pts, axis=0))) if len(pts) else 0.0
-    pts = drop_repeats(pts, 1e-12 * max(extent, surface.size))
-    if closed and len(pts) > 2 and np.linalg.norm(pts[-1] - pts[0]) <= 1e-12 * extent:
+    pts = drop_repeats(pts, REPEATED_POINT * max(extent, surface.size))
+    if closed and len(pts) > 2 and np.linalg.norm(pts[-1] - pts[0]) <= REPEATED_POINT * extent:
         pts = pts[:-1]
     need = 3 if closed else 2
     if len(pts) < need:
         raise InputError(f"a {'closed ' if closed else ''}spline needs at least {need} distinct"
                          f" points, got {len(pts)}")
     projected, offsets = surface.project(pts)
-    tol = 1e-3 * extent if tolerance is None else float(tolerance)
+    tol = SPLINE_OFFSET * extent if tolerance is None else float(tolerance)
     worst = int(np.argmax(offsets))
     if offsets[worst] > tol and not project:
         raise ParameterError(

@@ -33,6 +33,7 @@ from numpy.typing import ArrayLike
 
 from meshmap.errors import InputError
 from meshmap.surface import Surface
+from meshmap.tolerances import ON_SURFACE
 
 __all__ = ["SCHEMA_VERSION", "load_surface", "register_surface_kind", "surface_from_dict"]
 
@@ -160,7 +161,7 @@ def _analytic(doc: dict, label: str, map: str | None, chart_center: ArrayLike | 
         return AnalyticSurface.build(shape, map or saved_map or "auto", chart_center,
                                      rotation, center)
     # the saved chart, bit for bit: its origin is already on the surface (checked)
-    if origin is not None and not abs(float(shape.implicit(origin))) <= 1e-9 * shape.size:
+    if origin is not None and not abs(float(shape.implicit(origin))) <= ON_SURFACE * shape.size:
         raise InputError(f"{label}: 'chart_origin' is not on the {kind}")
     chart = shape.chart(saved_map, origin, on_surface=True)
     return AnalyticSurface(shape, chart, np.eye(3) if rotation is None else rotation,

@@ -7,6 +7,32 @@ ones meshmap was tuned with: a change here changes results.
 
 from __future__ import annotations
 
+# --- surfaces -------------------------------------------------------------------------------
+
+#: A direction's component below this fraction of its length that alone decides whether a
+#: coordinate is bounded on a surface (``d_z`` on a cylinder) is taken as zero by the support
+#: functions.
+SUPPORT = 1e-12
+#: A rotation is proper when ``R R^T`` is the identity to this (absolute) and ``det R > 0``.
+ORTHONORMAL = 1e-9
+#: A saved chart origin is on its surface when its implicit value (a first-order distance) is
+#: at most this fraction of the size.
+ON_SURFACE = 1e-9
+
+# --- paths ----------------------------------------------------------------------------------
+
+#: K's linear part M is singular (the pattern would collapse) when ``|det M|`` is below this.
+SINGULAR_M = 1e-12
+#: Default largest offset of a spline's point from the surface, a fraction of the points'
+#: extent (their bounding box's diagonal).
+SPLINE_OFFSET = 1e-3
+#: Consecutive spline points closer than this fraction of the extent are one point.
+REPEATED_POINT = 1e-12
+#: Back-projected spline points must map to their projections within this fraction of the size.
+FOLLOWS = 1e-9
+#: A theta range may pass a pattern's ends by this fraction of ``max(1, |end|)`` (rounding).
+RANGE_ROUNDING = 1e-12
+
 # --- placement: goals -----------------------------------------------------------------------
 
 #: A goal (way point, bound) is met when it is missed by at most this fraction of the size.

@@ -27,8 +27,9 @@ from numpy.typing import NDArray
 
 from meshmap.errors import ParameterError
 from meshmap.numerics import PeriodicIntegral, PeriodicInverse, wrap_centered
-from meshmap.analytic import SUPPORT_TOL, Chart, ParamSpec
+from meshmap.analytic import Chart, ParamSpec
 from meshmap.surface import Array, Domain
+from meshmap.tolerances import SUPPORT
 from meshmap.surfaces.quadric import QuadricShape
 
 
@@ -179,7 +180,7 @@ class Cone(QuadricShape):
 
         On the generator ``z g(t)``, ``g = (a cos t, b sin t, 1)``, ``d . x`` is ``z`` times
         at most ``s = sqrt(a^2 d_x^2 + b^2 d_y^2) + d_z``. So ``s > 0`` is unbounded and
-        ``s < 0`` has ``sup = 0`` at the apex. For ``|s| <= SUPPORT_TOL |d|`` (``d`` normal to
+        ``s < 0`` has ``sup = 0`` at the apex. For ``|s| <= SUPPORT |d|`` (``d`` normal to
         a generator) the whole generator with ``(cos t, sin t) ~ (a d_x, b d_y)`` ties at 0 and
         its point nearest the default centre is returned.
         """
@@ -189,9 +190,9 @@ class Cone(QuadricShape):
         a, b = self.params["a"], self.params["b"]
         h = math.hypot(a * d[0], b * d[1])
         s = h + d[2]
-        if s > SUPPORT_TOL * n:
+        if s > SUPPORT * n:
             return math.inf, None
-        if s < -SUPPORT_TOL * n:
+        if s < -SUPPORT * n:
             return 0.0, np.zeros(3)
         g = np.array([a * a * d[0] / h, b * b * d[1] / h, 1.0])  # h > 0 here, as |d_z| ~ |d|
         z = max(0.0, float(g @ self.default_center()) / float(g @ g))

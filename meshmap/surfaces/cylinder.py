@@ -18,8 +18,9 @@ from functools import cached_property
 import numpy as np
 
 from meshmap.numerics import PeriodicIntegral, PeriodicInverse, wrap_centered
-from meshmap.analytic import SUPPORT_TOL, Chart, ParamSpec
+from meshmap.analytic import Chart, ParamSpec
 from meshmap.surface import Array, Domain
+from meshmap.tolerances import SUPPORT
 from meshmap.surfaces.quadric import QuadricShape
 
 
@@ -132,12 +133,12 @@ class Cylinder(QuadricShape):
     def support(self, d: Array) -> tuple[float, Array | None]:
         """``sup d . x = sqrt(a^2 d_x^2 + b^2 d_y^2)`` when ``d_z = 0``, else unbounded.
 
-        ``|d_z| <= SUPPORT_TOL |d|`` counts as zero. The maximisers form the generator through
+        ``|d_z| <= SUPPORT |d|`` counts as zero. The maximisers form the generator through
         ``(a^2 d_x, b^2 d_y) / sup``; its point at ``z = 0`` (nearest the default centre) is
         returned.
         """
         d, n = self._direction(d)
-        if abs(d[2]) > SUPPORT_TOL * n:
+        if abs(d[2]) > SUPPORT * n:
             return math.inf, None
         if n == 0:
             return 0.0, self.default_center()

@@ -47,8 +47,9 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike
 
-from meshmap.analytic import SUPPORT_TOL, Chart, ParamSpec
+from meshmap.analytic import Chart, ParamSpec
 from meshmap.surface import Array, Domain
+from meshmap.tolerances import SUPPORT
 from meshmap.surfaces.hyperboloid import Hyperboloid
 from meshmap.surfaces.quadric import StretchedMap
 
@@ -200,7 +201,7 @@ class HyperboloidTwoSheets(Hyperboloid):
 
         On ``(a sinh s cos t, b sinh s sin t, c cosh s)``, ``s >= 0``, the best ``t`` gives
         ``h sinh s + c d_z cosh s`` with ``h = sqrt(a^2 d_x^2 + b^2 d_y^2)``. It is bounded
-        iff ``d_z < 0`` and ``h <= c |d_z|``: for ``h < c |d_z|`` (beyond ``SUPPORT_TOL``)
+        iff ``d_z < 0`` and ``h <= c |d_z|``: for ``h < c |d_z|`` (beyond ``SUPPORT``)
         ``sup = -sqrt(q)``, ``q = c^2 d_z^2 - h^2``, at ``(a^2 d_x, b^2 d_y, -c^2 d_z) /
         sqrt(q)``; for ``h = c |d_z|`` (``d`` normal to an asymptote) ``sup = 0`` is
         approached at infinity but not attained, and ``(0.0, None)`` is returned.
@@ -211,9 +212,9 @@ class HyperboloidTwoSheets(Hyperboloid):
         a, b, c = self.params["a"], self.params["b"], self.params["c"]
         h = math.hypot(a * d[0], b * d[1])
         cz = -c * d[2]  # c |d_z| when pointing down
-        if not cz > 0 or h > cz * (1 + SUPPORT_TOL):
+        if not cz > 0 or h > cz * (1 + SUPPORT):
             return math.inf, None
-        if h >= cz * (1 - SUPPORT_TOL):
+        if h >= cz * (1 - SUPPORT):
             return 0.0, None
         r = math.sqrt((cz - h) * (cz + h))
         return -r, np.array([a * a * d[0] / r, b * b * d[1] / r, c * cz / r])

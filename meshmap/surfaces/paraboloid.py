@@ -29,8 +29,9 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike
 
-from meshmap.analytic import SUPPORT_TOL, Chart, ParamSpec
+from meshmap.analytic import Chart, ParamSpec
 from meshmap.surface import Array, Domain
+from meshmap.tolerances import SUPPORT
 from meshmap.surfaces.quadric import QuadricShape, StretchedMap
 
 
@@ -212,12 +213,12 @@ class Paraboloid(QuadricShape):
         return np.zeros(3)
 
     def support(self, d: Array) -> tuple[float, Array | None]:
-        """Bounded only for ``d_z < -SUPPORT_TOL |d|``: ``sup = -(a^2 d_x^2 + b^2 d_y^2) / (4 d_z)``
+        """Bounded only for ``d_z < -SUPPORT |d|``: ``sup = -(a^2 d_x^2 + b^2 d_y^2) / (4 d_z)``
         at ``x = -a^2 d_x / (2 d_z)``, ``y = -b^2 d_y / (2 d_z)``."""
         d, n = self._direction(d)
         if n == 0:
             return 0.0, self.default_center()
-        if not d[2] < -SUPPORT_TOL * n:
+        if not d[2] < -SUPPORT * n:
             return math.inf, None
         a, b = self.params["a"], self.params["b"]
         x, y = -a * a * d[0] / (2 * d[2]), -b * b * d[1] / (2 * d[2])

@@ -6,8 +6,9 @@ import math
 
 import numpy as np
 
-from meshmap.analytic import SUPPORT_TOL, Chart
+from meshmap.analytic import Chart
 from meshmap.surface import Array, Domain
+from meshmap.tolerances import SUPPORT
 from meshmap.surfaces.quadric import QuadricShape
 
 
@@ -53,9 +54,9 @@ class Plane(QuadricShape):
 
     def support(self, d: Array) -> tuple[float, Array | None]:
         """``sup d . x = 0`` at the origin when ``d`` is along ``z`` (the whole plane ties and
-        the default centre is returned); unbounded otherwise (``|d_xy| > SUPPORT_TOL |d|``)."""
+        the default centre is returned); unbounded otherwise (``|d_xy| > SUPPORT |d|``)."""
         d, n = self._direction(d)
-        if math.hypot(d[0], d[1]) > SUPPORT_TOL * n:
+        if math.hypot(d[0], d[1]) > SUPPORT * n:
             return math.inf, None
         return 0.0, self.default_center()
 
