@@ -11,6 +11,8 @@ import argparse
 import sys
 import warnings
 
+from meshmap import __version__
+
 from meshmap.cli import demo, fit_cmd, map_cmd, place_cmd, spline_cmd, surfaces_cmd
 
 COMMANDS = (fit_cmd, map_cmd, place_cmd, spline_cmd, surfaces_cmd, demo)
@@ -44,7 +46,7 @@ def build_parser() -> argparse.ArgumentParser:
         epilog=EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    parser.add_argument("--version", action="version", version="meshmap 0.1.0")
+    parser.add_argument("--version", action="version", version=f"meshmap {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True
     for module in COMMANDS:

@@ -58,6 +58,6 @@ def __dir__() -> list[str]:
     return sorted([*globals(), *_API])
 
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
 __all__ = sorted(_API)
