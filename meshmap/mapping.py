@@ -190,6 +190,7 @@ def map_pattern(
         tangents=unit_tangents(np.einsum("...ij,...j->...i", jac, duv), points),
         distortion=distortion(jac, points, uv),
         report={"pattern": pattern.describe(), "K": k.tolist()},
+        name=pattern.name,
         pattern=pattern,
         K=k,
     )

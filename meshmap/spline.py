@@ -332,6 +332,7 @@ def fit_spline(
         tangents=unit_tangents(np.einsum("...ij,...j->...i", jac, curve.flat_derivative(theta)),
                                points_s),
         distortion=distortion(jac, points_s, uv_s), report=report, closed=closed,
+        name=f"{'closed ' if closed else ''}spline through {len(pts)} points",
         curve=curve, input_points=pts, projected=projected, offsets=offsets, knot_t=t,
         knot_uv=uv, is_input=np.isin(theta, t[:-1] if closed else t), knots=knots, bc=end_bc,
         chart_note=note,

@@ -46,6 +46,8 @@ class Toolpath:
     closed : bool
         Whether the path is a loop: its last sample is its first again, and the path goes on
         smoothly there.
+    name : str
+        What the path is, for people: ``spiral``, ``spline through 12 points``.
     """
 
     surface: Surface
@@ -58,6 +60,7 @@ class Toolpath:
     distortion: Distortion
     report: dict = field(default_factory=dict)
     closed: bool = False
+    name: str = "path"
 
     def __post_init__(self) -> None:
         for name in ("parameter", "uv", "points", "normals", "tangents"):
@@ -108,6 +111,7 @@ class Toolpath:
             "chart_center": self.surface.chart_center.tolist(),
             "map": self.surface.map_name,
             "map_kind": self.surface.map_kind,
+            "name": self.name,
             "parameter": self.parameter_name,
             self.parameter_name: [float(self.parameter[0]), float(self.parameter[-1])],
             "samples": len(self),

@@ -57,6 +57,8 @@ WRITERS: dict[str, Writer] = {w.name: w for w in (
            "meshmap.export.ply"),
     Writer("json", (".json",), "the report: surface, chart, pattern or points, distortion",
            "meshmap.export.json"),
+    Writer("png", (".png",), "a picture: the path drawn on the surface around it",
+           "meshmap.export.png"),
 )}
 
 

@@ -21,7 +21,7 @@ def render(toolpath: Toolpath) -> str:
     header = "\n".join([
         "ply",
         "format ascii 1.0",
-        f"comment meshmap path on the {surface.label} ({surface.map_name} map)",
+        f"comment meshmap {toolpath.name} on the {surface.label} ({surface.map_name} map)",
         f"element vertex {n}",
         "property double x",
         "property double y",
