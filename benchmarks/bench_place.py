@@ -17,11 +17,9 @@ row of K): *feasible* when every bound is met to 1e-6 on the samples (stand-in) 
 continuous path (meshmap), *global* when also ||K||^2 is within 1e-6 of the optimum. Times are
 medians per run (meshmap) and per start (stand-in).
 
-The goal is a run under a tenth of the reformulated stand-in's time, which the brief measured
-as a run of 10 starts ("reaches the optimum from 9 of 10 in about 0.3 s", beside "about 13 ms
-each" for the literal form: the same 2-3x per start as here). So the ratio printed first is
-meshmap's median run over 10 of the stand-in's median starts; the ratio to a single start
-follows.
+The goal is a meshmap run in under a tenth of the time of a run of 10 starts of the
+reformulated stand-in. So the ratio printed first is meshmap's median run over 10 of the
+stand-in's median starts; the ratio to a single start follows.
 
     python benchmarks/bench_place.py [--omega 1] [--runs 10] [--no-general]
 """

@@ -2,7 +2,7 @@
 
 For every surface's default (``auto``) map, ``Surface.evaluate`` is timed against a bare numpy
 evaluation of the same formula written out here, in the same run; the bare result is checked
-to agree (so both compute the same thing). Goal (foundation issue): within 2x of bare numpy.
+to agree (so both compute the same thing). Goal: within 2x of bare numpy.
 Machines here are noisy: medians of several runs are quoted, and the ratio is what counts.
 ``--maps all`` adds the paper's own maps (eqs. 11, 13, 15, 17, 18, 20, 22) for every example.
 

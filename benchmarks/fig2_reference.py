@@ -18,7 +18,7 @@ each row is its own problem:
 * row ``u``: the range of ``z`` along the path must be exactly ``[-1, 2]``;
 * row ``v``: the (connected) range of ``v`` must lie inside ``[pi/6, 5 pi/6] + 2 pi k`` (so
   ``y >= 0.5``), contain ``pi/2 + 2 pi k`` (``max y = 1``) and touch an end (``min y = 0.5``).
-  The brief's candidates are the narrowest such ranges, ``[pi/6, pi/2]`` and
+  The candidates are the narrowest such ranges, ``[pi/6, pi/2]`` and
   ``[pi/2, 5 pi/6]`` (``+ 2 pi k``, ``k`` in ``{-1, 0, 1}``). Wider admissible ranges,
   ``[pi/6, c]`` or ``[c, 5 pi/6]`` with ``c`` between, are checked too on the phi grid
   (:func:`row_v_wide_grid`); they never win here (the cost grows with the width whenever the
@@ -63,7 +63,7 @@ V_WIDTH = math.pi / 3
 
 
 def _candidates_v() -> list[tuple[float, float, int]]:
-    """The brief's ``v`` targets: ``(low, width, k)`` for ``[pi/6, pi/2]``, ``[pi/2, 5pi/6]``
+    """The ``v`` targets: ``(low, width, k)`` for ``[pi/6, pi/2]``, ``[pi/2, 5pi/6]``
     shifted by ``2 pi k``, ``k`` in ``{-1, 0, 1}``."""
     out = []
     for k in (-1, 0, 1):

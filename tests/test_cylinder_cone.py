@@ -90,7 +90,7 @@ def test_cone_paper_map_is_eq_22(params, rng):
 
 
 def test_cone_paper_map_really_distorts_and_develop_does_not(rng):
-    """MATH-NOTES: (22) is not isometric in Cartesian (u, v); the development is."""
+    """The paper's (22) is not isometric in Cartesian (u, v); the development is."""
     s = make_surface("cone", {"a": 1.0}, map="paper")
     (u0, u1), (v0, v1) = s.chart.sample_box()
     uv = np.stack([rng.uniform(u0, u1, 5000), rng.uniform(v0, v1, 5000)], -1)

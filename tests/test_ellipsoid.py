@@ -53,7 +53,7 @@ def test_paper_map_is_eq20_verbatim(params, rng):
 
 @pytest.mark.parametrize("params", [OBLATE, PROLATE, TRIAXIAL])
 def test_paper_map_is_not_conformal_unless_sphere(params, rng):
-    """MATH-NOTES: (20) is conformal only when a = b = c, even for a spheroid."""
+    """The paper's (20) is conformal only when a = b = c, even for a spheroid."""
     s = make_surface("ellipsoid", params, map="paper")
     assert s.map_kind == "none"
     uv = np.stack([rng.uniform(-3, 3, 500), rng.uniform(-2, 2, 500)], axis=-1)

@@ -74,7 +74,7 @@ def test_fig3_waypoints_met_after_projection():
                     project_waypoints_=True)
     assert placed.verdict == "feasible"
     offsets = [w["offset"] for w in placed.waypoints]
-    assert max(offsets) == pytest.approx(0.0344, abs=5e-4)  # (1, 0.28, 1), see MATH-NOTES
+    assert max(offsets) == pytest.approx(0.0344, abs=5e-4)  # (1, 0.28, 1), see docs/maths.md
     for w in placed.waypoints:
         assert w["distance"] < 1e-9
         # the exported samples contain the way point itself

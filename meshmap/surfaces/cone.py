@@ -55,7 +55,7 @@ class Cone(QuadricShape):
         """Parameters for property tests: ``a`` and ``b`` are slopes, whatever ``size``; only
         ``rng.uniform(lo, hi)`` is called, so tests may pass their own draws."""
         a = rng.uniform(0.2, 5.0)
-        return {"a": a, "b": a if rng.uniform(0.0, 1.0) < 0.5 else a * rng.uniform(0.3, 3.0)}
+        return {"a": a, "b": cls.circular_or_not(a, rng)}
 
     def validate(self) -> None:
         """a, b > 0."""
@@ -291,7 +291,7 @@ class ConeDevelop(Chart):
 
     name = "develop"
     kind = "isometric"
-    source = "development of the cone (MATH-NOTES)"
+    source = "development of the cone (docs/maths.md)"
     description = (
         "isometric away from the apex; u along the generator away from the apex, v towards"
         " increasing azimuth; the flat image is a sector with its apex at (-rho0, 0)"

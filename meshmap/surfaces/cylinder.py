@@ -36,13 +36,6 @@ class Cylinder(QuadricShape):
     EXAMPLES = ({"a": 1.0}, {"a": 2.5}, {"a": 2.0, "b": 1.0}, {"a": 1.0, "b": 1.6})
     AXIS_PARAMS = ("a", "b")
 
-    @classmethod
-    def random_params(cls, size: float, rng: np.random.Generator) -> dict[str, float]:
-        """Parameters for property tests, a surface about ``size`` long; only
-        ``rng.uniform(lo, hi)`` is called, so tests may pass their own draws."""
-        b = size if rng.uniform(0.0, 1.0) < 0.5 else size * rng.uniform(0.3, 3.0)
-        return {"a": size, "b": b}
-
     def validate(self) -> None:
         """a, b > 0."""
         self.require_positive("a", "b")
@@ -232,7 +225,7 @@ class CylinderUnroll(Chart):
 
     name = "unroll"
     kind = "isometric"
-    source = "unrolling the developable cylinder (MATH-NOTES)"
+    source = "unrolling the developable cylinder (docs/maths.md)"
     description = (
         "isometric; u along the axis, v arc length around the cross-section, both from the"
         " chart centre; v is periodic with the perimeter"

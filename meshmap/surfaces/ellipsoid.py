@@ -161,9 +161,8 @@ class Ellipsoid(QuadricShape):
     def random_params(cls, size: float, rng: np.random.Generator) -> dict[str, float]:
         """Parameters for property tests (a spheroid half the time), a surface about ``size``
         long; only ``rng.uniform(lo, hi)`` is called, so tests may pass their own draws."""
-        round_ = rng.uniform(0.0, 1.0) < 0.5
-        b = size if round_ else size * rng.uniform(0.3, 3.0)
-        return {"a": size, "b": b, "c": size * rng.uniform(0.3, 3.0)}
+        return {"a": size, "b": cls.circular_or_not(size, rng),
+                "c": size * rng.uniform(0.3, 3.0)}
 
     def validate(self) -> None:
         """a, b, c > 0."""
@@ -362,7 +361,7 @@ class ConformalSpheroid(_UnitStereographic):
 
     name = "conformal"
     kind = "conformal"
-    source = "conformal sphere (isometric latitude) + stereographic projection (MATH-NOTES)"
+    source = "conformal sphere (isometric latitude) + stereographic projection (docs/maths.md)"
     description = "conformal; scale 1 at the chart centre, growing away from it"
 
     def __init__(self, shape: Ellipsoid, center: Array) -> None:

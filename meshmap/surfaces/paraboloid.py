@@ -32,7 +32,7 @@ from numpy.typing import ArrayLike
 from meshmap.analytic import Chart, ParamSpec
 from meshmap.surface import Array, Domain
 from meshmap.tolerances import SUPPORT
-from meshmap.surfaces.quadric import QuadricShape, StretchedMap
+from meshmap.surfaces.quadric import CircularConformalMap, QuadricShape, StretchedMap
 
 
 # --- the conformal radius of z = r^2 / A ---------------------------------------------------
@@ -187,13 +187,6 @@ class Paraboloid(QuadricShape):
         """``z``: the paraboloid's equation ``x^2/a^2 + y^2/b^2 = z``."""
         return p[:, 2].copy()
 
-    @classmethod
-    def random_params(cls, size: float, rng: np.random.Generator) -> dict[str, float]:
-        """Parameters for property tests, a surface about ``size`` long; only
-        ``rng.uniform(lo, hi)`` is called, so tests may pass their own draws."""
-        b = size if rng.uniform(0.0, 1.0) < 0.5 else size * rng.uniform(0.3, 3.0)
-        return {"a": size, "b": b}
-
     def validate(self) -> None:
         """a > 0 and b > 0."""
         self.require_positive("a", "b")
@@ -295,7 +288,7 @@ class ParaboloidPaper(Chart):
         return np.zeros((1, 3))
 
 
-class ParaboloidConformal(Chart):
+class ParaboloidConformal(CircularConformalMap, Chart):
     """Conformal map of the circular paraboloid (``a == b``), scale 1 at the chart centre.
 
     Flat ``(u, v) = lambda0 (Z - Z0)`` with ``Z = R(r) (cos phi, sin phi)`` the isothermal
@@ -305,7 +298,7 @@ class ParaboloidConformal(Chart):
 
     name = "conformal"
     kind = "conformal"
-    source = "isothermal coordinates of the paraboloid of revolution (MATH-NOTES)"
+    source = "isothermal coordinates of the paraboloid of revolution (docs/maths.md)"
     description = (
         "conformal; scale 1 at the chart centre, r/R(r) relative to it elsewhere"
         " (decreasing like exp(-2r/a^2) away from the vertex)"
@@ -327,14 +320,7 @@ class ParaboloidConformal(Chart):
         _, _, p0 = _p_of(np.array(r0), self.A)
         self.lam0 = float(np.exp(-(p0 - np.log1p(0.5 * p0))))
 
-    @classmethod
-    def unavailable_reason(cls, shape: Paraboloid) -> str | None:
-        if shape.circular:
-            return None
-        return (
-            "no closed-form conformal map exists for an elliptic paraboloid (a != b); use"
-            " 'stretched', whose distortion is reported, or a numerical parametrization"
-        )
+    surface_words = "an elliptic paraboloid"
 
     def _to_z(self, p: Array) -> Array:
         """Local surface points -> global isothermal coordinates ``Z = (x, y) R(r) / r``."""

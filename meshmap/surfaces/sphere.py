@@ -187,7 +187,7 @@ class Stereographic(AzimuthalChart):
 
     name = "stereographic"
     kind = "conformal"
-    source = "stereographic projection centred on the chart centre (MATH-NOTES)"
+    source = "stereographic projection centred on the chart centre (docs/maths.md)"
     description = "conformal; scale 1 at the chart centre, 1/cos^2(g/2) elsewhere"
 
     def gamma(self, rho: Array) -> Array:

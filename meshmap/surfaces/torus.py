@@ -249,7 +249,7 @@ class TorusConformal(Chart):
 
     name = "conformal"
     kind = "conformal"
-    source = "isothermal coordinates of the torus of revolution (MATH-NOTES)"
+    source = "isothermal coordinates of the torus of revolution (docs/maths.md)"
     description = (
         "conformal; scale 1 at the chart centre, (c + a cos v) / (c + a cos v0) elsewhere;"
         " periodic in both directions"
