@@ -59,13 +59,6 @@ class HyperbolicParaboloid(QuadricShape):
         """``z``: the saddle's equation ``x^2/a^2 - y^2/b^2 = z``."""
         return p[:, 2].copy()
 
-    @classmethod
-    def random_params(cls, size: float, rng: np.random.Generator) -> dict[str, float]:
-        """Parameters for property tests, a surface about ``size`` long; only
-        ``rng.uniform(lo, hi)`` is called, so tests may pass their own draws."""
-        b = size if rng.uniform(0.0, 1.0) < 0.5 else size * rng.uniform(0.3, 3.0)
-        return {"a": size, "b": b}
-
     def validate(self) -> None:
         """a > 0 and b > 0."""
         self.require_positive("a", "b")

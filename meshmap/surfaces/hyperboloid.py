@@ -55,7 +55,7 @@ from numpy.typing import ArrayLike
 from meshmap.numerics import wrap_centered
 from meshmap.analytic import Chart, ParamSpec
 from meshmap.surface import Array, Domain
-from meshmap.surfaces.quadric import QuadricShape, StretchedMap
+from meshmap.surfaces.quadric import CircularConformalMap, QuadricShape, StretchedMap
 
 
 # --- the isothermal height of r(z) = a sqrt(1 + z^2 / c^2) ----------------------------------
@@ -246,8 +246,8 @@ class Hyperboloid(QuadricShape):
     def random_params(cls, size: float, rng: np.random.Generator) -> dict[str, float]:
         """Parameters for property tests, a surface about ``size`` long; only
         ``rng.uniform(lo, hi)`` is called, so tests may pass their own draws."""
-        b = size if rng.uniform(0.0, 1.0) < 0.5 else size * rng.uniform(0.3, 3.0)
-        return {"a": size, "b": b, "c": size * rng.uniform(0.3, 3.0)}
+        return {"a": size, "b": cls.circular_or_not(size, rng),
+                "c": size * rng.uniform(0.3, 3.0)}
 
     def validate(self) -> None:
         """a, b, c > 0."""
@@ -331,7 +331,7 @@ class HyperboloidOneSheet(Hyperboloid):
 
 
 # --- maps --------------------------------------------------------------------------------
-class HyperboloidConformal(Chart):
+class HyperboloidConformal(CircularConformalMap, Chart):
     """Conformal cylinder of the circular hyperboloid (``a == b``), scale 1 at the centre.
 
     Flat ``(u, v) = r0 (w - w0, phi - phi0)`` with ``w`` the isothermal height and ``phi`` the
@@ -364,14 +364,7 @@ class HyperboloidConformal(Chart):
         self.r0 = m * math.hypot(1.0, z0 / c)
         self.period = 2 * math.pi * self.r0
 
-    @classmethod
-    def unavailable_reason(cls, shape: HyperboloidOneSheet) -> str | None:
-        if shape.circular:
-            return None
-        return (
-            "no closed-form conformal map exists for an elliptic hyperboloid (a != b); use"
-            " 'stretched', whose distortion is reported, or a numerical parametrization"
-        )
+    surface_words = "an elliptic hyperboloid"
 
     def evaluate(self, uv: Array, jacobian: bool = True) -> tuple[Array, Array | None]:
         """Points and Jacobians (closed form given ``s`` from the Newton solve)."""

@@ -51,7 +51,7 @@ from meshmap.analytic import Chart, ParamSpec
 from meshmap.surface import Array, Domain
 from meshmap.tolerances import SUPPORT
 from meshmap.surfaces.hyperboloid import Hyperboloid
-from meshmap.surfaces.quadric import StretchedMap
+from meshmap.surfaces.quadric import CircularConformalMap, StretchedMap
 
 _EPS = float(np.finfo(np.float64).eps)
 
@@ -221,7 +221,7 @@ class HyperboloidTwoSheets(Hyperboloid):
 
 
 # --- maps --------------------------------------------------------------------------------
-class HyperboloidTwoConformal(Chart):
+class HyperboloidTwoConformal(CircularConformalMap, Chart):
     """Conformal map of one sheet of the circular hyperboloid (``a == b``), scale 1 at the centre.
 
     Flat ``(u, v) = lambda0 (Z - Z0)`` with ``Z = R(r) (cos phi, sin phi)`` (module
@@ -253,14 +253,7 @@ class HyperboloidTwoConformal(Chart):
         L0, _ = _log_ratio(np.array(r0 / m), self.beta)
         self.lam0 = float(np.exp(-L0))
 
-    @classmethod
-    def unavailable_reason(cls, shape: HyperboloidTwoSheets) -> str | None:
-        if shape.circular:
-            return None
-        return (
-            "no closed-form conformal map exists for an elliptic hyperboloid (a != b); use"
-            " 'stretched', whose distortion is reported, or a numerical parametrization"
-        )
+    surface_words = "an elliptic hyperboloid"
 
     def _to_z(self, p: Array) -> Array:
         """Local surface points -> isothermal coordinates ``Z = (x, y) R(r) / r`` (unstretched)."""

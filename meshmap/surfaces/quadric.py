@@ -33,6 +33,19 @@ class QuadricShape(Shape):
         family says otherwise."""
         return np.ones(len(p))
 
+    @staticmethod
+    def circular_or_not(a: float, rng: np.random.Generator) -> float:
+        """A ``b`` for property tests: ``a`` half the time (circular), else ``a`` times a ratio
+        in ``[0.3, 3]``."""
+        return a if rng.uniform(0.0, 1.0) < 0.5 else a * rng.uniform(0.3, 3.0)
+
+    @classmethod
+    def random_params(cls, size: float, rng: np.random.Generator) -> dict[str, float]:
+        """Parameters for property tests of the families with ``a`` and ``b``: ``a = size``,
+        ``b`` from :meth:`circular_or_not`; only ``rng.uniform(lo, hi)`` is called, so tests
+        may pass their own draws."""
+        return {"a": size, "b": cls.circular_or_not(size, rng)}
+
     def coefficients_local(self) -> tuple[Array, Array, float]:
         """``(d, b, c)`` of the standard form."""
         raise NotImplementedError
@@ -80,6 +93,23 @@ class QuadricShape(Shape):
         q[:3, 3] = q[3, :3] = b
         q[3, 3] = c
         return q
+
+
+class CircularConformalMap:
+    """What the closed-form ``conformal`` maps of the surfaces of revolution share: they exist
+    for a circular cross-section (``a == b``) only. Subclasses set :attr:`surface_words`."""
+
+    #: The elliptic surface, for the message: ``an elliptic paraboloid``.
+    surface_words = "an elliptic surface"
+
+    @classmethod
+    def unavailable_reason(cls, shape: Shape) -> str | None:
+        if shape.circular:
+            return None
+        return (
+            f"no closed-form conformal map exists for {cls.surface_words} (a != b); use"
+            " 'stretched', whose distortion is reported, or a numerical parametrization"
+        )
 
 
 class StretchedMap:
