@@ -359,6 +359,55 @@ def test_text_million_lines_is_fast(tmp_path, rng):
     np.testing.assert_array_equal(got, np.tile(block, (1000, 1)))
 
 
+def _million_csv_rows(rng) -> tuple[np.ndarray, list[str]]:
+    """1M ``x,y,z,intensity`` rows (a 1000-row block repeated) and the block's values."""
+    block = np.round(rng.normal(size=(1000, 3)), 4)
+    buf = io.StringIO()
+    np.savetxt(buf, np.column_stack([block, np.arange(1000)]), fmt="%.4f", delimiter=",")
+    return block, (buf.getvalue() * 1000).splitlines()
+
+
+def test_text_million_rows_with_header_and_comments_are_read_by_numpy(tmp_path, rng, monkeypatch):
+    from meshmap import tables
+
+    block, rows = _million_csv_rows(rng)
+    rows[500_000] += "  # a comment after a row"
+    rows[700_000] = "nan,0,0,0"
+    f = tmp_path / "big.csv"
+    f.write_text("# exported by a scanner\n\nX, Y, Z, intensity\n" + "\n".join(rows) + "\n")
+    # the careful row-by-row pass is for files NumPy refuses, not for this one
+    monkeypatch.setattr(tables, "_careful_rows", lambda *a, **k: pytest.fail("careful pass"))
+    with pytest.warns(UserWarning, match=r"dropped 1 point\(s\).*999999 left.*line 700004"):
+        got = load_points(f)
+    want = np.delete(np.tile(block, (1000, 1)), 700_000, axis=0)
+    np.testing.assert_array_equal(got, want)
+
+
+def test_text_million_rows_bad_cell_is_a_one_line_error_naming_its_line(tmp_path, rng):
+    _, rows = _million_csv_rows(rng)
+    rows[987_654] = "1.0,2.0,3.O,7"  # a letter O for a zero
+    f = tmp_path / "big.csv"
+    f.write_text("x,y,z,i\n" + "\n".join(rows) + "\n")
+    msg = single_line_error(f)
+    assert msg.endswith("line 987656: '3.O' is not a number (column z)"), msg
+
+
+@pytest.mark.parametrize(
+    "text",
+    [
+        "name,x,y,z\np1,1,2,3\np2,4,5,6\n",  # text in an ignored column
+        "1,2,3,\n4,5,6,\n",  # a trailing comma: an empty extra cell
+        "1, 2 3\n4 5, 6 255\n",  # separators mixed in a row
+        "// X Y Z\n1 2 3\n4 5 6\n",  # a CloudCompare header with a space
+        "2\n# the count, then comments\n1 2 3\n\n4 5 6 # last\n",  # .pts, read as a table too
+    ],
+)
+def test_text_tables_as_the_shared_reader_reads_them(tmp_path, text):
+    f = tmp_path / "odd.pts"
+    f.write_text(text)
+    np.testing.assert_array_equal(load_points(f), [[1, 2, 3], [4, 5, 6]])
+
+
 # --------------------------------------------------------------------------------------------
 # meshes
 # --------------------------------------------------------------------------------------------

@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import contextlib
 import doctest
 import pathlib
+import random
 import warnings
+from unittest import mock
 
 import numpy as np
 import pytest
@@ -173,6 +176,117 @@ def test_pattern_files_share_the_reader(tmp_path):
         read_polyline_csv(write(tmp_path, b"\xff\xd8\xff\xe0", "b.csv"))
     with pytest.raises(InputError, match=r"line 2: 'abc' is not a number \(column v\)"):
         read_polyline_csv(write(tmp_path, "0,0\n1,abc\n", "c.csv"))
+
+
+def test_scans_share_the_reader(tmp_path):
+    # A scan's text rows go through the same reader: the same messages for the same rows.
+    from meshmap.fitting import load_points
+
+    for text, needle in [
+        ("x,y,z\n0,0,0\n1,2,abc\n", "line 3: 'abc' is not a number (column z)"),
+        ("0,0,0\n1,,3\n", "line 2: empty cell (column y) in '1,,3'"),
+        ("x,y,w\n0,0,0\n", "(no column z)"),
+        ("x,y,z,X\n0,0,0,0\n", "line 1: the header names column x twice"),
+        ("# c\nx,y,z\n\n# nothing\n", "no data rows, only a header (line 2)"),
+        ("0,0,0\n1;2;3\n", "not semicolons"),
+    ]:
+        for read, name in ((read_points, "p.csv"), (load_points, "s.csv")):
+            with pytest.raises(InputError) as err:
+                read(write(tmp_path, text, name))
+            assert needle in str(err.value), (read, str(err.value))
+
+
+# ---------------------------------------------------------------------------------------------
+# NumPy's fast passes read a file as the careful row-by-row pass does
+# ---------------------------------------------------------------------------------------------
+
+_NUMBERS = ["1", "-2.5", "3e2", ".5", "7", "0", "nan", "-inf"]
+_GAPS = [",", " ", ", ", "\t", " , "]
+# Each turns a clean table into one that a fast pass could misread.
+_ODD_CELLS = ["", "abc", "x", "1_0", "p 1", "1;2", "2,3", '"x"']
+_ODD_GAPS = [" ,", ",,", ", ,", "  ", ";", "\xa0", ",\t", " ", ","]
+_ODD_ENDS = [" # note", ",", ", ", " ", ",,", ";"]
+_ODD_STARTS = [",", " ,", ", ", "\t"]
+_ODD_LINES = ["", "  ", "# comment", "#,,", ",", "12", "//X,Y,Z", "// x y z", "x,y,z,x", "a b"]
+
+
+def _odd_table(r: random.Random) -> tuple[str, dict]:
+    """A clean table with up to two odd things in it, and how to read it."""
+    columns = r.choice([("x", "y", "z"), ("u", "v")])
+    header = r.random() < 0.8
+    options = {"columns": columns, "header": header, "extra_columns": r.random() < 0.5,
+               "count_line": r.random() < 0.3, "min_rows": r.choice([0, 1])}  # fmt: skip
+    if not header:  # a table inside another format: columns at given positions, more allowed
+        options.update(positions=(1, 3, 4)[: len(columns)], extra_columns=True)
+    width = r.randint(len(columns), 5)
+    gap = r.choice(_GAPS)
+    rows = [[r.choice(_NUMBERS) for _ in range(width)] for _ in range(r.randint(1, 4))]
+    if r.random() < 0.5:
+        names = list(columns) + ["label", "w", ""][: width - len(columns)]
+        rows.insert(0, r.sample(names, len(names)))
+    gaps = [[gap] * (len(cells) - 1) for cells in rows]
+    starts, ends = [""] * len(rows), [""] * len(rows)
+    extra_lines = {}
+    for _ in range(r.choice([0, 1, 1, 1, 2])):
+        i = r.randrange(len(rows))
+        what = r.choice(["cell", "gap", "start", "end", "more", "fewer", "line"])
+        if what == "cell":
+            rows[i][r.randrange(len(rows[i]))] = r.choice(_ODD_CELLS)
+        elif what == "gap" and gaps[i]:
+            gaps[i][r.randrange(len(gaps[i]))] = r.choice(_ODD_GAPS)
+        elif what == "start":
+            starts[i] = r.choice(_ODD_STARTS)
+        elif what == "end":
+            ends[i] = r.choice(_ODD_ENDS)
+        elif what == "more":
+            rows[i], gaps[i] = [*rows[i], "9"], [*gaps[i], gap]
+        elif what == "fewer" and len(rows[i]) > 1:
+            rows[i], gaps[i] = rows[i][:-1], gaps[i][:-1]
+        else:
+            extra_lines[i] = r.choice(_ODD_LINES)
+    lines = []
+    for i, (cells, between) in enumerate(zip(rows, gaps)):
+        if i in extra_lines:
+            lines.append(extra_lines[i])
+        row = cells[0] + "".join(g + c for g, c in zip(between, cells[1:]))
+        lines.append(starts[i] + row + ends[i])
+    return "\n".join(lines) + r.choice(["", "\n"]), options
+
+
+def _load(path, careful, **options):
+    """load_table's rows (with their lines) or its message; ``careful``: no NumPy pass."""
+    no_fast_pass = mock.patch.object(tables, "_fast_rows", return_value=None)
+    with no_fast_pass if careful else contextlib.nullcontext():
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                t = tables.load_table(path, what="table", **options)
+        except InputError as err:
+            return str(err)
+    return t.values.shape, t.values.tobytes(), [t.line(i) for i in range(len(t.values))]
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_fast_passes_agree_with_the_careful_pass(tmp_path, seed):
+    r = random.Random(seed)
+    path = tmp_path / "t.csv"
+    for _ in range(250):
+        text, options = _odd_table(r)
+        path.write_bytes(text.encode("utf-8"))
+        assert _load(path, False, **options) == _load(path, True, **options), (text, options)
+
+
+def test_fast_passes_read_odd_but_valid_tables(tmp_path):
+    # Text in an ignored column and separators mixed in a row: read by NumPy, not row by row.
+    path = write(tmp_path, "# exported\nlabel,x,y,z\np1,1,2,3\n\np2, 4 5 ,6 # mixed\n")
+    with mock.patch.object(tables, "_careful_rows", side_effect=AssertionError("careful pass")):
+        t = tables.load_table(path, ("x", "y", "z"), what="scan", extra_columns=True)
+    np.testing.assert_array_equal(t.values, [[1, 2, 3], [4, 5, 6]])
+    assert [t.where(0), t.where(1)] == ["line 3", "line 5"]
+    # ... and a cell with a space is two cells, wherever it is
+    with pytest.raises(InputError, match=r"line 3: 'A' is not a number \(column x\)"):
+        tables.load_table(write(tmp_path, "label,x,y,z\np1,1,2,3\npoint A,1,2,3\n"),
+                          ("x", "y", "z"), what="scan", extra_columns=True)  # fmt: skip
 
 
 def test_docstring_examples():
