@@ -153,9 +153,10 @@ def bench_lm(args, tmp: Path) -> None:
                        args.repeat)
     print(f"  import scipy.optimize after numpy: {ms(imp['alone'])}; after numpy and"
           f" scipy.spatial (which `meshmap fit --png` loads): {ms(imp['spatial'])}")
+    from scipy.optimize import least_squares
+
     from meshmap.fitting import fit, refine, sample_cloud
     from meshmap.fitting.lm import Result, levenberg_marquardt
-    from scipy.optimize import least_squares
 
     def scipy_lm(fun, x0, jac, *, max_nfev=100, ftol=1e-10, xtol=1e-10, gtol=1e-10):
         r = least_squares(fun, x0, jac=jac, method="lm", x_scale="jac", max_nfev=max_nfev,
@@ -203,7 +204,6 @@ def bench_lm(args, tmp: Path) -> None:
 def bench_picture(args, tmp: Path) -> None:
     print("\n== 3. pictures: meshmap.preview vs matplotlib (mplot3d), 960 x 720 ==")
     from meshmap.fitting import fit, sample_cloud
-
     from meshmap.preview import Figure
 
     pts = sample_cloud("sphere", {"R": 1.0}, args.picture_points, noise=0.003, seed=2).points

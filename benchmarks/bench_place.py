@@ -45,8 +45,7 @@ def run_meshmap(omega: float, runs: int, samples: int, general: bool = False) ->
     (``general``: without the separable step)."""
     from meshmap import make_surface
     from meshmap.patterns import make_pattern
-    from meshmap.placement import Bound, place
-    from meshmap.placement import solver
+    from meshmap.placement import Bound, place, solver
 
     separable_rows = solver.separable_rows
     if general:

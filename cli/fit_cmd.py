@@ -7,7 +7,6 @@ import sys
 
 from meshmap.cli.output import num
 
-
 NAME = "fit"
 HELP = "fit a surface to a scan (point cloud or mesh): type, parameters, pose and map"
 EPILOG = """examples:

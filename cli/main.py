@@ -12,7 +12,6 @@ import sys
 import warnings
 
 from meshmap import __version__
-
 from meshmap.cli import demo, fit_cmd, map_cmd, place_cmd, spline_cmd, surfaces_cmd
 
 COMMANDS = (fit_cmd, map_cmd, place_cmd, spline_cmd, surfaces_cmd, demo)

@@ -62,8 +62,8 @@ def add_args(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     """Read, (estimate,) fit, report, write."""
     from meshmap.errors import ParameterError
-    from meshmap.tables import read_points
     from meshmap.spline import fit_spline
+    from meshmap.tables import read_points
 
     if args.closed and args.bc:
         raise ParameterError("--closed makes a periodic spline; --bc does not apply")

@@ -22,6 +22,7 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import numpy as np
+
 from meshmap.fitting.chunks import over_chunks
 
 Array = np.ndarray

@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import numpy as np
-from meshmap.fitting.pipeline import Fit
 
+from meshmap.fitting.pipeline import Fit
 from meshmap.preview import Figure
 
 Array = np.ndarray

@@ -38,6 +38,11 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
+from numpy.typing import ArrayLike
+
+from meshmap.analytic import AnalyticSurface
+from meshmap.build import make_surface
+from meshmap.errors import InputError, ParameterError
 from meshmap.fitting import algebraic
 from meshmap.fitting.algebraic import robust_scale
 from meshmap.fitting.chunks import over_chunks
@@ -45,12 +50,7 @@ from meshmap.fitting.families import Family, Model
 from meshmap.fitting.orientation import x_towards_data
 from meshmap.fitting.refine import FLOOR, refine_trimmed, residuals, signed_distance, thickness
 from meshmap.fitting.rules import FAMILIES, RULES, families_for
-from numpy.typing import ArrayLike
-
-from meshmap.build import make_surface
-from meshmap.errors import InputError, ParameterError
 from meshmap.numerics import finite_rows
-from meshmap.analytic import AnalyticSurface
 
 Array = np.ndarray
 

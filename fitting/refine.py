@@ -23,18 +23,16 @@ from __future__ import annotations
 import math
 
 import numpy as np
+
+from meshmap.analytic import Shape
+from meshmap.errors import ParameterError
 from meshmap.fitting.algebraic import robust_scale
 from meshmap.fitting.families import Family, Model
 from meshmap.fitting.lm import levenberg_marquardt
-
-from meshmap.errors import ParameterError
-from meshmap.analytic import Shape
 from meshmap.surfaces import shape_class
+from meshmap.surfaces.quadric import QuadricShape
 
 Array = np.ndarray
-
-#: Families whose surface has two parts (cone nappes, hyperboloid sheets): one is fitted.
-TWO_PART = ("cone", "hyperboloid-two-sheets")
 
 #: Smallest inlier threshold, relative to the normalised size (1): noise-free data.
 FLOOR = 1e-9
@@ -58,7 +56,7 @@ def make_shape(family: Family, params: dict[str, float]) -> Shape:
 def signed_distance(shape: Shape, local: Array,
                     exact: bool = True) -> tuple[Array, Array, Array]:
     """Signed orthogonal distances of local points, their foot points and unit normals
-    (:meth:`Shape.signed_distance <meshmap.surface.Shape.signed_distance>`).
+    (:meth:`Shape.signed_distance <meshmap.analytic.Shape.signed_distance>`).
 
     With ``exact=False`` the first-order distance (the scaled implicit value, Sampson's
     distance for quadrics) at the points themselves, and its gradient: no nearest points.
@@ -80,7 +78,7 @@ def residuals(model: Model, q: Array, exact: bool = True) -> Array:
             r, foot, _ = signed_distance(shape, local, exact)
     except (ParameterError, ArithmeticError):
         return np.full(len(q), np.inf)
-    if model.family.kind in TWO_PART:
+    if shape.TWO_PARTS:
         # one nappe or sheet is the surface (the one holding most points, as meshmap's charts
         # cover one): points nearest the other are outliers, not evidence for it
         side = foot[:, 2] > 0
@@ -104,7 +102,7 @@ def thickness(model: Model, q: Array) -> Array:
     local = (q - model.center) @ model.rotation
     if model.family.kind == "torus":
         return np.full(len(q), 2 * model.params["a"])
-    if model.family.kind in TWO_PART or not hasattr(shape, "coefficients_local"):
+    if shape.TWO_PARTS or not isinstance(shape, QuadricShape):
         # the other nappe or sheet is not part of the fitted surface (see residuals)
         return np.full(len(q), np.inf)
     d, b, _ = shape.coefficients_local()

@@ -57,6 +57,9 @@ class Shape(ABC):
     equation: ClassVar[str] = ""
     #: Parameter sets the contract tests and benchmarks run over (special cases included).
     EXAMPLES: ClassVar[tuple[dict[str, float], ...]] = ({},)
+    #: The implicit equation has two parts (a cone's nappes, a hyperboloid's sheets) of which
+    #: the charts, the support function and a fit cover one, the chart centre's.
+    TWO_PARTS: ClassVar[bool] = False
 
     def __init__(self, **params: float) -> None:
         self.params = self._resolve(params)

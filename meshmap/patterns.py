@@ -37,8 +37,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from meshmap.errors import InputError, ParameterError, UnknownNameError
-from meshmap.tables import read_table as _read_table
 from meshmap.sampling import Curve
+from meshmap.tables import read_table as _read_table
 
 Array = NDArray[np.float64]
 
@@ -583,7 +583,7 @@ def read_polyline_csv(path: str | os.PathLike[str]) -> Array:
     naming the columns; it must name ``u`` and ``v`` (other columns are ignored). Without a
     header every row holds exactly two numbers, ``u`` then ``v``. Blank lines and ``#``
     comments are skipped. Rows with NaN or infinite values are dropped with a warning that
-    says how many. The reader is shared with :func:`meshmap.points_io.read_points`.
+    says how many. The reader is shared with :func:`meshmap.tables.read_points`.
 
     Parameters
     ----------

@@ -16,8 +16,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.interpolate import CubicSpline
 
-from meshmap.errors import InputError, ParameterError
 from meshmap.distortion import distortion
+from meshmap.errors import InputError, ParameterError
 from meshmap.sampling import Curve, sample_between
 from meshmap.surface import MAP_KINDS, Domain, Surface, as_points
 from meshmap.tolerances import FOLLOWS, REPEATED_POINT, SPLINE_OFFSET

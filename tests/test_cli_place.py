@@ -8,9 +8,9 @@ import re
 
 import numpy as np
 import pytest
-from meshmap.cli.main import main
 
 from meshmap.build import make_surface
+from meshmap.cli.main import main
 from meshmap.patterns import make_pattern
 
 R = 38.1

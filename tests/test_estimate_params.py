@@ -14,8 +14,8 @@ from meshmap.errors import InputError, ParameterError, UnknownNameError
 from meshmap.fitting import estimate_params, estimate_report, standard
 from meshmap.patterns import make_pattern
 from meshmap.sampling import sample_arclength
-from meshmap.tables import read_points
 from meshmap.surfaces import SURFACES, shape_class
+from meshmap.tables import read_points
 
 DATA = Path(__file__).resolve().parent.parent / "data" / "waypoints"
 CASES = [

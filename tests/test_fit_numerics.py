@@ -9,11 +9,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from scipy.optimize import least_squares
+
 from meshmap.fitting import algebraic
 from meshmap.fitting.chunks import over_chunks, workers
 from meshmap.fitting.lm import levenberg_marquardt
-from scipy.optimize import least_squares
-
 from meshmap.numerics import finite_rows
 
 

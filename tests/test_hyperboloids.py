@@ -14,11 +14,11 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from meshmap.cli.main import main
 from recentred import recentred_surface
 from scipy.integrate import quad
 
 from meshmap import SURFACES, make_surface, singular_values
+from meshmap.cli.main import main
 from meshmap.errors import ParameterError
 from meshmap.surfaces.hyperboloid import isothermal_height, isothermal_height_inverse
 from meshmap.surfaces.hyperboloid_two import conformal_radius, conformal_radius_inverse

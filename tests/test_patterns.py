@@ -14,8 +14,8 @@ import warnings
 import numpy as np
 import pytest
 
-from meshmap.errors import InputError, MeshmapError, ParameterError, UnknownNameError
 from meshmap.cli.numbers import parse_angle, parse_theta_range
+from meshmap.errors import InputError, MeshmapError, ParameterError, UnknownNameError
 from meshmap.patterns import PATTERNS, Pattern, Polyline, make_pattern
 from meshmap.sampling import Curve, sample_arclength
 

@@ -12,10 +12,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 import trimesh
-from meshmap.fitting.readers import SUPPORTED_EXTENSIONS, load_points, point_count
 
 from meshmap._open3d import open3d
 from meshmap.errors import InputError, ParameterError
+from meshmap.fitting.readers import SUPPORTED_EXTENSIONS, load_points, point_count
 
 SCANS = Path(__file__).resolve().parents[1] / "data" / "scans"
 

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import importlib
 
-from meshmap.errors import UnknownNameError
 from meshmap.analytic import Shape
+from meshmap.errors import UnknownNameError
 
 #: Module names, in the order ``meshmap surfaces`` lists them.
 _MODULES = ("plane", "cylinder", "cone", "sphere", "ellipsoid", "paraboloid", "torus",

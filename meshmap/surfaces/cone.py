@@ -25,12 +25,12 @@ from functools import cached_property
 import numpy as np
 from numpy.typing import NDArray
 
+from meshmap.analytic import Chart, ParamSpec
 from meshmap.errors import ParameterError
 from meshmap.numerics import PeriodicIntegral, PeriodicInverse, wrap_centered
-from meshmap.analytic import Chart, ParamSpec
 from meshmap.surface import Array, Domain
-from meshmap.tolerances import SUPPORT
 from meshmap.surfaces.quadric import QuadricShape
+from meshmap.tolerances import SUPPORT
 
 
 class Cone(QuadricShape):
@@ -38,6 +38,7 @@ class Cone(QuadricShape):
 
     name = "cone"
     equation = "x^2/a^2 + y^2/b^2 = z^2 (eq. 21)"
+    TWO_PARTS = True
     PARAMS = (
         ParamSpec("a", "radius at z = 1 (semi-axis along x); tan of the half-angle"),
         ParamSpec("b", "semi-axis along y at z = 1 (defaults to a: circular)", default_from="a"),

@@ -17,11 +17,11 @@ from functools import cached_property
 
 import numpy as np
 
-from meshmap.numerics import PeriodicIntegral, PeriodicInverse, wrap_centered
 from meshmap.analytic import Chart, ParamSpec
+from meshmap.numerics import PeriodicIntegral, PeriodicInverse, wrap_centered
 from meshmap.surface import Array, Domain
-from meshmap.tolerances import SUPPORT
 from meshmap.surfaces.quadric import QuadricShape
+from meshmap.tolerances import SUPPORT
 
 
 class Cylinder(QuadricShape):

@@ -36,8 +36,8 @@ from functools import lru_cache
 import numpy as np
 from numpy.typing import ArrayLike
 
-from meshmap.numerics import rotate, tangent_frame
 from meshmap.analytic import Chart, ParamSpec, Shape
+from meshmap.numerics import rotate, tangent_frame
 from meshmap.surface import Array, Domain
 from meshmap.surfaces.quadric import QuadricShape
 

@@ -52,8 +52,8 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike
 
-from meshmap.numerics import wrap_centered
 from meshmap.analytic import Chart, ParamSpec
+from meshmap.numerics import wrap_centered
 from meshmap.surface import Array, Domain
 from meshmap.surfaces.quadric import CircularConformalMap, QuadricShape, StretchedMap
 

@@ -49,9 +49,9 @@ from numpy.typing import ArrayLike
 
 from meshmap.analytic import Chart, ParamSpec
 from meshmap.surface import Array, Domain
-from meshmap.tolerances import SUPPORT
 from meshmap.surfaces.hyperboloid import Hyperboloid
 from meshmap.surfaces.quadric import CircularConformalMap, StretchedMap
+from meshmap.tolerances import SUPPORT
 
 _EPS = float(np.finfo(np.float64).eps)
 
@@ -157,6 +157,7 @@ class HyperboloidTwoSheets(Hyperboloid):
 
     name = "hyperboloid-two-sheets"
     equation = "x^2/a^2 + y^2/b^2 - z^2/c^2 = -1"
+    TWO_PARTS = True
     PARAMS = (
         ParamSpec("a", "semi-axis along x of the cross-section at height z = c sqrt(2)"),
         ParamSpec("b", "semi-axis along y (defaults to a: circular)", default_from="a"),

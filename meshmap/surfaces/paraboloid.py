@@ -31,8 +31,8 @@ from numpy.typing import ArrayLike
 
 from meshmap.analytic import Chart, ParamSpec
 from meshmap.surface import Array, Domain
-from meshmap.tolerances import SUPPORT
 from meshmap.surfaces.quadric import CircularConformalMap, QuadricShape, StretchedMap
+from meshmap.tolerances import SUPPORT
 
 
 # --- the conformal radius of z = r^2 / A ---------------------------------------------------

@@ -8,8 +8,8 @@ import numpy as np
 
 from meshmap.analytic import Chart
 from meshmap.surface import Array, Domain
-from meshmap.tolerances import SUPPORT
 from meshmap.surfaces.quadric import QuadricShape
+from meshmap.tolerances import SUPPORT
 
 
 class Plane(QuadricShape):

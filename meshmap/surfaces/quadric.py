@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from meshmap.numerics import quadric_nearest
 from meshmap.analytic import Shape
+from meshmap.numerics import quadric_nearest
 from meshmap.surface import Array
 
 

@@ -18,8 +18,8 @@ import math
 
 import numpy as np
 
-from meshmap.numerics import rotate, rotate_jacobian, tangent_frame
 from meshmap.analytic import Chart, ParamSpec
+from meshmap.numerics import rotate, rotate_jacobian, tangent_frame
 from meshmap.surface import Array, Domain
 from meshmap.surfaces.quadric import QuadricShape
 

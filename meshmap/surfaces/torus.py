@@ -31,9 +31,9 @@ import math
 
 import numpy as np
 
+from meshmap.analytic import Chart, ParamSpec, Shape
 from meshmap.errors import ParameterError
 from meshmap.numerics import wrap_centered
-from meshmap.analytic import Chart, ParamSpec, Shape
 from meshmap.surface import Array, Domain
 
 
