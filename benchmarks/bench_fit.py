@@ -194,18 +194,21 @@ def truth_errors(cloud: Cloud, radius: float | list[float] | None, axis, center)
 
 
 def meshmap_errors(cloud: Cloud, doc: dict) -> dict:
-    p = doc.get("params") or {}
-    rot = np.asarray(doc["rotation"], float)
+    """Errors of ``meshmap fit --json``'s answer (the surface under ``surface``; versions
+    before 0.2 wrote its fields at the top, which is read too, to compare versions)."""
+    surface = doc.get("surface", doc)
+    p = surface.get("params") or {}
+    rot = np.asarray(surface["rotation"], float)
     radius = None
-    if doc.get("type") == "sphere":
+    if surface.get("type") == "sphere":
         radius = p.get("R")
-    elif doc.get("type") in ("cylinder",):
+    elif surface.get("type") in ("cylinder",):
         radius = [p["a"], p.get("b", p["a"])]
-    elif doc.get("type") == "ellipsoid":
+    elif surface.get("type") == "ellipsoid":
         radius = [p["a"], p["b"], p["c"]]
     axis = rot[:, 2] if cloud.kind == "cylinder" else None
-    out = truth_errors(cloud, radius, axis, doc.get("center"))
-    out["type"] = doc.get("type")
+    out = truth_errors(cloud, radius, axis, surface.get("center"))
+    out["type"] = surface.get("type")
     out["rms"] = doc.get("rms")
     out["inliers"] = doc.get("inliers")
     return out

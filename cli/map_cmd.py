@@ -17,7 +17,7 @@ from meshmap.cli.options import (
 from meshmap.cli.output import write_and_report
 
 NAME = "map"
-HELP = "map a 2D pattern onto a surface and write the path (CSV, PLY, JSON)"
+HELP = "map a 2D pattern onto a surface and write the path (CSV, PLY, JSON, PNG)"
 EPILOG = """examples:
   meshmap map --surface sphere --param R=38.1 --pattern spiral --theta 0:6pi --csv path.csv
   meshmap map --surface cylinder --param a=2 --pattern raster \\
