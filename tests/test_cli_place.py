@@ -331,3 +331,14 @@ def test_help_examples_use_files_that_exist():
     assert len(files) >= 3
     for name in files:
         assert os.path.isfile(os.path.join(root, name)), name
+
+
+def test_the_choices_of_the_command_line_are_the_library_s():
+    """--transform and --objective are written out for a fast --help; they must not drift."""
+    from meshmap.cli.main import build_parser
+    from meshmap.placement import OBJECTIVES, TRANSFORMS
+
+    place = build_parser()._subparsers._group_actions[0].choices["place"]
+    choices = {a.dest: tuple(a.choices) for a in place._actions if a.choices}
+    assert choices["transform"] == tuple(TRANSFORMS)
+    assert choices["objective"] == tuple(OBJECTIVES)
