@@ -61,7 +61,8 @@ def add_surface_args(
                         " (written by 'meshmap fit -o' or any --json report)")
     p.add_argument("--param", action="append", metavar="NAME=VALUE", help=param_help)
     p.add_argument("--map", metavar="NAME", help=map_help)
-    p.add_argument("--center", metavar="X,Y,Z", help=center_help)
+    p.add_argument("--center", metavar="X,Y,Z",
+                   help=center_help + "; a negative first value goes with '=': --center=-2,0,1")
 
 
 def is_surface_file(text: str) -> bool:
@@ -98,7 +99,8 @@ def surface_inputs(args: argparse.Namespace) -> list[str]:
 # --- patterns ----------------------------------------------------------------------------
 def add_pattern_args(
     p: argparse.ArgumentParser,
-    samples_help: str = "samples, evenly spaced along the path on the surface (default 130)",
+    samples_help: str = "samples, evenly spaced along the path on the surface, plus the"
+                        " pattern's corners (default 130)",
 ) -> None:
     """``--pattern``, ``--pattern-param``, ``--theta``, ``--samples``."""
     p.add_argument("--pattern", required=True, metavar="NAME|FILE",
@@ -106,7 +108,8 @@ def add_pattern_args(
     p.add_argument("--pattern-param", action="append", metavar="NAME=VALUE",
                    help="pattern parameter, e.g. alpha=1, omega=2 (repeatable)")
     p.add_argument("--theta", metavar="START:END",
-                   help="parameter range, e.g. 0:6pi (default: the pattern's own)")
+                   help="parameter range, e.g. 0:6pi (default: the pattern's own); a negative"
+                        " start goes with '=': --theta=-pi:pi")
     p.add_argument("--samples", type=int, default=130, help=samples_help)
 
 

@@ -47,7 +47,7 @@ def add_args(p: argparse.ArgumentParser) -> None:
     """Options of ``meshmap place``."""
     add_surface_args(p)
     add_pattern_args(p, "samples of the written path, evenly spaced along it on the surface,"
-                        " plus each goal's theta (default 130)")
+                        " plus the pattern's corners and each goal's theta (default 130)")
     goals = p.add_argument_group("goals")
     goals.add_argument("--waypoints", metavar="FILE",
                        help="x,y,z rows (header optional) the path must pass through")

@@ -16,6 +16,7 @@ with :func:`meshmap.make_surface`.
 from __future__ import annotations
 
 import math
+import numbers
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
 from typing import ClassVar
@@ -85,12 +86,10 @@ class Shape(ABC):
                     f"{cls.name}: missing parameter {spec.name} ({spec.description});"
                     f" give it as --param {spec.name}=VALUE"
                 )
-            try:
-                value = float(value)
-            except (TypeError, ValueError):
+            if isinstance(value, bool) or not isinstance(value, numbers.Real):
                 raise ParameterError(
-                    f"{cls.name}: parameter {spec.name} must be a number, got {value!r}"
-                ) from None
+                    f"{cls.name}: parameter {spec.name} must be a number, got {value!r}")
+            value = float(value)
             if not math.isfinite(value):
                 raise ParameterError(f"{cls.name}: parameter {spec.name} must be finite")
             out[spec.name] = value

@@ -65,7 +65,8 @@ def surface_from_dict(doc: Any, *, map: str | None = None,
     doc : dict
         A surface document, or a report holding one under ``"surface"``.
     map : str, optional
-        Another map than the saved one (``auto`` for the least-distortion map).
+        Another map than the saved one (``auto`` for the least-distortion map), centred where
+        the saved chart was.
     chart_center : (3,) float, optional
         Another chart centre (a world point, projected onto the surface).
     label : str
@@ -157,13 +158,20 @@ def _analytic(doc: dict, label: str, map: str | None, chart_center: ArrayLike | 
     if saved_map is not None and not isinstance(saved_map, str):
         raise InputError(f"{label}: 'map' must be text, got {_show(saved_map)}")
     origin = _numbers(doc.get("chart_origin"), (3,), "chart_origin", label)
-    if map is not None or chart_center is not None or saved_map is None:
+    if chart_center is not None or saved_map is None:
         return AnalyticSurface.build(shape, map or saved_map or "auto", chart_center,
                                      rotation, center)
-    # the saved chart, bit for bit: its origin is already on the surface (checked)
+    # the saved chart's origin, bit for bit (it is on the surface: checked), also for another
+    # map, unless one of the two maps keeps the paper's own origin
     if origin is not None and not abs(float(shape.implicit(origin))) <= ON_SURFACE * shape.size:
         raise InputError(f"{label}: 'chart_origin' is not on the {kind}")
-    chart = shape.chart(saved_map, origin, on_surface=True)
+    name = saved_map if map is None else map
+    if name == "auto":
+        name = shape.auto_map()
+    charts = shape.CHARTS
+    keep = origin is not None and all(
+        n in charts and charts[n].centred for n in (saved_map, name))
+    chart = shape.chart(name, origin if keep else None, on_surface=keep)
     return AnalyticSurface(shape, chart, np.eye(3) if rotation is None else rotation,
                            np.zeros(3) if center is None else center)
 

@@ -193,7 +193,7 @@ def test_markdown_links_resolve(path):
 
 #: The pages whose tables are checked.
 TABLES = [README, ROOT / "CHANGELOG.md", CLI_DOC, ROOT / "docs" / "maths.md",
-          ROOT / "docs" / "benchmarks.md"]
+          ROOT / "docs" / "benchmarks.md", ROOT / "docs" / "dependencies.md"]
 
 
 @pytest.mark.parametrize("path", TABLES, ids=lambda p: str(p.relative_to(ROOT)))

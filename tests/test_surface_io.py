@@ -38,6 +38,11 @@ def test_map_and_centre_can_be_overridden():
     s = posed_cone()
     other = surface_from_dict(s.to_dict(), map="paper")
     assert other.map_name == "paper"
+    sphere = make_surface("sphere", {"R": 2.0}, chart_center=[1.0, 1.0, 1.0])
+    for name in ("equidistant", "auto", "stereographic"):  # another map, the saved centre
+        again = surface_from_dict(sphere.to_dict(), map=name)
+        np.testing.assert_array_equal(again.chart_center, sphere.chart_center)
+    assert surface_from_dict(sphere.to_dict(), map="equidistant").map_name == "equidistant"
     moved = surface_from_dict(s.to_dict(), chart_center=[1.0, 2.6, 4.0])
     near, _ = s.project(np.array([1.0, 2.6, 4.0]))
     np.testing.assert_allclose(moved.chart_center, near, atol=1e-12)
