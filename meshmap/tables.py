@@ -309,7 +309,8 @@ def _fast_rows(
 
     1. Split at the separator of the first data row, converting every cell up to the last
        wanted one (all of them without ``extra_columns``): a cell holding the other separator,
-       or an empty one, is not a number, so a file that mixes them is refused. Read from disk
+       or an empty one, is not a number, so a file that mixes them is refused. Only the wanted
+       cells are converted when the text holds no other separator at all. Read from disk
        (faster than from the text) for a whole file.
     2. Commas read as whitespace, which is the careful pass's split when no cell is empty, and
        only the wanted cells converted: rows that mix separators, text in ignored columns.
@@ -318,24 +319,44 @@ def _fast_rows(
     exact = layout.ncols is not None
     source: str | io.StringIO = os.fspath(path) if offset == 0 else io.StringIO(text)
     delimiter = "," if "," in layout.first[1] else None
-    values = _loadtxt(
-        source, layout, delimiter, None if exact else tuple(range(layout.need)), max_rows, comments
-    )
+    upto = tuple(range(layout.need))
+    # A cell holding the other separator must be refused by NumPy, not split differently from
+    # the careful pass: unless the text has no such cell, every cell up to the last wanted one
+    # is converted.
+    other: bool | None = None  # whether the text may hold one; not looked at yet
+    if exact or sorted(layout.index) == list(upto):
+        usecols = None if exact else upto
+    else:
+        other = _other_separator(text, layout.skip, delimiter)
+        usecols = upto if other else layout.index
+    values = _loadtxt(source, layout, delimiter, usecols, max_rows, comments)
     if values is not None:
-        return values if layout.index == tuple(range(values.shape[1])) else values[:, layout.index]
-    commas = "," in text
-    if not commas and (exact or sorted(layout.index) == list(range(layout.need))):
-        return None  # the second try would convert the same cells
-    if commas:
-        if _has_empty_cell(text, _line_start(text, layout.skip), trailing=exact):
-            return None
-        source = io.StringIO(text.replace(",", " "))
-    elif offset:
-        source = io.StringIO(text)
+        if usecols == layout.index or layout.index == tuple(range(values.shape[1])):
+            return values
+        return values[:, layout.index]
+    if other is None:
+        other = _other_separator(text, layout.skip, delimiter)
+    if not other:
+        return None  # the second try would split and convert the same cells
+    if _has_empty_cell(text, _line_start(text, layout.skip), trailing=exact):
+        return None
+    source = io.StringIO(text.replace(",", " "))  # the text has commas: the other separator
     values = _loadtxt(source, layout, None, None if exact else layout.index, max_rows, comments)
     if values is None or not exact:
         return values
     return values[:, layout.index]
+
+
+def _other_separator(text: str, skip: int, delimiter: str | None) -> bool:
+    """Whether the text after ``skip`` lines may hold a cell with the other separator in it.
+
+    Commas in a file split at whitespace; whitespace other than line ends in one split at
+    commas (only ASCII text is looked at; any other counts as may).
+    """
+    start = _line_start(text, skip)
+    if delimiter is None:
+        return text.find(",", start) >= 0
+    return not text.isascii() or any(text.find(c, start) >= 0 for c in " \t\v\f\x1c\x1d\x1e\x1f")
 
 
 def _loadtxt(
