@@ -262,7 +262,7 @@ def test_surfaces_are_immutable():
     assert np.allclose(moved.point(uv), s.point(uv) + [0.0, 0.0, 5.0], rtol=0, atol=1e-15)
 
 
-@pytest.mark.parametrize("kind,params,map_name", [c for c in CASES if c.values[2] != "paper" and "paper" not in c.values[2]])
+@pytest.mark.parametrize("kind,params,map_name", [c for c in CASES if "paper" not in c.values[2]])
 def test_chart_centre_moves(kind, params, map_name):
     """--center puts flat (0, 0) at the projection of the given point."""
     base = build(kind, params, map_name, posed=False)

@@ -197,7 +197,8 @@ def grid(u: tuple[float, float], v: tuple[float, float], nu: int, nv: int
     uv = np.stack([uu.ravel(), vv.ravel()], axis=1)
     i, j = np.meshgrid(np.arange(nu - 1), np.arange(nv - 1), indexing="ij")
     k = (i * nv + j).ravel()
-    faces = np.concatenate([np.stack([k, k + nv, k + nv + 1], 1), np.stack([k, k + nv + 1, k + 1], 1)])
+    faces = np.concatenate([np.stack([k, k + nv, k + nv + 1], 1),
+                            np.stack([k, k + nv + 1, k + 1], 1)])
     return uv, faces
 
 
