@@ -172,17 +172,21 @@ def test_failed_write_leaves_no_partial_file(tmp_path, capsys):
     assert not good.exists()
 
 
-def test_installed_script_and_python_m():
+def test_installed_script_and_python_m(tmp_path):
+    """The console script and ``python -m meshmap`` run the installed package (from a folder
+    of the user's: in the source checkout, its ``meshmap/`` folder is not the package)."""
     exe = shutil.which("meshmap", path=os.path.dirname(sys.executable) + os.pathsep
                        + os.environ.get("PATH", ""))
     assert exe, "the meshmap console script is not installed"
-    res = subprocess.run([exe, "--help"], capture_output=True, text=True, timeout=60)
+    res = subprocess.run([exe, "--help"], capture_output=True, text=True, timeout=60,
+                         cwd=tmp_path)
     assert res.returncode == 0 and "examples:" in res.stdout
-    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-    for cwd in (root, os.path.dirname(root)):  # inside the checkout (the folder shadows) and out
-        res = subprocess.run([sys.executable, "-m", "meshmap", "surfaces"], capture_output=True,
-                             text=True, timeout=60, cwd=cwd)
-        assert res.returncode == 0 and "sphere" in res.stdout, res.stderr
+    res = subprocess.run([sys.executable, "-m", "meshmap", "surfaces"], capture_output=True,
+                         text=True, timeout=60, cwd=tmp_path)
+    assert res.returncode == 0 and "sphere" in res.stdout, res.stderr
+    res = subprocess.run([sys.executable, "-c", "import meshmap.meshmap"], capture_output=True,
+                         text=True, timeout=60, cwd=tmp_path)
+    assert res.returncode == 1 and "No module named 'meshmap.meshmap'" in res.stderr
 
 
 def test_open3d_imports_headless():
@@ -193,11 +197,11 @@ def test_open3d_imports_headless():
     assert len(pcd.points) == 3
 
 
-def test_help_does_not_import_numpy():
+def test_help_does_not_import_numpy(tmp_path):
     """`meshmap --help` stays instant: the numerical stack is imported only to do work."""
     code = ("import sys; from meshmap.cli.main import build_parser;"
             " build_parser().format_help(); print('numpy' in sys.modules)")
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         timeout=60, cwd=os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+                         timeout=60, cwd=tmp_path)
     assert res.returncode == 0, res.stderr
     assert res.stdout.strip() == "False"
