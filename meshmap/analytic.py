@@ -494,23 +494,9 @@ class AnalyticSurface(Surface):
         return f"{self.shape.name} ({params})" if params else self.shape.name
 
     def support(self, direction: ArrayLike) -> tuple[float, Array | None]:
-        """Supremum of ``direction . X`` over the surface (world) and a world point attaining it.
-
-        ``direction . center + shape.support(rotation^T direction)``; see
-        :meth:`Shape.support` for the part of the surface covered and how ties are broken.
-
-        Parameters
-        ----------
-        direction : (3,) float
-            World direction, any length.
-
-        Returns
-        -------
-        sup : float
-            ``math.inf`` when unbounded above.
-        point : (3,) float or None
-            World point attaining ``sup``, None where it is not attained.
-        """
+        """:meth:`Surface.support <meshmap.surface.Surface.support>`:
+        ``direction . center + shape.support(rotation^T direction)``; see :meth:`Shape.support`
+        for the part of the surface covered and how ties are broken."""
         w, _ = Shape._direction(direction)
         value, local = self.shape.support(self.rotation.T @ w)
         if not math.isfinite(value):

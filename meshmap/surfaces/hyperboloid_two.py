@@ -50,7 +50,7 @@ from numpy.typing import ArrayLike
 from meshmap.analytic import Chart, ParamSpec
 from meshmap.surface import Array, Domain
 from meshmap.surfaces.hyperboloid import Hyperboloid
-from meshmap.surfaces.quadric import CircularConformalMap, StretchedMap
+from meshmap.surfaces.quadric import CircularConformalMap, StretchedMap, radial_jacobian
 from meshmap.tolerances import SUPPORT
 
 _EPS = float(np.finfo(np.float64).eps)
@@ -284,16 +284,8 @@ class HyperboloidTwoConformal(CircularConformalMap, Chart):
         # dz/dZ = (c / m) lambda^2 Z / (S sqrt(m^2 + r^2))
         g = lam * inv0
         mu = (self.beta * self.beta) * lam * lam / (S * (S + 1.0) * q * q)
-        cross = -g * mu * zx * zy
         dz = (self.sign * c / m) * lam * g / (S * q)
-        jac = np.empty(uv.shape[:-1] + (3, 2))
-        jac[..., 0, 0] = self.sx * g * (1.0 - mu * zx * zx)
-        jac[..., 0, 1] = self.sx * cross
-        jac[..., 1, 0] = self.sy * cross
-        jac[..., 1, 1] = self.sy * g * (1.0 - mu * zy * zy)
-        jac[..., 2, 0] = dz * zx
-        jac[..., 2, 1] = dz * zy
-        return p, jac
+        return p, radial_jacobian(uv.shape[:-1], self.sx, self.sy, g, mu, dz, zx, zy)
 
     def inverse(self, p: Array) -> Array:
         """Flat coordinates ``lambda0 (Z(p) - Z0)`` (closed form); NaN on the other sheet."""

@@ -31,7 +31,12 @@ from numpy.typing import ArrayLike
 
 from meshmap.analytic import Chart, ParamSpec
 from meshmap.surface import Array, Domain
-from meshmap.surfaces.quadric import CircularConformalMap, QuadricShape, StretchedMap
+from meshmap.surfaces.quadric import (
+    CircularConformalMap,
+    QuadricShape,
+    StretchedMap,
+    radial_jacobian,
+)
 from meshmap.tolerances import SUPPORT
 
 
@@ -350,16 +355,8 @@ class ParaboloidConformal(CircularConformalMap, Chart):
         # dz/dZ = 2 lambda^2 Z / (A q)
         g = lam * inv0
         mu = (4.0 / (A * A)) * lam * lam / (q * (q + 1.0))
-        cross = -g * mu * zx * zy
         dz = (2.0 / A) * lam * g / q
-        jac = np.empty(uv.shape[:-1] + (3, 2))
-        jac[..., 0, 0] = self.sx * g * (1.0 - mu * zx * zx)
-        jac[..., 0, 1] = self.sx * cross
-        jac[..., 1, 0] = self.sy * cross
-        jac[..., 1, 1] = self.sy * g * (1.0 - mu * zy * zy)
-        jac[..., 2, 0] = dz * zx
-        jac[..., 2, 1] = dz * zy
-        return p, jac
+        return p, radial_jacobian(uv.shape[:-1], self.sx, self.sy, g, mu, dz, zx, zy)
 
     def inverse(self, p: Array) -> Array:
         """Flat coordinates ``lambda0 (Z(p) - Z0)`` (closed form, no iteration)."""

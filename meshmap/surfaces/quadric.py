@@ -112,6 +112,22 @@ class CircularConformalMap:
         )
 
 
+def radial_jacobian(shape: tuple[int, ...], sx: float, sy: float, g: Array, mu: Array,
+                    dz: Array, zx: Array, zy: Array) -> Array:
+    """(..., 3, 2) Jacobian of ``(sx g (1 - mu Z Z^T) ..., z(|Z|))``: the isothermal charts of
+    the surfaces of revolution (paraboloid, two-sheet hyperboloid), with ``Z = (zx, zy)``,
+    ``d(x, y)/dZ = g (I - mu Z Z^T)`` stretched by ``(sx, sy)`` and ``dz/dZ = dz Z``."""
+    jac = np.empty(shape + (3, 2))
+    cross = -g * mu * zx * zy
+    jac[..., 0, 0] = sx * g * (1.0 - mu * zx * zx)
+    jac[..., 0, 1] = sx * cross
+    jac[..., 1, 0] = sy * cross
+    jac[..., 1, 1] = sy * g * (1.0 - mu * zy * zy)
+    jac[..., 2, 0] = dz * zx
+    jac[..., 2, 1] = dz * zy
+    return jac
+
+
 class StretchedMap:
     """What the ``stretched`` maps share (put before the conformal chart they stretch).
 
