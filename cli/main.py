@@ -8,6 +8,7 @@ Errors the user can fix print one line, ``meshmap: error: ...``, and exit with c
 from __future__ import annotations
 
 import argparse
+import re
 import sys
 import warnings
 
@@ -31,7 +32,14 @@ EPILOG = """examples:
 
 
 class _Parser(argparse.ArgumentParser):
-    """argparse, with errors on one line in meshmap's format."""
+    """argparse, with errors on one line in meshmap's format, and values that begin with a
+    minus sign taken as values (``--theta -pi:pi``, ``--center -20,0,30``), not options."""
+
+    def __init__(self, *args, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        # argparse takes "-10:50" for an option (only plain negative numbers are values);
+        # no meshmap option begins with a digit, a dot or pi
+        self._negative_number_matcher = re.compile(r"^-(\d|\.\d|pi|tau|\u03c0)")
 
     def error(self, message: str) -> None:  # type: ignore[override]
         self.exit(2, f"meshmap: error: {message} (see '{self.prog} --help')\n")

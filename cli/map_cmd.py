@@ -43,10 +43,11 @@ def run(args: argparse.Namespace) -> int:
     """Map, report, write."""
     from meshmap.mapping import map_pattern
 
-    targets = output_targets(args)
+    inputs = surface_inputs(args) + pattern_inputs(args)
+    targets = output_targets(args, inputs)
     surface = surface_from_args(args)
     pattern, theta = pattern_from_args(args)
     path = map_pattern(surface, pattern, theta, samples=args.samples)
     write_and_report(path, targets, args.json,
-                     inputs=surface_inputs(args) + pattern_inputs(args))
+                     inputs=inputs)
     return 0

@@ -9,6 +9,7 @@ import argparse
 import os
 
 from meshmap.export import WRITERS
+from meshmap.limits import MAX_PATH_SAMPLES
 
 
 def parse_assignments(items: list[str] | None, what: str) -> dict[str, float]:
@@ -62,7 +63,7 @@ def add_surface_args(
     p.add_argument("--param", action="append", metavar="NAME=VALUE", help=param_help)
     p.add_argument("--map", metavar="NAME", help=map_help)
     p.add_argument("--center", metavar="X,Y,Z",
-                   help=center_help + "; a negative first value goes with '=': --center=-2,0,1")
+                   help=center_help)
 
 
 def is_surface_file(text: str) -> bool:
@@ -100,7 +101,7 @@ def surface_inputs(args: argparse.Namespace) -> list[str]:
 def add_pattern_args(
     p: argparse.ArgumentParser,
     samples_help: str = "samples, evenly spaced along the path on the surface, plus the"
-                        " pattern's corners (default 130)",
+                        f" pattern's corners (default 130, 2 to {MAX_PATH_SAMPLES:,})",
 ) -> None:
     """``--pattern``, ``--pattern-param``, ``--theta``, ``--samples``."""
     p.add_argument("--pattern", required=True, metavar="NAME|FILE",
@@ -108,8 +109,7 @@ def add_pattern_args(
     p.add_argument("--pattern-param", action="append", metavar="NAME=VALUE",
                    help="pattern parameter, e.g. alpha=1, omega=2 (repeatable)")
     p.add_argument("--theta", metavar="START:END",
-                   help="parameter range, e.g. 0:6pi (default: the pattern's own); a negative"
-                        " start goes with '=': --theta=-pi:pi")
+                   help="parameter range, e.g. 0:6pi or -pi:pi (default: the pattern's own)")
     p.add_argument("--samples", type=int, default=130, help=samples_help)
 
 
@@ -140,10 +140,15 @@ def add_output_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
 
 
-def output_targets(args: argparse.Namespace) -> list[tuple]:
-    """``(writer, path)`` for every ``--FORMAT FILE`` and ``-o FILE``, in that order."""
+def output_targets(args: argparse.Namespace, inputs: list[str]) -> list[tuple]:
+    """``(writer, path)`` for every ``--FORMAT FILE`` and ``-o FILE``, in that order, checked
+    before any work is done: none names one of ``inputs``, none is named twice, each
+    directory exists."""
     from meshmap.export import writer_for
+    from meshmap.export.atomic import AtomicOutputs
 
     out = [(w, getattr(args, w.name)) for w in WRITERS.values()
            if w.name != "json" and getattr(args, w.name, None)]
-    return out + [(writer_for(path), path) for path in args.output or []]
+    out += [(writer_for(path), path) for path in args.output or []]
+    AtomicOutputs(inputs=inputs).check([path for _, path in out])
+    return out

@@ -16,6 +16,7 @@ from meshmap.cli.options import (
     surface_inputs,
 )
 from meshmap.cli.output import distortion_lines, outputs_line, surface_line, write_and_report
+from meshmap.limits import MAX_PATH_SAMPLES, MAX_SOLVER_SAMPLES, MAX_STARTS
 
 NAME = "place"
 HELP = "place a pattern on a surface: find K through way points and within bounds"
@@ -47,7 +48,8 @@ def add_args(p: argparse.ArgumentParser) -> None:
     """Options of ``meshmap place``."""
     add_surface_args(p)
     add_pattern_args(p, "samples of the written path, evenly spaced along it on the surface,"
-                        " plus the pattern's corners and each goal's theta (default 130)")
+                        " plus the pattern's corners and each goal's theta (default 130, 2 to"
+                        f" {MAX_PATH_SAMPLES:,})")
     goals = p.add_argument_group("goals")
     goals.add_argument("--waypoints", metavar="FILE",
                        help="x,y,z rows (header optional) the path must pass through")
@@ -73,28 +75,26 @@ def add_args(p: argparse.ArgumentParser) -> None:
     solver.add_argument("--objective", choices=("paper", "shape"), default="paper",
                         help="paper (default): least ||K||^2; shape: least change of shape")
     solver.add_argument("--seed", type=int, default=0,
-                        help="seed of the solver's starts (same seed, same result; default 0)")
+                        help="seed of the solver's starts, >= 0 (same seed, same result;"
+                             " default 0)")
     solver.add_argument("--starts", type=int, default=32, metavar="N",
-                        help="starts of the search (default 32; more find better placements"
-                             " among many local optima, at a cost in time)")
+                        help="starts of the search (default 32, at most"
+                             f" {MAX_STARTS:,}; more find better placements among many local"
+                             " optima, at a cost in time)")
     solver.add_argument("--solver-samples", type=int, default=2000, metavar="N",
-                        help="samples that bracket the path's extremes (default 2000)")
+                        help="samples that bracket the path's extremes (default 2000, 2 to"
+                             f" {MAX_SOLVER_SAMPLES:,})")
     add_output_args(p)
 
 
 def run(args: argparse.Namespace) -> int:
     """Read the goals, place, report, write."""
-    from meshmap.errors import ParameterError
     from meshmap.placement import parse_bound, place
     from meshmap.tables import read_points
 
-    targets = output_targets(args)
-    if args.seed < 0:
-        raise ParameterError(f"--seed must be >= 0, got {args.seed}")
-    if args.starts < 1:
-        raise ParameterError(f"--starts must be >= 1, got {args.starts}")
-    if args.solver_samples < 2:
-        raise ParameterError(f"--solver-samples must be >= 2, got {args.solver_samples}")
+    inputs = surface_inputs(args) + pattern_inputs(args) + ([args.waypoints] if args.waypoints
+                                                            else [])
+    targets = output_targets(args, inputs)
     bounds = [parse_bound(text) for text in args.bounds or []]
     surface = surface_from_args(args)
     pattern, theta = pattern_from_args(args)
@@ -106,8 +106,6 @@ def run(args: argparse.Namespace) -> int:
         project_waypoints_=args.project_waypoints, samples=args.samples,
         solver_samples=args.solver_samples, seed=args.seed, starts=args.starts,
     )
-    inputs = surface_inputs(args) + pattern_inputs(args) + ([args.waypoints] if args.waypoints
-                                                            else [])
     write_and_report(placement.toolpath, targets, args.json, summarize=summary, inputs=inputs)
     return 0
 

@@ -14,6 +14,7 @@ from meshmap.cli.options import (
     surface_inputs,
 )
 from meshmap.cli.output import outputs_line, surface_line, write_and_report
+from meshmap.limits import MAX_PATH_SAMPLES
 
 NAME = "spline"
 HELP = "fit a cubic spline on a surface through 3D points (CSV x,y,z) and write the path"
@@ -48,9 +49,12 @@ def add_args(p: argparse.ArgumentParser) -> None:
                    help="end conditions of an open spline (default not-a-knot)")
     p.add_argument("--closed", action="store_true", help="close the path (periodic spline)")
     group = p.add_mutually_exclusive_group()
-    group.add_argument("--samples", type=int, help="total samples (default 20 per interval)")
+    group.add_argument("--samples", type=int,
+                       help="total samples (default 20 per interval; at most"
+                            f" {MAX_PATH_SAMPLES:,})")
     group.add_argument("--spacing", type=float,
-                       help="largest distance between samples, measured on the surface")
+                       help="largest distance between samples, measured on the surface (the"
+                            f" samples it makes at most {MAX_PATH_SAMPLES:,})")
     p.add_argument("--tolerance", type=float,
                    help="largest accepted offset of a point from the surface"
                         " (default 1e-3 of the points' extent)")
@@ -67,7 +71,8 @@ def run(args: argparse.Namespace) -> int:
 
     if args.closed and args.bc:
         raise ParameterError("--closed makes a periodic spline; --bc does not apply")
-    targets = output_targets(args)
+    inputs = [args.points, *surface_inputs(args)]
+    targets = output_targets(args, inputs)
     points = read_points(args.points)
     params = parse_assignments(args.param, "--param")
     estimated = None
@@ -90,7 +95,7 @@ def run(args: argparse.Namespace) -> int:
     if estimated is not None:
         extra["estimate"] = {"rms": estimated["rms"], "max_offset": estimated["max_offset"]}
     write_and_report(path.with_report(**extra), targets, args.json, summarize=summary,
-                     inputs=[args.points, *surface_inputs(args)])
+                     inputs=inputs)
     return 0
 
 

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 import numbers
+import warnings
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
 from typing import ClassVar
@@ -27,7 +28,7 @@ from numpy.typing import ArrayLike, NDArray
 from meshmap.errors import ParameterError, UnknownNameError
 from meshmap.numerics import rotate, rotate_jacobian
 from meshmap.surface import MAP_KINDS, Array, Domain, MapOption, Surface, as_points
-from meshmap.tolerances import ORTHONORMAL
+from meshmap.tolerances import MEDIAL_GAIN, MEDIAL_STEP, ORTHONORMAL, ROUNDED_ROTATION
 
 __all__ = ["AnalyticSurface", "Chart", "ParamSpec", "Shape", "unit_normal"]
 
@@ -313,6 +314,22 @@ def unit_normal(jac: Array, orientation: float = 1.0) -> Array:
     return n
 
 
+def _check_unique_nearest(shape: Shape, local: Array, world: Array) -> None:
+    """Refuse a chart centre whose nearest surface point is not unique, or so ill-conditioned
+    that moving the centre by a millionth of the size moves it a thousand times as far (a
+    sphere's centre, a torus's axis: every direction is as near)."""
+    foot = shape.nearest(local)
+    step = MEDIAL_STEP * shape.size
+    probes = local + step * np.vstack([np.eye(3), -np.eye(3)])
+    moved = np.linalg.norm(shape.nearest(probes) - foot, axis=-1)
+    if not (np.all(np.isfinite(foot)) and np.max(moved) <= MEDIAL_GAIN * step):
+        where = ", ".join(f"{c:.6g}" for c in world)
+        raise ParameterError(
+            f"the chart centre ({where}) has no unique nearest point on the {shape.name}: it"
+            " is (nearly) as far from several of its points, like a sphere's centre or a"
+            " torus's axis; give a point on or near the surface")
+
+
 def _check_pose(rotation: ArrayLike | None, center: ArrayLike | None) -> tuple[Array, Array]:
     """Copies of ``rotation`` (a proper rotation) and ``center`` (three finite numbers); the
     identity and the origin when None; :class:`ParameterError` otherwise."""
@@ -339,8 +356,16 @@ def _check_rotation(rotation: ArrayLike | None) -> Array:
         raise ParameterError(f"rotation must be a 3x3 matrix, got shape {r.shape}")
     if not np.all(np.isfinite(r)):
         raise ParameterError("rotation must be finite numbers")
-    if not np.allclose(r @ r.T, np.eye(3), atol=ORTHONORMAL) or np.linalg.det(r) < 0:
-        raise ParameterError("rotation must be a proper rotation matrix (orthonormal, det +1)")
+    off = float(np.max(np.abs(r @ r.T - np.eye(3))))
+    if np.linalg.det(r) < 0 or off > ROUNDED_ROTATION:
+        raise ParameterError(
+            "rotation must be a proper rotation matrix (orthonormal, det +1): |R R^T - I| is"
+            f" {off:.2g}, det R {np.linalg.det(r):.6g}")
+    if off > ORTHONORMAL:  # a rotation written with fewer digits: the nearest rotation
+        u, _, vt = np.linalg.svd(r)
+        r = u @ vt
+        warnings.warn(f"rotation re-orthonormalised: |R R^T - I| was {off:.2g} (a rotation"
+                      " written with fewer digits); using the nearest rotation", stacklevel=4)
     return r
 
 
@@ -376,8 +401,13 @@ class AnalyticSurface(Surface):
         """The shape posed by ``rotation`` and ``center``, with the chart ``map`` centred at
         the world point ``chart_center`` (projected; the family's default when None)."""
         rotation, center = _check_pose(rotation, center)
-        local = None if chart_center is None else rotate(
-            rotation.T, as_points(chart_center, "chart_center") - center)
+        local = None
+        if chart_center is not None:
+            world = as_points(chart_center, "chart_center")
+            if world.shape != (3,) or not np.all(np.isfinite(world)):
+                raise ParameterError("the chart centre must be three finite numbers")
+            local = rotate(rotation.T, world - center)
+            _check_unique_nearest(shape, local, world)
         return cls(shape, shape.chart(map, local), rotation, center)
 
     # frames ----------------------------------------------------------------------------

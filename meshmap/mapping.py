@@ -15,6 +15,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from meshmap.distortion import distortion
 from meshmap.errors import ParameterError
+from meshmap.limits import MAX_PATH_SAMPLES, PATH_SAMPLE_BYTES, check_count
 from meshmap.patterns import Pattern
 from meshmap.sampling import Curve, sample_arclength
 from meshmap.surface import Surface
@@ -138,7 +139,8 @@ def map_pattern(
     theta_range : (2,) float, optional
         ``[b1, b2]``; the pattern's default range when omitted.
     samples : int
-        Number of samples, evenly spaced by arc length along the path on the surface.
+        Number of samples, evenly spaced by arc length along the path on the surface (2 to
+        :data:`meshmap.limits.MAX_PATH_SAMPLES`).
     K : (3, 3) float, optional
         Planar transform of eq. (9); identity when omitted.
     keep_corners : bool
@@ -162,8 +164,8 @@ def map_pattern(
     k = check_K(K, allow_flat)
     if theta_range is None:
         theta_range = pattern.default_theta
-    if int(samples) != samples or samples < 2:
-        raise ParameterError(f"samples must be an integer >= 2, got {samples}")
+    samples = check_count(samples, "samples", minimum=2, limit=MAX_PATH_SAMPLES,
+                          bytes_each=PATH_SAMPLE_BYTES)
     curve = PlacedCurve(pattern, surface, k)
     start, end = float(theta_range[0]), float(theta_range[1])
     if end > start:  # a dense check first (sample_arclength refuses bad ranges itself)

@@ -9,6 +9,7 @@ the surface exactly, passes through the projected points, and is C2 in ``(u, v)`
 from __future__ import annotations
 
 import math
+import numbers
 import warnings
 from dataclasses import dataclass
 
@@ -18,6 +19,7 @@ from scipy.interpolate import CubicSpline
 
 from meshmap.distortion import distortion
 from meshmap.errors import InputError, ParameterError
+from meshmap.limits import MAX_PATH_SAMPLES, PATH_SAMPLE_BYTES, check_count, human_bytes
 from meshmap.sampling import Curve, sample_between
 from meshmap.surface import MAP_KINDS, Domain, Surface, as_points
 from meshmap.tolerances import FOLLOWS, REPEATED_POINT, SPLINE_OFFSET
@@ -120,7 +122,9 @@ def _follows(surface: Surface, uv: Array, sequence: Array) -> bool:
     """
     if not (np.all(np.isfinite(uv)) and np.all(surface.contains(uv))):
         return False
-    if np.max(np.linalg.norm(surface.point(uv) - sequence, axis=-1)) > FOLLOWS * surface.size:
+    # the points' own magnitude too: a cone's size is 1 whatever the points' scale
+    scale = max(surface.size, float(np.max(np.abs(sequence))))
+    if np.max(np.linalg.norm(surface.point(uv) - sequence, axis=-1)) > FOLLOWS * scale:
         return False
     f = np.linspace(0.0, 1.0, 9)[1:-1, None, None]
     mid_uv = uv[:-1] + f * np.diff(uv, axis=0)
@@ -292,6 +296,9 @@ def fit_spline(
         raise InputError(f"a {'closed ' if closed else ''}spline needs at least {need} distinct"
                          f" points, got {len(pts)}")
     projected, offsets = surface.project(pts)
+    if tolerance is not None and not (isinstance(tolerance, numbers.Real)
+                                      and math.isfinite(tolerance) and tolerance >= 0):
+        raise ParameterError(f"the tolerance must be a distance >= 0, got {tolerance!r}")
     tol = SPLINE_OFFSET * extent if tolerance is None else float(tolerance)
     worst = int(np.argmax(offsets))
     if offsets[worst] > tol and not project:
@@ -344,14 +351,20 @@ def _sample_t(curve: SplineCurve, samples: int | None, spacing: float | None) ->
     t = curve.knot_t
     n_int = len(t) - 1
     if spacing is not None:
-        if not spacing > 0:
-            raise ParameterError(f"spacing must be > 0, got {spacing:g}")
+        if not (isinstance(spacing, numbers.Real) and math.isfinite(spacing) and spacing > 0):
+            raise ParameterError(f"spacing must be a length > 0, got {spacing!r}")
         _, lengths = sample_between(curve, t, np.ones(n_int, dtype=np.intp))
-        counts = np.maximum(1, np.ceil(lengths / spacing - 1e-9)).astype(np.intp)
+        counts = np.maximum(1, np.ceil(lengths / spacing - 1e-9))
+        total = float(counts.sum()) + 1
+        if not total <= MAX_PATH_SAMPLES:
+            raise ParameterError(
+                f"spacing {spacing:g} makes {total:,.0f} samples, over the limit of"
+                f" {MAX_PATH_SAMPLES:,} (about {human_bytes(total * PATH_SAMPLE_BYTES)} of"
+                " memory); use a larger spacing")
+        counts = counts.astype(np.intp)
     elif samples is not None:
-        if int(samples) != samples or samples < n_int + 1:
-            raise ParameterError(f"samples must be an integer >= {n_int + 1} (the points are"
-                                 f" among them), got {samples}")
+        samples = check_count(samples, "samples", minimum=n_int + 1, limit=MAX_PATH_SAMPLES,
+                              bytes_each=PATH_SAMPLE_BYTES)  # the points are among them
         _, lengths = sample_between(curve, t, np.ones(n_int, dtype=np.intp))
         segments = int(samples) - 1
         share = lengths / lengths.sum() * segments

@@ -15,6 +15,14 @@ from __future__ import annotations
 SUPPORT = 1e-12
 #: A rotation is proper when ``R R^T`` is the identity to this (absolute) and ``det R > 0``.
 ORTHONORMAL = 1e-9
+#: Up to this, ``R R^T - I`` comes from a rotation written with fewer digits (eight decimals
+#: give about 1e-8): it is replaced by the nearest rotation, with a warning. Beyond, refused.
+ROUNDED_ROTATION = 1e-6
+#: A chart centre's nearest surface point is not unique (the centre is on the medial axis:
+#: a sphere's centre) when moving the centre by MEDIAL_STEP of the size moves that point more
+#: than MEDIAL_GAIN times as far.
+MEDIAL_STEP = 1e-6
+MEDIAL_GAIN = 1e3
 #: A saved chart origin is on its surface when its implicit value (a first-order distance) is
 #: at most this fraction of the size.
 ON_SURFACE = 1e-9
@@ -28,7 +36,8 @@ SINGULAR_M = 1e-12
 SPLINE_OFFSET = 1e-3
 #: Consecutive spline points closer than this fraction of the extent are one point.
 REPEATED_POINT = 1e-12
-#: Back-projected spline points must map to their projections within this fraction of the size.
+#: Back-projected spline points must map to their projections within this fraction of the size
+#: (or of the points' largest coordinate, where larger: a cone's size is 1 at any scale).
 FOLLOWS = 1e-9
 #: A theta range may pass a pattern's ends by this fraction of ``max(1, |end|)`` (rounding).
 RANGE_ROUNDING = 1e-12

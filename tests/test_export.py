@@ -153,3 +153,28 @@ def test_a_fitted_surface_file_feeds_map_place_and_spline(tmp_path, capsys):
     code, out, err = run(capsys, "spline", wp, "--surface", surface, "--json")
     assert code == 0, err
     assert json.loads(out)["max_offset"] <= 1e-9
+
+
+def test_an_output_that_is_a_symbolic_link_is_written_through(tmp_path, path):
+    """The file the link points to gets the path; the link stays a link."""
+    real = tmp_path / "real.csv"
+    real.write_text("old\n")
+    link = tmp_path / "link.csv"
+    link.symlink_to(real)
+    assert write_toolpath(path, [(WRITERS["csv"], link)]) == [str(link)]
+    assert link.is_symlink() and os.readlink(link) == str(real)
+    assert real.read_text().startswith("x,y,z,nx,ny,nz,u,v,theta\n")
+    dangling = tmp_path / "dangling.csv"
+    dangling.symlink_to(tmp_path / "new.csv")
+    write_toolpath(path, [(WRITERS["csv"], dangling)])
+    assert dangling.is_symlink() and (tmp_path / "new.csv").is_file()
+
+
+def test_a_link_to_an_input_is_refused(tmp_path, capsys):
+    pattern = tmp_path / "p.csv"
+    pattern.write_text("u,v\n0,0\n1,0\n")
+    (tmp_path / "out.csv").symlink_to(pattern)
+    code, _, err = run(capsys, "map", "--surface", "plane", "--pattern", pattern,
+                       "-o", tmp_path / "out.csv")
+    assert code == 2 and "it is an input of this job" in err
+    assert pattern.read_text() == "u,v\n0,0\n1,0\n"

@@ -253,3 +253,13 @@ def test_a_given_chart_centre_is_kept(tmp_path, capsys):
     assert code == 0, err
     r = json.loads(out)
     assert r["chart_center"] == pytest.approx([10, 0, 0]) and "as centred" in r["chart"]
+
+
+@pytest.mark.parametrize("scale", [1.0, 1e3, 1e9, 1e12])
+def test_a_cone_spline_works_at_any_scale(scale):
+    """A cone's size is 1 whatever the points' scale: the chart check follows the points."""
+    cone = make_surface("cone", {"a": 1.0})
+    uv = np.array([[1.0, 0.2], [1.3, 0.6], [1.5, 1.0], [1.2, 1.4]])
+    pts = cone.point(uv) * scale
+    path = fit_spline(cone, pts, project=True)
+    np.testing.assert_allclose(path.points[path.is_input], pts, rtol=1e-12)

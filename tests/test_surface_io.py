@@ -101,3 +101,32 @@ def test_a_written_document_round_trips_through_json_text(tmp_path):
     again = load_surface(f)
     assert again.to_dict() == s.to_dict()
     np.testing.assert_array_equal(again.chart.center, s.chart.center)
+
+
+def test_a_rotation_written_to_eight_decimals_is_taken_as_the_nearest_rotation():
+    rng = np.random.default_rng(8)
+    q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+    q *= np.sign(np.linalg.det(q))
+    doc = {"type": "sphere", "params": {"R": 2.0}, "rotation": np.round(q, 8).tolist()}
+    with pytest.warns(UserWarning, match="re-orthonormalised"):
+        s = surface_from_dict(doc)
+    np.testing.assert_allclose(s.rotation @ s.rotation.T, np.eye(3), atol=1e-15)
+    np.testing.assert_allclose(s.rotation, q, atol=1e-8)
+    exact = make_surface("sphere", {"R": 2.0}, rotation=q)  # exact: kept bit for bit, silently
+    np.testing.assert_array_equal(exact.rotation, q)
+    doc["rotation"] = np.round(q, 3).tolist()
+    with pytest.raises(MeshmapError, match=r"\|R R\^T - I\| is 0\.0"):
+        surface_from_dict(doc)
+
+
+@pytest.mark.parametrize("kind,params,centre", [
+    ("sphere", {"R": 2.0}, [0.0, 0.0, 0.0]),
+    ("sphere", {"R": 2.0}, [1e-9, 0.0, 0.0]),
+    ("torus", {"c": 3.0, "a": 1.0}, [0.0, 0.0, 5.0]),
+    ("cylinder", {"a": 1.0}, [0.0, 0.0, 2.0]),
+])
+def test_a_chart_centre_with_no_unique_nearest_point_is_refused(kind, params, centre):
+    with pytest.raises(MeshmapError, match="no unique nearest point"):
+        make_surface(kind, params, chart_center=centre)
+    # a little off that place, the nearest point is well defined
+    make_surface(kind, params, chart_center=np.asarray(centre) + [0.5, 0.0, 0.0])

@@ -2,7 +2,9 @@
 
 Every file is rendered in memory first; :class:`AtomicOutputs` writes each to a temporary
 file beside its target and renames them into place only when all have been written, so a
-refused, failed or interrupted job leaves no file behind (not even a temporary one).
+refused, failed or interrupted job leaves no file behind (not even a temporary one). An
+output path that is a symbolic link is written through: the file it points to is replaced,
+the link stays.
 """
 
 from __future__ import annotations
@@ -52,7 +54,7 @@ class AtomicOutputs:
 
     def __init__(self, inputs: Iterable[str | os.PathLike[str]] = ()) -> None:
         self._inputs = [Path(p) for p in inputs]
-        self._pending: list[tuple[Path, str | bytes]] = []
+        self._pending: list[tuple[Path, Path, str | bytes]] = []
         self.written: list[str] = []
 
     def add(self, target: str | os.PathLike[str], content: str | bytes) -> None:
@@ -66,21 +68,33 @@ class AtomicOutputs:
             The directory is missing, the target is a directory, is one of the job's
             inputs, or is already queued.
         """
+        path, real = self._target(target, [named for named, _, _ in self._pending])
+        self._pending.append((path, real, content))
+
+    def check(self, targets: list[str | os.PathLike[str]]) -> None:
+        """Refuse, before any work is done, what :meth:`add` would refuse of these targets."""
+        seen: list[Path] = []
+        for target in targets:
+            seen.append(self._target(target, seen)[0])
+
+    def _target(self, target: str | os.PathLike[str], others: list[Path]) -> tuple[Path, Path]:
+        """The path named and the file written (through a symbolic link), or InputError."""
         path = Path(target)
-        parent = path.parent if str(path.parent) else Path(".")
+        real = Path(os.path.realpath(path)) if path.is_symlink() else path
+        parent = real.parent if str(real.parent) else Path(".")
         if not parent.is_dir():
             raise InputError(f"cannot write {path}: directory {parent} does not exist")
-        if path.is_dir():
+        if real.is_dir():
             raise InputError(f"cannot write {path}: it is a directory")
         for source in self._inputs:
             if _same_file(path, source):
                 raise InputError(f"cannot write {path}: it is an input of this job;"
                                  " choose another output name")
-        for queued, _ in self._pending:
-            if _same_file(path, queued):
+        for named in others:
+            if _same_file(path, named):
                 raise InputError(f"{path} is named as an output twice; give each output its"
                                  " own file")
-        self._pending.append((path, content))
+        return path, real
 
     def commit(self) -> list[str]:
         """Write every queued file to a temporary name, then rename all into place.
@@ -91,7 +105,7 @@ class AtomicOutputs:
         mode = file_mode()
         temps: list[tuple[str, Path]] = []
         try:
-            for target, content in self._pending:
+            for _, target, content in self._pending:
                 fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", dir=target.parent)
                 temps.append((tmp, target))
                 with os.fdopen(fd, "wb") as fh:
@@ -107,7 +121,7 @@ class AtomicOutputs:
             if isinstance(err, OSError):
                 raise InputError(f"cannot write output: {err}") from err
             raise
-        self.written = [str(t) for t, _ in self._pending]
+        self.written = [str(named) for named, _, _ in self._pending]
         self._pending = []
         return self.written
 

@@ -9,6 +9,15 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from meshmap.errors import ParameterError
+from meshmap.limits import (
+    MAX_PATH_SAMPLES,
+    MAX_SOLVER_SAMPLES,
+    MAX_STARTS,
+    PATH_SAMPLE_BYTES,
+    SOLVER_SAMPLE_BYTES,
+    START_BYTES,
+    check_count,
+)
 from meshmap.mapping import MappedPath, map_pattern
 from meshmap.patterns import Pattern
 from meshmap.placement.combination import CONSTRAINED, LEAST_SQUARES
@@ -159,6 +168,12 @@ def place(
     """
     tr = transform_family(transform)
     Q, q0 = tr.objective(objective)
+    check_count(samples, "samples", minimum=2, limit=MAX_PATH_SAMPLES,
+                bytes_each=PATH_SAMPLE_BYTES)
+    check_count(solver_samples, "solver samples", minimum=2, limit=MAX_SOLVER_SAMPLES,
+                bytes_each=SOLVER_SAMPLE_BYTES)
+    check_count(starts, "starts", minimum=1, limit=MAX_STARTS, bytes_each=START_BYTES)
+    check_count(seed, "seed", minimum=0, limit=2**63 - 1)
     if bounds:
         _require_smooth(surface)
     if theta_range is None:
@@ -188,8 +203,6 @@ def place(
         targets=targets, goals=goals, across=across, ordered=ordered, samples=solver_samples,
         combination=LEAST_SQUARES if over else CONSTRAINED, periods=periods, scale=surface.size,
     )
-    if starts < 1:
-        raise ParameterError(f"starts must be >= 1, got {starts}")
     sol = solve(problem, seed=seed, n_starts=starts)
     K = tr.K(sol.p)
     extent = pattern(np.linspace(*theta_range, 257))

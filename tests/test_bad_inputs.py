@@ -1,0 +1,115 @@
+"""Bad input, command by command: each case exits with code 2 and one line on stderr
+(``meshmap: error: ...``, no traceback), writes no file and changes none.
+
+Every case runs in a folder holding the inputs it needs; the folder's files are hashed before
+and after, so a case that writes, truncates or replaces anything fails.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from meshmap.cli.main import main
+
+DATA = Path(__file__).resolve().parent.parent / "data"
+
+#: Files every case finds in its folder.
+POINTS = "x,y,z\n" + "\n".join(
+    f"{38.1 * np.sin(t) * np.cos(2 * t):.9f},{38.1 * np.sin(t) * np.sin(2 * t):.9f},"
+    f"{38.1 * np.cos(t):.9f}" for t in (0.2, 0.4, 0.6, 0.8)) + "\n"
+FILES = {
+    "p.csv": "u,v\n0,0\n1,0\n1,1\n0,1\n",
+    "w.csv": POINTS,
+    "points.csv": POINTS,
+    "scan.xyz": (DATA / "scans" / "sphere-cap.xyz").read_text(),
+    "nan-centre.json": '{"type": "sphere", "params": {"R": 1}, "center": [NaN, 0, 0]}',
+    "list-type.json": '{"type": ["sphere"], "params": {"R": 1}}',
+    "deep.json": "[" * 100_000,
+    "bad-rotation.json": json.dumps({"type": "sphere", "params": {"R": 1},
+                                     "rotation": [[1, 0, 0], [0, 1, 0], [0, 0.1, 1]]}),
+}
+SPHERE = ["--surface", "sphere", "--param", "R=38.1"]
+SPIRAL = ["--pattern", "spiral"]
+
+CASES = {
+    # outputs that name an input, or one file twice (nothing written, the input kept)
+    "fit --png over its scan": ["fit", "scan.xyz", "--png", "scan.xyz"],
+    "fit -o over its scan": ["fit", "scan.xyz", "-o", "scan.xyz.json", "-o", "scan.xyz.json"],
+    "spline -o over its points": ["spline", "points.csv", *SPHERE, "-o", "points.csv"],
+    "map -o over its pattern": ["map", "--surface", "plane", "--pattern", "p.csv", "-o", "p.csv"],
+    "place -o over its way points": ["place", *SPHERE, *SPIRAL, "--waypoints", "w.csv",
+                                     "--project-waypoints", "-o", "w.csv"],
+    "map --csv and --ply one file": ["map", *SPHERE, *SPIRAL, "--csv", "sp.csv", "--ply", "sp.csv"],
+    "map -o and --csv one file": ["map", *SPHERE, *SPIRAL, "-o", "pl.csv", "--csv", "pl.csv"],
+    "map: unknown output format": ["map", *SPHERE, *SPIRAL, "-o", "out.xyz"],
+    # sizes beyond their limits (refused before anything is allocated)
+    "spline --spacing 1e-9": ["spline", "points.csv", *SPHERE, "--spacing", "1e-9"],
+    "spline --samples 1e9": ["spline", "points.csv", *SPHERE, "--samples", "1000000000"],
+    "map --samples 1e9": ["map", *SPHERE, *SPIRAL, "--samples", "1000000000"],
+    "place --samples 1e9": ["place", *SPHERE, *SPIRAL, "--waypoints", "w.csv",
+                            "--project-waypoints", "--samples", "1000000000"],
+    "place --solver-samples 1e9": ["place", *SPHERE, *SPIRAL, "--waypoints", "w.csv",
+                                   "--project-waypoints", "--solver-samples", "1000000000"],
+    "place --starts 1e8": ["place", *SPHERE, *SPIRAL, "--waypoints", "w.csv",
+                           "--project-waypoints", "--starts", "100000000"],
+    "raster passes 1e9": ["map", "--surface", "plane", "--pattern", "raster",
+                          "--pattern-param", "passes=1000000000"],
+    # values out of range, checked before the work
+    "place --samples 0": ["place", *SPHERE, *SPIRAL, "--waypoints", "w.csv",
+                          "--project-waypoints", "--samples", "0"],
+    "place --seed -1": ["place", *SPHERE, *SPIRAL, "--waypoints", "w.csv", "--seed", "-1"],
+    "spline --tolerance nan": ["spline", "points.csv", *SPHERE, "--tolerance", "nan"],
+    "spline --tolerance -1": ["spline", "points.csv", *SPHERE, "--tolerance", "-1"],
+    "spline --spacing nan": ["spline", "points.csv", *SPHERE, "--spacing", "nan"],
+    "map --theta beyond a polyline": ["map", "--surface", "plane", "--pattern", "p.csv",
+                                      "--theta", "0:50"],
+    "map --theta reversed": ["map", *SPHERE, *SPIRAL, "--theta", "6pi:0"],
+    "map --center at the sphere's centre": ["map", *SPHERE, *SPIRAL, "--center", "0,0,0"],
+    "map --center on a torus's axis": ["map", "--surface", "torus", "--param", "c=3",
+                                       "--param", "a=1", *SPIRAL, "--center", "0,0,5"],
+    "map --center nan": ["map", *SPHERE, *SPIRAL, "--center", "nan,0,1"],
+    "map --param R=-1": ["map", "--surface", "sphere", "--param", "R=-1", *SPIRAL],
+    "map --param R=inf": ["map", "--surface", "sphere", "--param", "R=1e999", *SPIRAL],
+    # surface files that are not surfaces
+    "surface JSON with a NaN centre": ["map", "--surface", "nan-centre.json", *SPIRAL],
+    "surface JSON whose type is a list": ["map", "--surface", "list-type.json", *SPIRAL],
+    "surface JSON nested 100,000 deep": ["map", "--surface", "deep.json", *SPIRAL],
+    "surface JSON, not a rotation": ["map", "--surface", "bad-rotation.json", *SPIRAL],
+    "surface file missing": ["map", "--surface", "none.json", *SPIRAL],
+    "surface file and --param": ["map", "--surface", "nan-centre.json", "--param", "R=1",
+                                 *SPIRAL],
+    # inputs that are not there, or not what they should be
+    "fit a directory": ["fit", "."],
+    "fit a missing scan": ["fit", "none.ply"],
+    "spline of a missing file": ["spline", "none.csv", *SPHERE],
+    "place with nothing to meet": ["place", *SPHERE, *SPIRAL],
+    "unknown surface": ["map", "--surface", "sphear", *SPIRAL],
+    "unknown pattern": ["map", *SPHERE, "--pattern", "spirale"],
+}
+
+
+def _snapshot(folder: Path) -> dict[str, str]:
+    return {p.name: hashlib.sha256(p.read_bytes()).hexdigest()
+            for p in sorted(folder.iterdir()) if p.is_file()}
+
+
+@pytest.mark.parametrize("argv", list(CASES.values()), ids=list(CASES))
+def test_bad_input_is_one_line_and_touches_nothing(argv, tmp_path, capsys, monkeypatch):
+    for name, text in FILES.items():
+        (tmp_path / name).write_text(text)
+    monkeypatch.chdir(tmp_path)
+    before = _snapshot(tmp_path)
+    code = main(argv)
+    out, err = capsys.readouterr()
+    lines = [line for line in err.splitlines() if not line.startswith("meshmap: warning:")]
+    assert code == 2, (out, err)
+    assert len(lines) == 1 and lines[0].startswith("meshmap: error: "), err
+    assert "Traceback" not in err
+    assert _snapshot(tmp_path) == before
+    assert sorted(os.listdir(tmp_path)) == sorted(FILES)  # no file, not even a temporary one
