@@ -174,7 +174,8 @@ def _cumulative_length(
     speed: Callable[[Array], Array], grid: Array, start: float, end: float
 ) -> tuple[Array, float]:
     """Arc length from ``grid[0]`` to each grid point, refusing non-finite or zero length."""
-    pieces = _gauss(speed, grid[:-1], grid[1:])
+    with np.errstate(over="ignore", invalid="ignore"):  # refused below, in one line
+        pieces = _gauss(speed, grid[:-1], grid[1:])
     if not np.all(np.isfinite(pieces)):
         bad = grid[:-1][~np.isfinite(pieces)][0]
         raise ParameterError(

@@ -60,6 +60,10 @@ CASES = {
                            "--project-waypoints", "--starts", "100000000"],
     "raster passes 1e9": ["map", "--surface", "plane", "--pattern", "raster",
                           "--pattern-param", "passes=1000000000"],
+    "a pattern too large for floats": ["map", "--surface", "plane", *SPIRAL,
+                                       "--pattern-param", "alpha=1e300"],
+    "a square spiral of 1e9 turns": ["map", "--surface", "plane", "--pattern", "square_spiral",
+                                     "--theta", "0:1e9"],
     # values out of range, checked before the work
     "place --samples 0": ["place", *SPHERE, *SPIRAL, "--waypoints", "w.csv",
                           "--project-waypoints", "--samples", "0"],
