@@ -13,9 +13,12 @@ theorem gives
 * translation of the centre by ``R0 tau``: ``dr/dtau = -n``.
 
 Levenberg-Marquardt (:mod:`~meshmap.fitting.lm`) minimises the sum of squares, restarted
-once from the solution so the rotation Jacobian is exact at the end. Outliers are handled by trimming:
-after each solve the points farther than three robust standard deviations are dropped and
-the fit repeated until the inlier set settles.
+once from the solution so the rotation Jacobian is exact at the end. Outliers are handled by
+trimming: after each solve the points farther than three robust standard deviations are
+dropped and the fit repeated until the inlier set settles. The threshold never drops below a
+floor, from the precision the coordinates carry
+(:func:`~meshmap.fitting.pipeline.coordinate_precision`), so that on noise-free data the
+rounding of the coordinates is not taken for noise to trim.
 """
 
 from __future__ import annotations
@@ -34,7 +37,8 @@ from meshmap.surfaces.quadric import QuadricShape
 
 Array = np.ndarray
 
-#: Smallest inlier threshold, relative to the normalised size (1): noise-free data.
+#: Smallest inlier threshold, relative to the normalised size (1), whatever the precision of
+#: the coordinates: float64 noise-free data.
 FLOOR = 1e-9
 
 
@@ -204,10 +208,33 @@ def refine(model: Model, q: Array, max_nfev: int = 40, exact: bool = True) -> Mo
     return model
 
 
+def inlier_threshold(r: Array, floor: float = FLOOR) -> float:
+    """Three robust standard deviations of the finite residuals ``r``, at least ``floor``."""
+    return max(3.0 * robust_scale(r[np.isfinite(r)]), floor)
+
+
 def refine_trimmed(model: Model, q: Array, start_mask: Array | None = None,
-                   rounds: int = 5, max_nfev: int = 40,
-                   exact: bool = True) -> tuple[Model, Array, Array]:
+                   rounds: int = 5, max_nfev: int = 40, exact: bool = True,
+                   floor: float = FLOOR) -> tuple[Model, Array, Array]:
     """Alternate orthogonal-distance fits and trimming at three robust standard deviations.
+
+    Parameters
+    ----------
+    model : Model
+        The start.
+    q : (n, 3) float
+        Normalised points.
+    start_mask : (n,) bool, optional
+        The first inliers (default: those of ``model``).
+    rounds : int
+        Most fit-and-trim rounds.
+    max_nfev : int
+        Evaluations of each Levenberg-Marquardt solve.
+    exact : bool
+        Orthogonal distances (True) or first-order ones.
+    floor : float
+        Smallest threshold (normalised units): the precision of the coordinates, below which
+        distances are rounding, not noise (:data:`FLOOR` at least).
 
     Returns
     -------
@@ -216,9 +243,10 @@ def refine_trimmed(model: Model, q: Array, start_mask: Array | None = None,
         Signed distances of all of ``q``.
     inliers : (n,) bool
     """
+    floor = max(floor, FLOOR)
     r = residuals(model, q, exact)
     if start_mask is None:  # the current model's inliers
-        mask = np.abs(r) <= max(3.0 * robust_scale(r[np.isfinite(r)]), FLOOR)
+        mask = np.abs(r) <= inlier_threshold(r, floor)
     else:
         mask = start_mask.copy()
     for _ in range(rounds):
@@ -226,7 +254,7 @@ def refine_trimmed(model: Model, q: Array, start_mask: Array | None = None,
             break
         model = refine(model, q[mask], max_nfev, exact)
         r = residuals(model, q, exact)
-        tau = max(3.0 * robust_scale(r[np.isfinite(r)]), FLOOR)
+        tau = inlier_threshold(r, floor)
         new = np.abs(r) <= tau
         if np.array_equal(new, mask):
             break

@@ -12,6 +12,9 @@ A :class:`FittingRules` entry holds what ``meshmap.fitting`` knows about one typ
 * its **sampler** (:class:`~meshmap.fitting.synthetic.Sampler`): synthetic clouds with a
   known truth, and their default patch.
 
+Each family also has a name (:data:`FAMILY_NAMES`), so that ``meshmap fit --type`` can fit
+one family alone (:func:`resolve`).
+
 What is a fact of the surface itself (its parameters, which default to which, the coordinate
 each parameter goes with in its equation) is on its Shape class. Adding a type takes its
 module in :mod:`meshmap.surfaces` and one entry in :data:`RULES`.
@@ -213,9 +216,90 @@ def fittable_types() -> tuple[str, ...]:
     return tuple(kind for kind in RULES if kind in SURFACES)
 
 
+def _family_names() -> dict[str, Family]:
+    """Each family by its name: its label with hyphens (``elliptic-cylinder``); where that is
+    the name of its type and the type has other families, with its variant before it
+    (``triaxial-ellipsoid``). Families that are their type's only one (the plane) are named by
+    the type."""
+    out: dict[str, Family] = {}
+    for rules in _ENTRIES:
+        for fam in rules.variants:
+            name = "-".join(fam.label.split())
+            if name == rules.kind:
+                if len(rules.variants) == 1:
+                    continue
+                name = f"{fam.variant}-{name}"
+            out[name] = fam
+    return out
+
+
+#: The families by name (:func:`resolve` takes these beside the surface types).
+FAMILY_NAMES: dict[str, Family] = _family_names()
+
+
+def fittable_families() -> tuple[str, ...]:
+    """The family names ``meshmap fit --type`` takes beside the types (each fits that family
+    alone), in the entries' order."""
+    known = set(fittable_types())
+    return tuple(name for name, fam in FAMILY_NAMES.items() if fam.kind in known)
+
+
 def families_for(kind: str | None) -> tuple[Family, ...]:
-    """The candidates for a requested surface type (all when ``kind`` is None)."""
+    """The candidates for a requested surface type or family name (all when ``kind`` is None;
+    none when it is neither: :func:`resolve` says so)."""
     known = set(fittable_types())
     if kind is None:
         return tuple(f for f in FAMILIES if f.kind in known)
-    return tuple(f for f in FAMILIES if f.kind == kind and kind in known)
+    if not isinstance(kind, str):
+        return ()
+    name = "-".join(kind.split())  # spaces as hyphens: "elliptic cylinder"
+    if name in RULES:
+        return tuple(f for f in FAMILIES if f.kind == name and name in known)
+    fam = FAMILY_NAMES.get(name)
+    return (fam,) if fam is not None and fam.kind in known else ()
+
+
+def resolve(name: str) -> tuple[str, tuple[Family, ...]]:
+    """What ``meshmap fit --type NAME`` fits: the name to show, and the candidate families.
+
+    Parameters
+    ----------
+    name : str
+        A surface type (``cylinder``: its circular and elliptic families compete) or a family
+        (``elliptic-cylinder`` or ``elliptic cylinder``: that family alone), spaces taken as
+        hyphens. A type's name comes first: ``ellipsoid`` is the type, ``triaxial-ellipsoid``
+        its triaxial family.
+
+    Returns
+    -------
+    shown : str
+        The type, or the family's label (``elliptic cylinder``), for messages.
+    families : tuple of Family
+
+    Raises
+    ------
+    UnknownNameError
+        Neither a type nor a family; the message lists both.
+    ParameterError
+        A surface type with no fitting rules.
+
+    Examples
+    --------
+    >>> resolve("elliptic-cylinder")[0]
+    'elliptic cylinder'
+    >>> [f.label for f in resolve("ellipsoid")[1]]
+    ['spheroid', 'ellipsoid']
+    """
+    from meshmap.errors import ParameterError, UnknownNameError
+    from meshmap.surfaces import SURFACES
+
+    families = families_for(name)
+    if not families:
+        if isinstance(name, str) and name in SURFACES:
+            raise ParameterError(f"meshmap cannot fit a {name} yet (it fits:"
+                                 f" {', '.join(fittable_types())})")
+        raise UnknownNameError(
+            f"unknown surface type or family {name!r} (types: {', '.join(fittable_types())};"
+            f" families: {', '.join(fittable_families())})")
+    kind = "-".join(name.split())
+    return (kind if kind in RULES else families[0].label), families

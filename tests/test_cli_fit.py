@@ -161,3 +161,63 @@ def test_help_has_examples(capsys):
         main(["fit", "--help"])
     out, _ = capsys.readouterr()
     assert "examples:" in out and "--type" in out and "--png" in out
+
+
+@pytest.mark.parametrize("argv,message", [
+    (["--seed", "-1"], "seed must be at least 0, got -1"),
+    (["--seed", "1.5"], "argument --seed: invalid int value: '1.5'"),
+    (["--seed", str(2**64)], "is over the limit of 9,223,372,036,854,775,807"),
+    (["--type", "elliptical-cylinder"],
+     "unknown surface type or family 'elliptical-cylinder' (types: plane, sphere"),
+    (["-o", "{tmp}/missing/fit.json"], "directory {tmp}/missing does not exist"),
+    (["-o", "{tmp}/fit.json", "--png", "{tmp}/fit.json"], "named as an output twice"),
+    (["--png", "{tmp}"], "it is a directory"),
+])
+def test_bad_options_refused_before_the_scan_is_read(tmp_path, capsys, argv, message):
+    """Each option is checked first: the scan named does not even exist."""
+    argv = [a.format(tmp=tmp_path) for a in argv]
+    try:
+        code, out, err = run(capsys, "fit", tmp_path / "absent.ply", *argv)
+    except SystemExit as stop:  # argparse's own checks (an int that is not one) exit
+        code, (out, err) = stop.code, capsys.readouterr()
+    assert code == 2 and out == ""
+    assert err.startswith("meshmap: error: ") and err.count("\n") == 1, err
+    assert message.format(tmp=tmp_path) in err
+    assert "absent.ply" not in err
+
+
+def test_output_over_the_scan_refused(tmp_path, capsys):
+    scan = tmp_path / "cap.xyz"
+    scan.write_bytes((SCANS / "sphere-cap.xyz").read_bytes())
+    code, out, err = run(capsys, "fit", scan, "-o", tmp_path / "cap.xyz.json", "--png", scan)
+    assert code == 2 and out == ""
+    assert "it is an input of this job" in err and err.count("\n") == 1
+    assert scan.read_bytes() == (SCANS / "sphere-cap.xyz").read_bytes()
+    assert not (tmp_path / "cap.xyz.json").exists()
+
+
+@pytest.mark.parametrize("name", ["spheroid", "elliptic-cylinder", "circular cylinder"])
+def test_type_takes_a_family(capsys, name):
+    scan = "sphere-cap.xyz" if name == "spheroid" else "cylinder-partial.ply"
+    code, out, err = run(capsys, "fit", SCANS / scan, "--type", name, "--json")
+    assert code == 0, err
+    doc = json.loads(out)
+    label = " ".join(name.split("-"))
+    assert doc["family"] == label
+    assert {c["family"] for c in doc["candidates"]} == {label}
+
+
+def test_torus_on_a_sphere_cap_says_what_is_true(capsys):
+    code, out, err = run(capsys, "fit", SCANS / "sphere-cap.xyz", "--type", "torus")
+    assert code == 2 and out == "" and err.count("\n") == 1
+    assert "do not determine a torus: no torus fits them better than a plane" in err
+    assert "not flat" in err and "flat within" not in err
+
+
+def test_help_lists_types_families_and_the_seed_range(capsys):
+    with pytest.raises(SystemExit):
+        main(["fit", "--help"])
+    out, _ = capsys.readouterr()
+    text = " ".join(out.split())
+    assert "its families compete) or one family (spheroid, triaxial-ellipsoid," in text
+    assert "seed of the subsampling, >= 0" in text

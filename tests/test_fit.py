@@ -18,7 +18,13 @@ from hypothesis import strategies as st
 from meshmap import SURFACES
 from meshmap.errors import InputError, ParameterError, UnknownNameError
 from meshmap.fitting import fit, sample_cloud
-from meshmap.fitting.rules import FAMILIES, RULES, families_for, fittable_types
+from meshmap.fitting.rules import (
+    FAMILIES,
+    RULES,
+    families_for,
+    fittable_families,
+    fittable_types,
+)
 from meshmap.fitting.synthetic import random_rotation
 
 # (kind, params, family label, region): every family, on partial patches
@@ -182,7 +188,8 @@ def test_type_help_lists_every_type():
     parser = argparse.ArgumentParser()
     fit_cmd.add_args(parser)
     (option,) = [a for a in parser._actions if "--type" in a.option_strings]
-    assert option.help == f"force a surface type ({', '.join(fittable_types())})"
+    assert option.help == (f"force a surface type ({', '.join(fittable_types())}; its families"
+                           f" compete) or one family ({', '.join(fittable_families())})")
     assert all(kind in option.help for kind in SURFACES)
     assert parser.parse_args(["scan.ply", "--type", "cone"]).type == "cone"
 
