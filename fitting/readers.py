@@ -10,7 +10,7 @@ extension                   read as
 ``.ply``                    PLY, ASCII or binary (either byte order): the ``x, y, z`` of the
                             ``vertex`` element (any numeric type, other properties ignored);
                             read here with NumPy, binary files in chunks straight into the
-                            output
+                            output, their ``face`` lists walked here too
 ``.pcd``                    PCD (PCL): ``ascii`` and ``binary`` read here with NumPy,
                             ``binary_compressed`` with Open3D
 ``.xyz``, ``.pts``, ``.txt``  text rows whose first three cells are ``x y z`` (extra columns such
@@ -19,8 +19,8 @@ extension                   read as
                             may be a header naming ``x``, ``y`` and ``z`` (any order and case); a
                             ``.pts`` first line holding one integer (the point count) is skipped
 ``.stl``, ``.obj``, ``.off``  meshes: their vertices (the STL's repeated corners merged); STL
-                            and OFF read with trimesh, OBJ here (every ``v`` line, used by a
-                            face or not)
+                            and OFF read with trimesh (the OFF counts checked here first), OBJ
+                            here (every ``v`` line, used by a face or not)
 ==========================  ===================================================================
 
 **Meshes.** A file with faces (STL, OBJ, OFF, or a PLY with a non-empty ``face`` element) whose
@@ -38,15 +38,29 @@ file: missing, a directory, unreadable, empty, truncated (fewer bytes or lines t
 promises), mislabelled (a CSV named ``.ply``, binary data named ``.xyz``), a header without
 ``x``, ``y`` and ``z``, a cell that is not a number (with its line), no points. Rows with a NaN
 or infinite coordinate are dropped with one :class:`UserWarning` that counts them.
+
+**Headers are not trusted.** Every count a header gives (PLY elements, PCD ``POINTS``,
+``WIDTH`` and ``HEIGHT``, the sizes of a ``binary_compressed`` block, OFF counts) is checked
+against the file before any memory is set aside for it: a binary record takes its size, a text
+one at least 2 bytes a value (``"0 0 0\\n"``), LZF data expands at most 88 times. A count the
+file cannot hold is refused with what it would take, on disk and in memory; a file holding more
+than its header describes (bytes after the last binary element, non-blank lines after the last
+text record) is refused too, as its header's counts are wrong. A PCD header's fields are checked
+for presence, type and range (``WIDTH -2`` names ``WIDTH``), and a ``binary_compressed`` file
+for what Open3D, which decompresses it, would misread or crash on.
 """
 
 from __future__ import annotations
 
+import contextlib
 import itertools
+import logging
 import operator
 import os
 import re
-from collections.abc import Callable
+import struct
+import warnings
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -87,6 +101,16 @@ _WHAT = "scan"
 CHUNK_ROWS = 1 << 20
 #: Longest header (PLY, PCD) searched for its end.
 _MAX_HEADER = 1 << 20
+#: Fewest bytes a value of a text record takes: a digit and a separator ("0 0 0\n": 6 bytes
+#: for a point), what bounds the records a text file can hold.
+_TEXT_VALUE_BYTES = 2
+#: Memory a point of the result takes (three float64).
+_POINT_BYTES = 24
+#: Bytes of data read per step when counting the lines of a text body.
+_LINE_CHUNK = 1 << 22
+#: Largest ratio of decompressed to compressed size in LZF (a 3-byte back reference copies up
+#: to 264 bytes), what bounds the points a PCD ``binary_compressed`` block can hold.
+_LZF_MAX_RATIO = 88
 
 _PLY_TYPES = {
     "char": "i1", "int8": "i1", "uchar": "u1", "uint8": "u1",
@@ -155,9 +179,11 @@ def load_points(
     ------
     InputError
         With a one-line message naming the file: unknown extension, missing file, a
-        directory, unreadable, empty, truncated, content that is not of the format the
-        extension names, a header without ``x``, ``y`` and ``z``, a cell that is not a number,
-        or no points left after dropping non-finite rows.
+        directory, unreadable, empty, truncated, data beyond what the header describes, a
+        header count the file cannot hold (what it would take is said), a malformed header
+        field, content that is not of the format the extension names, a header without ``x``,
+        ``y`` and ``z``, a cell that is not a number, or no points left after dropping
+        non-finite rows.
     ParameterError
         When ``min_points`` is negative.
 
@@ -171,8 +197,8 @@ def load_points(
     -----
     A binary PLY or PCD file is converted in chunks of :data:`CHUNK_ROWS` records into the
     preallocated result, so the memory used stays close to the size of the result (24 bytes a
-    point) even for clouds of tens of millions of points. A PLY whose ``vertex`` element comes
-    after an element with list properties is read with trimesh instead (slower, more memory).
+    point) even for clouds of tens of millions of points. A PLY whose ``vertex`` element has
+    list properties is read with trimesh instead (slower, more memory).
 
     Examples
     --------
@@ -186,8 +212,8 @@ def load_points(
     if min_points < 0:
         raise ParameterError(f"min_points must be 0 or more, got {min_points}")
     label = _label(path)
-    ext = _extension(path, label)
     _check_file(path, label)
+    ext = _extension(path, label)
     if ext == ".ply":
         points, where = _ply_points(path, label, min_points, seed, progress)
     elif ext == ".pcd":
@@ -225,6 +251,8 @@ def point_count(path: str | os.PathLike[str]) -> int | None:
         extension, missing file, a directory, empty, not a PLY/PCD file, a malformed header.
     """
     label = _label(path)
+    if os.path.isdir(path):
+        _existing_file(path, label)  # the message for a directory
     ext = _extension(path, label)
     if ext not in (".ply", ".pcd"):
         return None
@@ -266,10 +294,103 @@ def _check_file(path: str | os.PathLike[str], label: str) -> None:
         raise InputError(f"{label} is empty (0 bytes)")
 
 
-def _truncated(label: str, expected: int, unit: str, found: int, detail: str = "") -> InputError:
+def _bytes(n: int) -> str:
+    """A size for a message: ``"1,234 bytes"``, or in binary units from 1 MiB: ``"2.2 TiB"``."""
+    if n < 1 << 20:
+        return f"{n:,} bytes"
+    for k, unit in enumerate(("MiB", "GiB", "TiB", "PiB", "EiB", "ZiB", "YiB"), start=2):
+        tenths = n * 10 // (1 << (10 * k))
+        if tenths < 10240 or unit == "YiB":
+            return f"{tenths // 10:,}.{tenths % 10} {unit}"
+    raise AssertionError  # pragma: no cover
+
+
+def _truncated(
+    label: str,
+    expected: int,
+    unit: str,
+    found: int,
+    detail: str = "",
+    *,
+    each: int = 0,
+    data: int = 0,
+    text: bool = False,
+    least: bool = False,
+) -> InputError:
+    """The file holds fewer records than its header says.
+
+    ``each``: the bytes a record takes (at the least, for ``text`` or ``least``), and ``data``
+    the bytes the file has for the records: when ``expected`` of them cannot fit, the message
+    says what they would take, on disk and in memory as points.
+    """
+    need = expected * each
+    if need > data:
+        least_ = "at least " if text or least else ""
+        size = (
+            f" ({least_}{each} bytes each{' as text' if text else ''}: {expected} take"
+            f" {least_}{_bytes(need)}, the file has {_bytes(data)} for them; reading them would"
+            f" take {_bytes(expected * _POINT_BYTES)} of memory)"
+        )
+    else:
+        size = f" ({each} bytes each)" if each and not text else ""
     return InputError(
-        f"{label} is truncated: its header says {expected} {unit}, the file holds {found}{detail}"
+        f"{label} is truncated: its header says {expected} {unit}, the file holds"
+        f" {found}{detail}{size}"
     )
+
+
+def _trailing(label: str, declared: str, expected: int, found: int, unit: str) -> InputError:
+    """The file holds more data than its header describes (a count in it too small?).
+
+    ``declared``: what the header says (``"'element vertex 10'"``), which takes ``expected``
+    ``unit`` (``"bytes"``, ``"lines"``); the file has ``found``.
+    """
+    return InputError(
+        f"{label} holds more data than its header describes ({declared}: {expected:,} {unit});"
+        f" the file has {found:,} after the header, {found - expected:,} more: is a count in the"
+        f" header too small?"
+    )
+
+
+#: Bytes that are blank in a text line (ASCII whitespace but the line ends).
+_BLANKS = b" \t\v\f\x1c\x1d\x1e\x1f"
+_BLANK_BYTE = np.zeros(256, dtype=bool)
+_BLANK_BYTE[list(_BLANKS)] = True
+#: Line ends (``\r\n`` counts as two, with a blank line between).
+_LINE_END = np.zeros(256, dtype=bool)
+_LINE_END[list(b"\n\r")] = True
+#: A blank line between two ``\n``.
+_BLANK_LINE = re.compile(rb"\n[" + re.escape(_BLANKS) + rb"]*\n")
+
+
+def _text_lines(path: str | os.PathLike[str], offset: int) -> int:
+    """The non-blank lines of the file from byte ``offset`` on, counted in bounded memory.
+
+    A line ends at ``\\n`` or ``\\r`` and is blank when it holds only spaces, tabs or other
+    ASCII whitespace: the rows the table reader reads.
+    """
+    lines, inside = 0, False  # inside: the current line has a non-blank byte
+    with open(path, "rb") as f:
+        f.seek(offset)
+        while chunk := f.read(_LINE_CHUNK):
+            if b"\r" not in chunk and not _BLANK_LINE.search(chunk):
+                # the usual text: every \n ends a non-blank line but perhaps the first
+                first, last = chunk.find(b"\n"), chunk.rfind(b"\n")
+                if first < 0:
+                    inside = inside or bool(chunk.strip(_BLANKS))
+                    continue
+                lines += chunk.count(b"\n") - (not inside and not chunk[:first].strip(_BLANKS))
+                inside = bool(chunk[last + 1 :].strip(_BLANKS))
+                continue
+            raw = np.frombuffer(chunk, dtype=np.uint8)
+            ends = _LINE_END[raw]
+            marks = ends[ends | ~_BLANK_BYTE[raw]]  # True: a line end, False: a non-blank byte
+            if not len(marks):
+                continue
+            # a non-blank line ends where a non-blank byte is followed by a line end
+            lines += int(np.count_nonzero(marks[1:] & ~marks[:-1])) + (inside and bool(marks[0]))
+            inside = not marks[-1]
+    return lines + inside
 
 
 def _read_records(
@@ -361,10 +482,11 @@ def _mesh_points(
         return vertices, where
     import trimesh
 
-    mesh = trimesh.Trimesh(vertices=vertices, faces=faces, process=False, validate=False)
-    if not mesh.area > 0:
-        return vertices, where
-    samples, _ = trimesh.sample.sample_surface(mesh, min_points, seed=seed)
+    with _quiet_trimesh():
+        mesh = trimesh.Trimesh(vertices=vertices, faces=faces, process=False, validate=False)
+        if not 0 < mesh.area < np.inf:  # no area, or too large for float64
+            return vertices, where
+        samples, _ = trimesh.sample.sample_surface(mesh, min_points, seed=seed)
     return np.vstack([vertices, np.asarray(samples, dtype=np.float64)]), where
 
 
@@ -383,6 +505,25 @@ def _check_faces(label: str, faces: NDArray[np.int64], n: int, base: int = 0) ->
     return faces
 
 
+@contextlib.contextmanager
+def _quiet_trimesh() -> Iterator[None]:
+    """trimesh at work on a user's file, its log records and NumPy's warnings kept quiet.
+
+    trimesh logs a traceback when one way of reading a file fails before another works, and
+    NumPy warns of the infinities and NaN of a bad file's numbers; what trimesh returns is
+    checked here, and non-finite points are dropped with one warning of meshmap's own.
+    """
+    log = logging.getLogger("trimesh")
+    level = log.level
+    log.setLevel(logging.CRITICAL + 1)
+    try:
+        with np.errstate(all="ignore"), warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            yield
+    finally:
+        log.setLevel(level)
+
+
 def _trimesh_load(
     path: str | os.PathLike[str], label: str, file_type: str, hint: str = ""
 ) -> trimesh.Trimesh:
@@ -390,7 +531,8 @@ def _trimesh_load(
     import trimesh
 
     try:
-        return trimesh.load(os.fspath(path), file_type=file_type, force="mesh", process=False)
+        with _quiet_trimesh():
+            return trimesh.load(os.fspath(path), file_type=file_type, force="mesh", process=False)
     except Exception as err:  # noqa: BLE001 - trimesh raises many kinds on bad files
         msg = " ".join(str(err).split()) or type(err).__name__
         article = "a" if file_type == "ply" else "an"
@@ -435,29 +577,56 @@ def _stl_mesh(path: str | os.PathLike[str], label: str) -> tuple[Array, NDArray[
 
 
 def _off_mesh(path: str | os.PathLike[str], label: str) -> tuple[Array, NDArray[np.int64]]:
-    """The vertices and triangles of an OFF file."""
+    """The vertices and triangles of an OFF file.
+
+    The header is read here: the magic line, then the vertex and face counts, which the file
+    must hold exactly, one non-blank line (``#`` comments removed) a vertex or a face, before
+    trimesh reads the file (trimesh ignores what follows the counted lines).
+    """
     with open(path, "rb") as f:
         head = f.read(4096)
-    lines = [ln.split(b"#", 1)[0].strip() for ln in head.replace(b"\r", b"\n").split(b"\n")]
-    lines = [ln for ln in lines if ln]
-    if not lines or not re.match(rb"^[A-Z]*OFF\b", lines[0]):
+    first = next((ln for ln in head.replace(b"\r", b"\n").split(b"\n")
+                  if ln.split(b"#", 1)[0].strip()), b"")  # fmt: skip
+    if not re.match(rb"^[ \t]*[A-Z]*OFF\b", first):
         raise InputError(f"{label} is not an OFF file (no 'OFF' magic line; it starts with"
                          f" {_starts_with(head)})")  # fmt: skip
-    counts = lines[0][lines[0].index(b"OFF") + 3 :].split() or (
-        lines[1].split() if len(lines) > 1 else []
-    )
-    try:
-        nv = int(counts[0])
-    except (IndexError, ValueError):
-        raise InputError(f"{label}: the OFF header has no vertex and face counts") from None
-    nf = counts[1].decode(errors="replace") if len(counts) > 1 else "?"
-    hint = f"is it truncated? its header says {nv} vertices and {nf} faces; trimesh: "
-    mesh = _trimesh_load(path, label, "off", hint)
-    vertices = np.asarray(mesh.vertices, dtype=np.float64)
-    if len(vertices) != nv:  # pragma: no cover - trimesh raises first
-        raise _truncated(label, nv, "vertices", len(vertices))
+    text = _read_text(path, label)
+    rows = _rows(text)
+    lineno, magic = next(rows)
+    counts = magic[magic.index("OFF") + 3 :].split()
+    if counts[:1] == ["BINARY"]:
+        raise InputError(f"{label} is a binary OFF file; meshmap reads ASCII OFF")
+    if not counts:
+        lineno, line = next(rows, (lineno, ""))
+        counts = line.split()
+    if len(counts) < 2 or not all(_DIGITS.fullmatch(c) for c in counts[:2]):
+        raise InputError(
+            f"{label}: line {lineno}: expected the OFF vertex and face counts (two whole"
+            f" numbers), got {_show(' '.join(counts))}"
+        )
+    nv, nf = int(counts[0]), int(counts[1])
     if nv == 0:
         raise InputError(f"{label} has no vertices")
+    lines = sum(1 for _ in rows)
+    says = f"its header says {nv} vertices and {nf} faces"
+    if lines < nv + nf:
+        # a vertex takes at least "0 0 0\n", a face "0\n"
+        need, size = _TEXT_VALUE_BYTES * (3 * nv + nf), os.path.getsize(path)
+        note = (
+            f"; they take at least {_bytes(need)} as text, the file has {_bytes(size)}, and"
+            f" reading them would take {_bytes(nv * _POINT_BYTES)} of memory"
+        ) if need > size else ""  # fmt: skip
+        raise InputError(
+            f"{label}: is it truncated? {says}, one line each, and the file holds {lines}"
+            f" lines after the counts{note}"
+        )
+    if lines > nv + nf:
+        raise _trailing(label, f"{nv} vertices and {nf} faces", nv + nf, lines,
+                        "non-blank lines")  # fmt: skip
+    mesh = _trimesh_load(path, label, "off")
+    vertices = np.asarray(mesh.vertices, dtype=np.float64)
+    if len(vertices) != nv:  # pragma: no cover - the lines were counted
+        raise _truncated(label, nv, "vertices", len(vertices))
     return vertices, np.asarray(mesh.faces, dtype=np.int64)
 
 
@@ -514,21 +683,36 @@ def _obj_points(
 
 
 def _obj_faces(text: str, label: str, n: int) -> NDArray[np.int64]:
-    """The ``f`` lines of an OBJ file as triangles (polygons fanned), 0-based."""
+    """The ``f`` lines of an OBJ file as triangles (polygons fanned), 0-based.
+
+    OBJ numbers the vertices from 1; a negative number counts back from the last vertex
+    above the face (-1 is that vertex). Any other number is refused, with its line, before it
+    becomes a NumPy integer.
+    """
     v_starts = np.array([m.start() for m in _OBJ_V.finditer(text)])
     tris: list[list[int]] = []
     for m in _OBJ_F.finditer(text):
+
+        def lineno(_m: re.Match[str] = m) -> int:
+            return text.count("\n", 0, _m.start()) + 1
+
         try:
             idx = [int(tok.split("/", 1)[0]) for tok in m.group(1).split()]
         except ValueError:
-            lineno = text.count("\n", 0, m.start()) + 1
             raise InputError(
-                f"{label}: line {lineno}: bad face {_show(m.group(0).strip())}"
+                f"{label}: line {lineno()}: bad face {_show(m.group(0).strip())}"
             ) from None
         before = int(np.searchsorted(v_starts, m.start()))
+        for i in idx:
+            if not (0 < i <= n or -before <= i < 0):
+                counted = f" and -1 to -{before} back from the face" if before else ""
+                raise InputError(
+                    f"{label}: line {lineno()}: a face using vertex {i}, but the vertices are"
+                    f" numbered 1 to {n}{counted}"
+                )
         idx = [i - 1 if i > 0 else before + i for i in idx]
         tris.extend([idx[0], idx[k], idx[k + 1]] for k in range(1, len(idx) - 1))
-    return _check_faces(label, np.array(tris, dtype=np.int64).reshape(-1, 3), n, base=1)
+    return np.array(tris, dtype=np.int64).reshape(-1, 3)
 
 
 # --------------------------------------------------------------------------------------------
@@ -629,7 +813,187 @@ def _ply_header(path: str | os.PathLike[str], label: str) -> _PlyHeader:
             raise bad(f"unknown keyword {key!r}")
     if fmt is None:
         raise InputError(f"{label}: the PLY header has no 'format' line")
+    for el in elements:
+        if el.count and not el.properties:
+            raise InputError(
+                f"{label}: the PLY header's 'element {el.name} {el.count}' has no properties"
+            )
     return _PlyHeader(fmt, elements, end, nlines)
+
+
+def _ply_noun(name: str) -> str:
+    """What the records of a PLY element are called in messages."""
+    return {"vertex": "vertices", "face": "faces"}.get(name, f"{name!r} records")
+
+
+def _ply_declared(elements: list[_PlyElement]) -> str:
+    return ", ".join(f"'element {el.name} {el.count}'" for el in elements)
+
+
+def _ply_text_layout(path: str | os.PathLike[str], label: str, header: _PlyHeader) -> None:
+    """Check that an ASCII PLY holds one non-blank line per record its header declares.
+
+    The lines are counted before any is parsed, so a count that the file cannot hold is
+    refused before memory is set aside for it.
+    """
+    size = os.path.getsize(path)
+    lines = _text_lines(path, header.offset)
+    before = 0
+    for el in header.elements:
+        if lines < before + el.count:
+            raise _truncated(
+                label, el.count, _ply_noun(el.name), max(lines - before, 0),
+                f" {el.name} lines", each=_TEXT_VALUE_BYTES * len(el.properties),
+                data=size - header.offset, text=True,
+            )  # fmt: skip
+        before += el.count
+    if lines > before:
+        raise _trailing(label, _ply_declared(header.elements), before, lines, "non-blank lines")
+
+
+#: The names of the list property of a PLY face element holding its vertices.
+_PLY_FACE_LISTS = ("vertex_indices", "vertex_index")
+
+
+def _ply_binary_layout(
+    path: str | os.PathLike[str], label: str, header: _PlyHeader, *, faces: bool = False
+) -> tuple[list[int], NDArray[np.int64] | None]:
+    """Where the data of each element of a binary PLY starts, checked against the file size.
+
+    Elements of fixed-size records are counted; one with list properties is walked, reading
+    the lengths (a run of records of the same lengths at a time). The file must end where the
+    last element does: fewer bytes are a truncated file, more a header whose counts are wrong.
+    With ``faces``, the polygons of the ``face`` element are returned too, as triangles
+    (fanned), else None.
+    """
+    size = os.path.getsize(path)
+    order = _PLY_FORMATS[header.format]
+    starts, pos = [], header.offset
+    triangles = None
+    for el in header.elements:
+        starts.append(pos)
+        if el.has_list:
+            names = [p.name for p in el.properties]
+            collect = next((names.index(c) for c in _PLY_FACE_LISTS if c in names), None)
+            want = faces and el.name == "face" and collect is not None
+            done, end, polygons = _ply_walk_lists(
+                path, label, el, order, pos, size, collect if want else None
+            )
+            if want:
+                triangles = _fan(polygons)
+        else:
+            each = _ply_record(el, order).itemsize
+            done = min(el.count, (size - pos) // each) if each else el.count
+            end = pos + done * each
+        if done < el.count:
+            least = sum(np.dtype(p.count_dtype or p.dtype).itemsize for p in el.properties)
+            raise _truncated(label, el.count, _ply_noun(el.name), done, each=least,
+                             data=size - pos, least=el.has_list)  # fmt: skip
+        pos = end
+    if pos < size:
+        declared = _ply_declared(header.elements)
+        raise _trailing(label, declared, pos - header.offset, size - header.offset, "bytes")
+    return starts, triangles
+
+
+def _fan(polygons: list[NDArray]) -> NDArray[np.int64]:
+    """Polygons (blocks of ``(m, k)`` vertex numbers) as ``(F, 3)`` triangles, each fanned.
+
+    Polygons of fewer than 3 vertices give none; a number that is not a whole number in the
+    int64 range (a float list) becomes -1, which :func:`_check_faces` refuses.
+    """
+    tris = []
+    for block in polygons:
+        k = block.shape[1]
+        if k < 3:
+            continue
+        if block.dtype.kind == "f":
+            ok = np.isfinite(block) & (np.abs(block) < 2.0**62)
+            block = np.where(ok, block, -1)
+        block = block.astype(np.int64)
+        fans = np.stack([np.repeat(block[:, :1], k - 2, axis=1), block[:, 1:-1], block[:, 2:]],
+                        axis=2)  # fmt: skip
+        tris.append(fans.reshape(-1, 3))
+    return np.concatenate(tris) if tris else np.empty((0, 3), dtype=np.int64)
+
+
+def _ply_record(el: _PlyElement, order: str, lengths: tuple[int, ...] = ()) -> np.dtype:
+    """The NumPy type of a record of ``el``; list properties with the given ``lengths``.
+
+    Fields ``p{i}`` (the scalars), ``n{i}`` and ``v{i}`` (a list's length and values).
+    """
+    fields: list[tuple] = []
+    lists = iter(lengths)
+    for i, p in enumerate(el.properties):
+        if p.count_dtype is None:
+            fields.append((f"p{i}", order + p.dtype))
+            continue
+        k = next(lists)
+        fields.append((f"n{i}", order + p.count_dtype))
+        if k:
+            fields.append((f"v{i}", order + p.dtype, (k,)))
+    return np.dtype(fields)
+
+
+def _ply_walk_lists(
+    path: str | os.PathLike[str],
+    label: str,
+    el: _PlyElement,
+    order: str,
+    pos: int,
+    size: int,
+    collect: int | None = None,
+) -> tuple[int, int, list[NDArray]]:
+    """The records of an element with list properties from byte ``pos``: count, end, lists.
+
+    A record's lengths are read, then as many following records as share them are checked at
+    once (a block that doubles while they do): a mesh of triangles only takes a few NumPy
+    passes. Returns the number of complete records (up to the element's count), the byte
+    where they end and, for ``collect`` (the index of a list property), its values: one
+    ``(m, k)`` array for each run of ``m`` records whose lists have ``k`` items.
+    """
+    data = np.memmap(path, dtype=np.uint8, mode="r")
+    kinds = [
+        (None if p.count_dtype is None else np.dtype(order + p.count_dtype),
+         np.dtype(order + p.dtype))
+        for p in el.properties
+    ]  # fmt: skip
+    lists: list[NDArray] = []
+    done, block = 0, 1
+    while done < el.count:
+        at, lengths = pos, []
+        for count_type, item in kinds:
+            if count_type is None:
+                at += item.itemsize
+                continue
+            if at + count_type.itemsize > size:
+                return done, pos, lists
+            k = int(np.frombuffer(data, count_type, 1, at)[0])
+            if k < 0:
+                raise InputError(
+                    f"{label}: record {done} of PLY element {el.name!r} has a list of length {k}"
+                )
+            lengths.append(k)
+            at += count_type.itemsize + k * item.itemsize
+        if at > size:
+            return done, pos, lists
+        each = at - pos
+        m = min(el.count - done, block, (size - pos) // each)
+        rec = np.frombuffer(data, _ply_record(el, order, tuple(lengths)), m, pos)
+        run = m
+        if m > 1:
+            same = np.ones(m, dtype=bool)
+            for i, (count_type, _) in enumerate(kinds):
+                if count_type is not None:
+                    same &= rec[f"n{i}"] == lengths[sum(c is not None for c, _ in kinds[:i])]
+            run = m if same.all() else int(np.argmin(same))
+        if collect is not None:
+            k = lengths[sum(c is not None for c, _ in kinds[:collect])]
+            values = rec[f"v{collect}"][:run] if k else np.empty((run, 0))
+            lists.append(np.array(values, dtype=kinds[collect][1].newbyteorder("=")))
+        pos, done = pos + run * each, done + run
+        block = min(2 * block, CHUNK_ROWS) if run == m else 1
+    return done, pos, lists
 
 
 def _xyz_indices(label: str, vertex: _PlyElement) -> tuple[int, int, int]:
@@ -657,11 +1021,14 @@ def _ply_points(
     n = vertex.count
     if n == 0:
         raise InputError(f"{label} has no points (its PLY header says 0 vertices)")
-    before = header.elements[: header.elements.index(vertex)]
+    index = header.elements.index(vertex)
+    before = header.elements[:index]
     faces_el = next((el for el in header.elements if el.name == "face"), None)
     has_faces = faces_el is not None and faces_el.count > 0
+    tris: NDArray[np.int64] | None = None  # the faces of a binary file, when wanted
 
     if header.format == "ascii":
+        _ply_text_layout(path, label, header)
         if any(p.count_dtype is not None for p in vertex.properties[: max(ix) + 1]):
             return _ply_fallback(path, label, n, min_points, seed)
         table = load_table(
@@ -673,25 +1040,22 @@ def _ply_points(
         if len(vertices) < n:
             raise _truncated(label, n, "vertices", len(vertices), " vertex lines")
     else:
-        if vertex.has_list or any(el.has_list for el in before):
+        starts, tris = _ply_binary_layout(path, label, header, faces=has_faces and n < min_points)
+        if vertex.has_list:
             return _ply_fallback(path, label, n, min_points, seed)
-        order = _PLY_FORMATS[header.format]
-
-        def record(el: _PlyElement) -> np.dtype:
-            return np.dtype([(f"p{i}", order + p.dtype) for i, p in enumerate(el.properties)])
-
-        offset = header.offset + sum(el.count * record(el).itemsize for el in before)
         vertices = _read_records(
-            path, label, offset=offset, dtype=record(vertex), count=n,
-            fields=tuple(f"p{i}" for i in ix), unit="vertices", progress=progress,
+            path, label, offset=starts[index], dtype=_ply_record(vertex, _PLY_FORMATS[header.format]),
+            count=n, fields=tuple(f"p{i}" for i in ix), unit="vertices", progress=progress,
         )  # fmt: skip
 
         def where(i: int) -> str:
             return f"vertex {i}"
 
     if has_faces and n < min_points:
-        mesh = _trimesh_load(path, label, "ply")
-        faces = _check_faces(label, np.asarray(getattr(mesh, "faces", ()), dtype=np.int64), n)
+        if header.format == "ascii":
+            mesh = _trimesh_load(path, label, "ply")
+            tris = np.asarray(getattr(mesh, "faces", ()), dtype=np.int64)
+        faces = _check_faces(label, tris if tris is not None else np.empty((0, 3)), n)
         points, _ = _mesh_points(vertices, faces, min_points, seed)
         return points, lambda i: where(i) if i < n else "a surface sample"
     return vertices, where
@@ -700,11 +1064,16 @@ def _ply_points(
 def _ply_fallback(
     path: str | os.PathLike[str], label: str, n: int, min_points: int, seed: int
 ) -> tuple[Array, _Where]:
-    """A PLY layout the NumPy reader does not handle (lists before the vertex data): trimesh."""
+    """A PLY layout the NumPy reader does not handle (lists in the vertex element): trimesh.
+
+    The file's layout has been checked against its header (:func:`_ply_binary_layout`,
+    :func:`_ply_text_layout`), so trimesh reads what the header describes.
+    """
     import trimesh
 
     try:
-        loaded = trimesh.load(os.fspath(path), file_type="ply", process=False)
+        with _quiet_trimesh():
+            loaded = trimesh.load(os.fspath(path), file_type="ply", process=False)
     except Exception as err:  # noqa: BLE001 - trimesh raises many kinds on bad files
         msg = " ".join(str(err).split()) or type(err).__name__
         raise InputError(f"{label} cannot be read as a PLY file ({msg[:120]})") from None
@@ -733,33 +1102,62 @@ class _PcdHeader:
     offset: int
     lines: int
 
+    @property
+    def point_size(self) -> int:
+        """The bytes of one point in the binary layouts."""
+        return sum(s * c for s, c in zip(self.sizes, self.counts))
+
 
 _PCD_END = re.compile(rb"(?m)^[ \t]*DATA[ \t]+\S+[ \t]*(\r\n|\n|\r|\Z)")
+#: A count in a header: ASCII digits only (no sign, no spaces, no underscores).
+_DIGITS = re.compile(r"[0-9]+")
+#: Open3D's buffer for a PCD header line (longer lines are read as two).
+_OPEN3D_LINE = 1024
+#: The sizes (bytes) each PCD field type comes in.
+_PCD_SIZES = {"F": (4, 8), "I": (1, 2, 4, 8), "U": (1, 2, 4, 8)}
 
 
 def _pcd_header(path: str | os.PathLike[str], label: str) -> _PcdHeader:
-    """Parse the header of a PCD file."""
+    """Parse and check the header of a PCD file.
+
+    Every line's presence, value type and range is checked: ``FIELDS``, ``SIZE``, ``TYPE``,
+    ``DATA`` and a size (``POINTS``, or ``WIDTH`` with ``HEIGHT``) are required; ``COUNT``
+    defaults to 1 and ``HEIGHT`` to 1; sizes and counts are whole numbers of 1 or more (a
+    ``POINTS 0`` file is one without points), ``POINTS`` is ``WIDTH x HEIGHT`` when both are
+    given, a keyword appears once.
+    """
     data, end = _read_header_bytes(path, _PCD_END)
     text = data[: end if end >= 0 else 4096].decode("ascii", errors="replace")
     lines = text.replace("\r\n", "\n").replace("\r", "\n").split("\n")
     entries: dict[str, list[str]] = {}
+    where: dict[str, int] = {}
     nlines = 0
     for lineno, line in enumerate(lines, start=1):
         words = line.split()
         if not words or words[0].startswith("#"):
             continue
-        if words[0] not in _PCD_KEYWORDS:
+        key = words[0]
+        if key not in _PCD_KEYWORDS:
             if not entries:
                 raise InputError(
                     f"{label} is not a PCD file (no VERSION/FIELDS header; it starts with"
                     f" {_starts_with(data)})"
                 )
+            raise InputError(f"{label}: PCD header line {lineno}: unknown keyword {_show(key)}")
+        if key in entries:
             raise InputError(
-                f"{label}: PCD header line {lineno}: unknown keyword {_show(words[0])}"
+                f"{label}: PCD header line {lineno}: a second {key} line (the first is line"
+                f" {where[key]})"
             )
-        entries[words[0]] = words[1:]
+        later = [k for k in entries if _PCD_KEYWORDS.index(k) > _PCD_KEYWORDS.index(key)]
+        if later:
+            raise InputError(
+                f"{label}: PCD header line {lineno}: {key} after {later[0]} (line"
+                f" {where[later[0]]}); the keywords go in the order {' '.join(_PCD_KEYWORDS)}"
+            )
+        entries[key], where[key] = words[1:], lineno
         nlines = lineno
-        if words[0] == "DATA":
+        if key == "DATA":
             break
     if not entries:
         raise InputError(f"{label} is not a PCD file (no VERSION/FIELDS header; it starts with"
@@ -767,47 +1165,67 @@ def _pcd_header(path: str | os.PathLike[str], label: str) -> _PcdHeader:
     if end < 0 or "DATA" not in entries:
         raise InputError(f"{label}: the PCD header has no DATA line (truncated header?)")
 
-    def ints(key: str, default: list[int] | None = None) -> list[int]:
-        if key not in entries:
-            if default is not None:
-                return default
-            raise InputError(f"{label}: the PCD header has no {key} line")
-        try:
-            return [int(w) for w in entries[key]]
-        except ValueError:
-            raise InputError(
-                f"{label}: the PCD header's {key} line is not integers"
-                f" ({_show(' '.join(entries[key]))})"
-            ) from None
+    def bad(key: str, why: str) -> InputError:
+        return InputError(f"{label}: PCD header line {where[key]}: {why}")
 
-    fields = entries.get("FIELDS", [])
+    def counts(key: str, *, lowest: int = 1, single: bool = False) -> list[int]:
+        """The whole numbers of a line, each at least ``lowest``."""
+        what = "a whole number" if single else "whole numbers"
+        if single and len(entries[key]) != 1:
+            got = _show(" ".join(entries[key])) if entries[key] else "nothing"
+            raise bad(key, f"{key} must be one whole number of {lowest} or more, got {got}")
+        for w in entries[key]:
+            if not _DIGITS.fullmatch(w) or int(w) < lowest:
+                raise bad(key, f"{key} must be {what} of {lowest} or more, got {_show(w)}")
+        return [int(w) for w in entries[key]]
+
+    def one(key: str, *, lowest: int = 1) -> int | None:
+        """The single whole number of a line, None when the line is absent."""
+        return counts(key, lowest=lowest, single=True)[0] if key in entries else None
+
+    for key in ("FIELDS", "SIZE", "TYPE"):
+        if key not in entries:
+            raise InputError(f"{label}: the PCD header has no {key} line")
+    fields = entries["FIELDS"]
     if not fields:
-        raise InputError(f"{label}: the PCD header has no FIELDS")
+        raise bad("FIELDS", "FIELDS names no field")
+    for name in set(fields) - {"_"}:
+        if fields.count(name) > 1:
+            raise bad("FIELDS", f"FIELDS names {name!r} twice")
     k = len(fields)
-    sizes = ints("SIZE")
-    types = [t.upper() for t in entries.get("TYPE", [])]
-    counts = ints("COUNT", [1] * k)
-    if not (len(sizes) == len(types) == len(counts) == k):
+    sizes = counts("SIZE")
+    types = [t.upper() for t in entries["TYPE"]]
+    counts_ = counts("COUNT") if "COUNT" in entries else [1] * k
+    if not (len(sizes) == len(types) == len(counts_) == k):
         raise InputError(
             f"{label}: the PCD header's FIELDS, SIZE, TYPE and COUNT lines have different"
-            f" lengths ({k}, {len(sizes)}, {len(types)}, {len(counts)})"
+            f" lengths ({k}, {len(sizes)}, {len(types)}, {len(counts_)})"
         )
-    for t, s in zip(types, sizes):
-        if t not in ("F", "I", "U") or s not in ((4, 8) if t == "F" else (1, 2, 4, 8)):
-            raise InputError(f"{label}: the PCD header has an unknown field type {t}{s}")
-    if "POINTS" in entries:
-        points = ints("POINTS")[0] if entries["POINTS"] else -1
-    else:
-        wh = ints("WIDTH") + ints("HEIGHT", [1])
-        points = wh[0] * wh[1]
-    if points < 0:
-        raise InputError(f"{label}: the PCD header's POINTS is not a count")
+    for name, t, size in zip(fields, types, sizes):
+        if size not in _PCD_SIZES.get(t, ()):
+            raise InputError(
+                f"{label}: the PCD header has an unknown field type {t}{size} (field {name};"
+                " types are F4, F8, I1, I2, I4, I8, U1, U2, U4 and U8)"
+            )
+    if "VIEWPOINT" in entries:
+        view = entries["VIEWPOINT"]
+        if len(view) != 7 or not all(_is_number(w) and np.isfinite(float(w)) for w in view):
+            raise bad("VIEWPOINT", f"VIEWPOINT must be 7 numbers (tx ty tz qw qx qy qz), got"
+                                   f" {_show(' '.join(view))}")  # fmt: skip
+    width, height = one("WIDTH"), one("HEIGHT")
+    points = one("POINTS", lowest=0)
+    if points is None:
+        if width is None:
+            raise InputError(f"{label}: the PCD header has neither POINTS nor WIDTH")
+        points = width * (height or 1)
+    elif width is not None and points != width * (height or 1):
+        raise bad("POINTS", f"POINTS {points} is not WIDTH x HEIGHT ({width} x {height or 1})")
     mode = (entries["DATA"] or [""])[0].lower()
     if mode not in ("ascii", "binary", "binary_compressed"):
         raise InputError(
             f"{label}: unknown PCD DATA {mode!r} (expected ascii, binary or binary_compressed)"
         )
-    return _PcdHeader(fields, sizes, types, counts, points, mode, end, nlines)
+    return _PcdHeader(fields, sizes, types, counts_, points, mode, end, nlines)
 
 
 def _pcd_points(
@@ -817,7 +1235,8 @@ def _pcd_points(
 
     ``ascii`` and ``binary`` are read here: Open3D 0.20 returns uninitialised memory for the
     missing rows of a truncated ASCII PCD, and 0 for a cell that is not a number. Only
-    ``binary_compressed`` goes through Open3D, whose result is checked against ``POINTS``.
+    ``binary_compressed`` goes through Open3D, after its block is checked against the header
+    (:func:`_pcd_check_compressed`), and its result against ``POINTS``.
     """
     h = _pcd_header(path, label)
     missing = [c for c in "xyz" if c not in h.fields]
@@ -833,19 +1252,40 @@ def _pcd_points(
     n = h.points
     if n == 0:
         raise InputError(f"{label} has no points (its PCD header says POINTS 0)")
+    size = os.path.getsize(path)
 
     if h.data == "ascii":
+        lines = _text_lines(path, h.offset)
+        if lines < n:
+            raise _truncated(
+                label,
+                n,
+                "points",
+                lines,
+                " lines",
+                text=True,
+                each=_TEXT_VALUE_BYTES * sum(h.counts),
+                data=size - h.offset,
+            )
+        if lines > n:
+            raise _trailing(label, f"POINTS {n}", n, lines, "non-blank lines")
         table = load_table(
             path, ("x", "y", "z"), what=_WHAT, header=False, extra_columns=True,
             positions=tuple(sum(h.counts[:i]) for i in ix), offset=h.offset,
             first_lineno=h.lines + 1, max_rows=n, comments=None,
         )  # fmt: skip
-        if len(table.values) < n:
+        if len(table.values) < n:  # pragma: no cover - the lines were counted
             raise _truncated(label, n, "points", len(table.values), " lines")
         return table.values, table.where
 
     if h.data == "binary":
         kinds = {"F": "f", "I": "i", "U": "u"}
+        if size - h.offset > n * h.point_size:
+            raise _trailing(label, f"POINTS {n} of {h.point_size} bytes", n * h.point_size,
+                            size - h.offset, "bytes")  # fmt: skip
+        if size - h.offset < n * h.point_size:
+            raise _truncated(label, n, "points", (size - h.offset) // h.point_size,
+                             each=h.point_size, data=size - h.offset)  # fmt: skip
         dtype = np.dtype(
             [
                 (f"p{i}", f"<{kinds[t]}{s}", (c,)) if c != 1 else (f"p{i}", f"<{kinds[t]}{s}")
@@ -858,18 +1298,102 @@ def _pcd_points(
         )  # fmt: skip
         return points, lambda i: f"point {i}"
 
+    _pcd_check_compressed(path, label, h, size)
     from meshmap._open3d import open3d
 
     o3d = open3d()
-    with o3d.utility.VerbosityContextManager(o3d.utility.VerbosityLevel.Error):
-        cloud = o3d.io.read_point_cloud(os.fspath(path), format="pcd")
-    points = np.asarray(cloud.points, dtype=np.float64)
+    try:
+        with o3d.utility.VerbosityContextManager(o3d.utility.VerbosityLevel.Error):
+            cloud = o3d.io.read_point_cloud(os.fspath(path), format="pcd")
+        points = np.asarray(cloud.points, dtype=np.float64)
+    except (MemoryError, RuntimeError) as err:
+        msg = " ".join(str(err).split()) or type(err).__name__
+        raise InputError(
+            f"{label} cannot be read: Open3D failed on its binary_compressed data ({msg[:120]})"
+        ) from None
     if len(points) != n:
         raise InputError(
             f"{label} cannot be read: its header says POINTS {n}, Open3D read {len(points)}"
             " (truncated or corrupt binary_compressed data?)"
         )
     return points, lambda i: f"point {i}"
+
+
+def _pcd_check_compressed(path: str | os.PathLike[str], label: str, h: _PcdHeader,
+                          size: int) -> None:  # fmt: skip
+    """Check a ``binary_compressed`` file for what Open3D 0.20 would misread, or crash on.
+
+    The block is the compressed and the uncompressed size (two little-endian 32-bit counts)
+    and the LZF data: the data must end the file, and the uncompressed size be ``POINTS``
+    times the point size and within what LZF can expand the data to. Open3D sets memory
+    aside from these sizes, and trusts the header to address the data, so they are checked
+    before it reads the file, as is what Open3D reads differently from the PCD format:
+    header lines of 1024 bytes or more (split into two lines), line ends other than ``\n``,
+    8-byte coordinates (read as 0), some of ``normal_x normal_y normal_z`` without the others
+    (a crash), 2 GiB or more of data (its offsets overflow).
+    """
+    with open(path, "rb") as f:
+        head = f.read(h.offset)
+    for lineno, line in enumerate(head.split(b"\n"), start=1):
+        if len(line) >= _OPEN3D_LINE - 1:
+            raise InputError(
+                f"{label}: PCD header line {lineno} is {len(line):,} bytes long; a"
+                f" binary_compressed file's header lines are read by Open3D, which takes"
+                f" fewer than {_OPEN3D_LINE - 1:,}"
+            )
+    if b"\r" in head.replace(b"\r\n", b""):
+        raise InputError(
+            f"{label}: its PCD header has lines ending in a lone carriage return; a"
+            " binary_compressed file's header is read by Open3D, which needs '\\n' line ends"
+        )
+    wide = [c for c in "xyz" if h.sizes[h.fields.index(c)] > 4]
+    if wide:
+        raise InputError(
+            f"{label}: the PCD field {' '.join(wide)} has SIZE 8, which Open3D reads as 0 in"
+            " binary_compressed data; save the scan as binary or ascii PCD"
+        )
+    normals = [c for c in ("normal_x", "normal_y", "normal_z") if c in h.fields]
+    if normals and len(normals) < 3:
+        raise InputError(
+            f"{label}: the PCD header has the field {' '.join(normals)} without the other"
+            " normal_x, normal_y, normal_z fields, which Open3D cannot read in binary_compressed"
+            " data"
+        )
+    data = size - h.offset - 8
+    says = f"its header says POINTS {h.points} of {h.point_size} bytes"
+    if data < 0:
+        raise InputError(
+            f"{label} is truncated: {says}, and its binary_compressed block has no sizes (8"
+            f" bytes after the header; the file has {size - h.offset})"
+        )
+    with open(path, "rb") as f:
+        f.seek(h.offset)
+        packed, unpacked = struct.unpack("<II", f.read(8))
+    if packed > data:
+        raise InputError(
+            f"{label} is truncated: {says}, and its binary_compressed block says"
+            f" {_bytes(packed)} of compressed data; the file has {_bytes(data)} after the sizes"
+        )
+    if packed < data:
+        raise _trailing(label, f"POINTS {h.points} in a binary_compressed block of"
+                        f" {packed:,} bytes", packed + 8, size - h.offset, "bytes")  # fmt: skip
+    need = h.points * h.point_size
+    if unpacked != need:
+        raise InputError(
+            f"{label} is corrupt: {says} ({_bytes(need)}), but its binary_compressed block"
+            f" says {_bytes(unpacked)} uncompressed"
+        )
+    if need > _LZF_MAX_RATIO * packed:
+        raise InputError(
+            f"{label} is truncated or corrupt: {says}, {_bytes(need)} (and"
+            f" {_bytes(h.points * _POINT_BYTES)} of memory to read), more than its"
+            f" {_bytes(packed)} of LZF data can hold ({_LZF_MAX_RATIO} times as much at most)"
+        )
+    if need >= 1 << 31:
+        raise InputError(
+            f"{label}: {says} ({_bytes(need)}), too much binary_compressed data for Open3D"
+            " (under 2 GiB); save the scan as binary PCD"
+        )
 
 
 # --------------------------------------------------------------------------------------------

@@ -565,7 +565,8 @@ def load_table(
     skip_lines : int, default 0
         Lines after ``offset`` that are not part of the table (another element's records).
     max_rows : int, optional
-        Read at most this many data rows; later lines are not looked at.
+        Read at most this many data rows; later lines are not looked at. Any count is safe:
+        no more memory is set aside than the text's lines need.
     comments : str or None, default "#"
         The comment character; None for formats without comments.
     min_rows : int, default 0
@@ -618,6 +619,10 @@ def load_table(
             what_, at = layout.lead
             raise InputError(f"{label} has no data rows, only {what_} (line {at})")
         return Table(np.empty((0, len(columns))), label, lambda i: first_lineno + i)
+    if max_rows is not None:
+        # NumPy sets memory aside for max_rows rows at once: no more rows than the text has
+        # lines, whatever count a format's header gave
+        max_rows = min(max_rows, text.count("\n") + 1)
     values = _fast_rows(path, text, layout, offset=offset, max_rows=max_rows, comments=comments)
     if values is None:
         values, lines = _careful_rows(

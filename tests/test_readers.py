@@ -5,16 +5,22 @@ from __future__ import annotations
 import io
 import itertools
 import os
+import re
+import tempfile
 import time
 import warnings
+from unittest import mock
 from pathlib import Path
 
 import numpy as np
 import pytest
 import trimesh
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from meshmap._open3d import open3d
 from meshmap.errors import InputError, ParameterError
+from meshmap.fitting import readers
 from meshmap.fitting.readers import SUPPORTED_EXTENSIONS, load_points, point_count
 
 SCANS = Path(__file__).resolve().parents[1] / "data" / "scans"
@@ -649,3 +655,461 @@ def test_sample_scans():
     assert pin.shape == (50 + 2000, 3)
     rho = np.hypot(pin[:, 0], pin[:, 2] - 30)
     assert np.all(rho <= 20 + 1e-5) and np.all(np.abs(pin[:, 1]) <= 30 + 1e-5)  # float32 STL
+
+
+# --------------------------------------------------------------------------------------------
+# headers the file cannot hold, headers that lie, trailing data
+# --------------------------------------------------------------------------------------------
+
+_XYZ_PROPS = b"property float x\nproperty float y\nproperty float z\n"
+
+
+def _header(fmt: str, *elements: bytes) -> bytes:
+    return b"ply\nformat " + fmt.encode() + b" 1.0\n" + b"".join(elements) + b"end_header\n"
+
+
+_HUGE_POINTS = b"POINTS " + b"9" * 20
+
+
+def test_ascii_ply_count_the_file_cannot_hold_is_refused_before_allocating(tmp_path):
+    f = tmp_path / "huge.ply"
+    f.write_bytes(_header("ascii", b"element vertex 99999999999\n" + _XYZ_PROPS) + b"1 2 3\n")
+    msg = single_line_error(f)
+    assert "truncated: its header says 99999999999 vertices, the file holds 1 vertex lines" in msg
+    # what it would take: at least 6 bytes a vertex on disk, 24 in memory
+    assert "at least 6 bytes each as text" in msg and "558.7 GiB" in msg, msg
+    assert "the file has 6 bytes for them" in msg and "2.1 TiB of memory" in msg, msg
+
+
+def test_binary_ply_count_the_file_cannot_hold(tmp_path):
+    f = tmp_path / "huge.ply"
+    head = _header("binary_little_endian", b"element vertex 99999999999\n" + _XYZ_PROPS)
+    f.write_bytes(head + np.zeros(3, "<f4").tobytes())
+    msg = single_line_error(f)
+    assert "truncated: its header says 99999999999 vertices, the file holds 1" in msg
+    assert "12 bytes each" in msg and "1.0 TiB" in msg and "2.1 TiB of memory" in msg, msg
+
+
+def test_huge_counts_are_refused_under_a_memory_limit(tmp_path):
+    """No header count makes a reader set aside memory the file cannot fill."""
+    import subprocess
+    import sys
+
+    files = {
+        "a.ply": _header("ascii", b"element vertex 99999999999\n" + _XYZ_PROPS) + b"1 2 3\n",
+        "b.ply": _header("binary_big_endian", b"element vertex 4000000000\n" + _XYZ_PROPS),
+        "c.pcd": _pcd_bytes("ascii", n=1).replace(b"WIDTH 1\nHEIGHT 1\nPOINTS 1", _HUGE_POINTS),
+        "d.off": b"OFF\n99999999999 1 0\n0 0 0\n",
+        "e.obj": b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 " + b"9" * 20 + b"\n",
+    }
+    for name, data in files.items():
+        (tmp_path / name).write_bytes(data)
+    script = (
+        "import resource, sys\n"
+        "from meshmap.errors import InputError\n"
+        "from meshmap.fitting import load_points\n"
+        "resource.setrlimit(resource.RLIMIT_AS, (3 << 30, 3 << 30))\n"
+        "for name in sys.argv[1:]:\n"
+        "    try:\n"
+        "        load_points(name)\n"
+        "    except InputError as err:\n"
+        "        print('InputError', err)\n"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", script, *sorted(files)], cwd=tmp_path, capture_output=True,
+        text=True, timeout=120, check=False,
+    )  # fmt: skip
+    assert out.returncode == 0, out.stderr
+    lines = out.stdout.splitlines()
+    assert len(lines) == len(files) and all(ln.startswith("InputError") for ln in lines), lines
+
+
+@pytest.mark.parametrize(
+    "name, data, expected",
+    [
+        (  # the count alone: the size guard
+            "points.pcd",
+            _pcd_bytes("ascii", n=1).replace(b"WIDTH 1\nHEIGHT 1\nPOINTS 1", b"POINTS " + b"9" * 20),
+            "truncated: its header says 99999999999999999999 points, the file holds 1 lines",
+        ),
+        (  # with a WIDTH that disagrees
+            "points_width.pcd",
+            _pcd_bytes("ascii", n=1).replace(b"POINTS 1", b"POINTS " + b"9" * 20),
+            "PCD header line 8: POINTS 99999999999999999999 is not WIDTH x HEIGHT (1 x 1)",
+        ),
+        (
+            "binary_points.pcd",
+            _pcd_bytes("binary", n=1).replace(b"WIDTH 1\nHEIGHT 1\nPOINTS 1", b"POINTS " + b"9" * 20),
+            "truncated: its header says 99999999999999999999 points, the file holds 1 (12 bytes",
+        ),
+        (
+            "index.obj",
+            b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 " + b"9" * 20 + b"\n",
+            ("line 4: a face using vertex 99999999999999999999, but the vertices are numbered 1"
+            " to 3"),
+        ),
+        (
+            "negative.obj",
+            b"v 0 0 0\nv 1 0 0\nf -1 -2 -" + b"9" * 20 + b"\nv 0 1 0\n",
+            ("line 3: a face using vertex -99999999999999999999, but the vertices are numbered 1"
+            " to 3 and -1 to -2 back from the face"),
+        ),
+        ("zero.obj", b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 0 1 2\n", "line 4: a face using vertex 0"),
+    ],
+    ids=lambda v: v if isinstance(v, str) and "." in v and len(v) < 20 else "",
+)
+def test_huge_numbers_are_input_errors_not_overflow_errors(tmp_path, name, data, expected):
+    f = tmp_path / name
+    f.write_bytes(data)
+    msg = single_line_error(f, min_points=10)
+    assert expected in msg, msg
+
+
+def _pcd_header_lines(**replace: str | None) -> bytes:
+    """A valid ASCII PCD of 6 points with header lines replaced (None: removed)."""
+    lines = {"VERSION": "0.7", "FIELDS": "x y z", "SIZE": "4 4 4", "TYPE": "F F F",
+             "COUNT": "1 1 1", "WIDTH": "6", "HEIGHT": "1", "VIEWPOINT": "0 0 0 1 0 0 0",
+             "POINTS": "6", "DATA": "ascii"}  # fmt: skip
+    lines.update(replace)
+    head = "".join(
+        f"{k} {v}\n" if v else f"{k}\n" for k, v in lines.items() if v is not None
+    ).encode()
+    return head + b"1 2 3\n" * 6
+
+
+@pytest.mark.parametrize(
+    "replace, expected",
+    [
+        ({"HEIGHT": ""}, ("PCD header line 7: HEIGHT must be one whole number of 1 or more, got"
+                         " nothing")),
+        ({"WIDTH": "-2", "HEIGHT": "-3", "POINTS": None},
+         "PCD header line 6: WIDTH must be a whole number of 1 or more, got '-2'"),
+        ({"WIDTH": "0"}, "WIDTH must be a whole number of 1 or more, got '0'"),
+        ({"HEIGHT": "0", "POINTS": None}, "HEIGHT must be a whole number of 1 or more, got '0'"),
+        ({"POINTS": "-6"}, "POINTS must be a whole number of 0 or more, got '-6'"),
+        ({"POINTS": "+6"}, "POINTS must be a whole number of 0 or more, got '+6'"),
+        ({"POINTS": "6 6"}, "POINTS must be one whole number of 0 or more, got '6 6'"),
+        ({"POINTS": "1_0"}, "got '1_0'"),
+        ({"POINTS": "5"}, "PCD header line 9: POINTS 5 is not WIDTH x HEIGHT (6 x 1)"),
+        ({"WIDTH": "3", "HEIGHT": "3"}, "POINTS 6 is not WIDTH x HEIGHT (3 x 3)"),
+        ({"WIDTH": None, "POINTS": None}, "has neither POINTS nor WIDTH"),
+        ({"SIZE": "4 4 x"}, "SIZE must be whole numbers of 1 or more, got 'x'"),
+        ({"COUNT": "1 0 1"}, "COUNT must be whole numbers of 1 or more, got '0'"),
+        ({"SIZE": "4 4"}, "different lengths (3, 2, 3, 3)"),
+        ({"TYPE": "F F Q"}, "unknown field type Q4 (field z"),
+        ({"SIZE": "4 4 2"}, "unknown field type F2"),
+        ({"FIELDS": "x y x"}, "FIELDS names 'x' twice"),
+        ({"FIELDS": ""}, "FIELDS names no field"),
+        ({"TYPE": None}, "the PCD header has no TYPE line"),
+        ({"VIEWPOINT": "0 0 0 1 0 0"}, "VIEWPOINT must be 7 numbers"),
+        ({"VIEWPOINT": "0 0 nan 1 0 0 0"}, "VIEWPOINT must be 7 numbers"),
+        ({"DATA": "zipped"}, "unknown PCD DATA 'zipped'"),
+        ({"POINTS": "0", "WIDTH": None}, "has no points (its PCD header says POINTS 0)"),
+    ],
+)
+def test_pcd_header_fields_are_checked(tmp_path, replace, expected):
+    f = tmp_path / "scan.pcd"
+    f.write_bytes(_pcd_header_lines(**replace))
+    msg = single_line_error(f)
+    assert expected in msg, msg
+
+
+def test_pcd_header_keyword_twice_or_out_of_order(tmp_path):
+    f = tmp_path / "scan.pcd"
+    f.write_bytes(_pcd_header_lines().replace(b"HEIGHT 1\n", b"HEIGHT 1\nWIDTH 6\n"))
+    assert "PCD header line 8: a second WIDTH line (the first is line 6)" in single_line_error(f)
+    f.write_bytes(_pcd_header_lines().replace(b"SIZE 4 4 4\nTYPE F F F\n", b"TYPE F F F\n"
+                                              b"SIZE 4 4 4\n"))  # fmt: skip
+    msg = single_line_error(f)
+    assert "PCD header line 4: SIZE after TYPE (line 3); the keywords go in the order" in msg
+
+
+def _compressed_pcd(xyz: np.ndarray, sizes: tuple[int, int] | None = None, fields="x y z",
+                    extra: bytes = b"") -> bytes:  # fmt: skip
+    """A binary_compressed PCD of float32 columns, its LZF data literal runs only."""
+    n, k = xyz.shape
+    raw = np.ascontiguousarray(xyz.T, dtype="<f4").tobytes()
+    packed = b"".join(bytes([len(raw[i : i + 32]) - 1]) + raw[i : i + 32]
+                      for i in range(0, len(raw), 32))  # fmt: skip
+    head = (
+        f"VERSION 0.7\nFIELDS {fields}\nSIZE {' '.join(['4'] * k)}\nTYPE {' '.join(['F'] * k)}\n"
+        f"COUNT {' '.join(['1'] * k)}\nWIDTH {n}\nHEIGHT 1\nPOINTS {n}\nDATA binary_compressed\n"
+    ).encode()
+    sizes = sizes or (len(packed), len(raw))
+    return head + np.array(sizes, "<u4").tobytes() + packed + extra
+
+
+def test_compressed_pcd_is_read(tmp_path):
+    xyz = np.arange(30, dtype=np.float64).reshape(10, 3)
+    f = tmp_path / "c.pcd"
+    f.write_bytes(_compressed_pcd(xyz))
+    np.testing.assert_array_equal(load_points(f), xyz)
+
+
+@pytest.mark.parametrize(
+    "sizes, extra, expected",
+    [
+        # sizes that made Open3D throw std::bad_alloc
+        ((0, 0x5E000000), b"", ("is corrupt: its header says POINTS 10 of 12 bytes (120 bytes),"
+                                " but its binary_compressed block says 1.4 GiB uncompressed")),
+        ((0x80000000, 12), b"", ("truncated: its header says POINTS 10 of 12 bytes, and its"
+                                " binary_compressed block says 2.0 GiB of compressed data")),
+        ((124, 0), b"", "but its binary_compressed block says 0 bytes uncompressed"),
+        ((124, 120), b"\0", ("holds more data than its header describes (POINTS 10 in a"
+                            " binary_compressed block of 124 bytes: 132 bytes)")),
+    ],
+)
+def test_compressed_pcd_block_sizes_are_checked_before_open3d(tmp_path, sizes, extra, expected):
+    f = tmp_path / "c.pcd"
+    data = _compressed_pcd(np.zeros((10, 3)), sizes, extra=extra)
+    if sizes[0] == 0:  # the sizes alone
+        data = data[: data.index(b"binary_compressed\n") + 26]
+    f.write_bytes(data)
+    msg = single_line_error(f)
+    assert expected in msg, msg
+
+
+def test_compressed_pcd_that_lzf_cannot_hold(tmp_path):
+    # 1,000,000 points of 12 bytes in 8 bytes of LZF data: more than LZF can expand to
+    head = _compressed_pcd(np.zeros((1, 3))).split(b"DATA binary_compressed\n")[0]
+    head = head.replace(b"WIDTH 1", b"WIDTH 1000000").replace(b"POINTS 1", b"POINTS 1000000")
+    f = tmp_path / "c.pcd"
+    f.write_bytes(head + b"DATA binary_compressed\n" + np.array([8, 12_000_000], "<u4").tobytes()
+                  + b"\xe0\xff\x00" * 2 + b"\x00\x00")  # fmt: skip
+    msg = single_line_error(f)
+    assert "POINTS 1000000 of 12 bytes, 11.4 MiB (and 22.8 MiB of memory to read), more than" in msg
+    assert "8 bytes of LZF data can hold (88 times as much at most)" in msg, msg
+
+
+@pytest.mark.parametrize(
+    "fields, expected",
+    [
+        ("normal_x x y z", "the field normal_x without the other normal_x, normal_y, normal_z"),
+        ("x y z normal_y normal_z", "the field normal_y normal_z without the other"),
+    ],
+)
+def test_compressed_pcd_fields_open3d_would_crash_on(tmp_path, fields, expected):
+    f = tmp_path / "c.pcd"
+    k = len(fields.split())
+    f.write_bytes(_compressed_pcd(np.ones((2, k)), fields=fields))
+    msg = single_line_error(f)
+    assert expected in msg, msg
+
+
+def test_compressed_pcd_with_normals_and_colour(tmp_path):
+    xyz = np.arange(12.0).reshape(4, 3)
+    data = np.column_stack([xyz, np.ones((4, 3)), np.zeros(4)])
+    f = tmp_path / "c.pcd"
+    f.write_bytes(_compressed_pcd(data, fields="x y z normal_x normal_y normal_z rgb"))
+    np.testing.assert_array_equal(load_points(f), xyz)
+
+
+def test_compressed_pcd_what_open3d_misreads(tmp_path):
+    f = tmp_path / "c.pcd"
+    good = _compressed_pcd(np.ones((2, 3)))
+    f.write_bytes(good.replace(b"SIZE 4 4 4\nTYPE F F F", b"SIZE 4 8 4\nTYPE F F F"))
+    assert "the PCD field y has SIZE 8, which Open3D reads as 0" in single_line_error(f)
+    f.write_bytes(b"# " + b"c" * 1100 + b"\n" + good)
+    assert "PCD header line 1 is 1,102 bytes long" in single_line_error(f)
+    f.write_bytes(good.replace(b"VERSION 0.7\n", b"VERSION 0.7\r"))
+    assert "lines ending in a lone carriage return" in single_line_error(f)
+
+
+@pytest.mark.parametrize("error", [MemoryError("std::bad_alloc"), RuntimeError("[Open3D] boom")])
+def test_open3d_failures_are_input_errors(tmp_path, monkeypatch, error):
+    o3d = open3d()
+
+    def fail(*args, **kwargs):
+        raise error
+
+    monkeypatch.setattr(o3d.io, "read_point_cloud", fail)
+    f = tmp_path / "c.pcd"
+    f.write_bytes(_compressed_pcd(np.ones((2, 3))))
+    msg = single_line_error(f)
+    assert f"Open3D failed on its binary_compressed data ({error})" in msg, msg
+
+
+@pytest.mark.parametrize(
+    "name, data, expected",
+    [
+        (
+            "extra.ply",
+            _ply_bytes(n=1, body=np.zeros(6, "<f4").tobytes()),
+            ("holds more data than its header describes ('element vertex 1': 12 bytes); the file"
+            " has 24 after the header, 12 more"),
+        ),
+        (
+            "extra_byte.ply",
+            _ply_bytes(n=2) + b"\n",
+            "('element vertex 2': 24 bytes); the file has 25 after the header, 1 more",
+        ),
+        (
+            "extra_ascii.ply",
+            _ply_bytes(n=1, fmt="ascii", body=b"1 2 3\n4 5 6\n"),
+            "('element vertex 1': 1 non-blank lines); the file has 2 after the header, 1 more",
+        ),
+        (
+            "extra_faces.ply",
+            _header("ascii", b"element vertex 3\n" + _XYZ_PROPS, b"element face 1\n"
+                    b"property list uchar int vertex_indices\n")
+            + b"0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n3 0 2 1\n",
+            "('element vertex 3', 'element face 1': 4 non-blank lines); the file has 5",
+        ),
+        (
+            "short_faces.ply",
+            _header("ascii", b"element vertex 3\n" + _XYZ_PROPS, b"element face 2\n"
+                    b"property list uchar int vertex_indices\n")
+            + b"0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n",
+            "truncated: its header says 2 faces, the file holds 1 face lines",
+        ),
+        (
+            "extra.pcd",
+            _pcd_bytes(n=2) + b"\0",
+            "(POINTS 2 of 12 bytes: 24 bytes); the file has 25 after the header, 1 more",
+        ),
+        (
+            "extra_ascii.pcd",
+            _pcd_bytes("ascii", n=2, rows=b"1 2 3\n4 5 6\n7 8 9\n"),
+            "(POINTS 2: 2 non-blank lines); the file has 3 after the header, 1 more",
+        ),
+        (
+            "extra.off",
+            b"OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n0 0 1\n",
+            "(3 vertices and 1 faces: 4 non-blank lines); the file has 5",
+        ),
+        (
+            "short.off",
+            b"OFF\n99999999999 1 0\n0 0 0\n",
+            ("is it truncated? its header says 99999999999 vertices and 1 faces, one line each,"
+            " and the file holds 1 lines after the counts; they take at least 558.7 GiB as text"),
+        ),
+        ("binary.off", b"OFF BINARY\n3 1 0\n", "is a binary OFF file"),
+        ("counts.off", b"OFF\n3 -1 0\n", "line 2: expected the OFF vertex and face counts"),
+    ],
+)
+def test_data_beyond_or_short_of_the_header(tmp_path, name, data, expected):
+    f = tmp_path / name
+    f.write_bytes(data)
+    msg = single_line_error(f, min_points=10)
+    assert expected in msg, msg
+
+
+def test_trailing_blank_lines_are_not_data(tmp_path):
+    f = tmp_path / "a.ply"
+    f.write_bytes(_ply_bytes(n=2, fmt="ascii", body=b"1 2 3\r\n4 5 6\r\n\r\n  \n"))
+    np.testing.assert_array_equal(load_points(f), [[1, 2, 3], [4, 5, 6]])
+    g = tmp_path / "a.pcd"
+    g.write_bytes(_pcd_bytes("ascii", n=2, rows=b"1 2 3\n4 5 6"))  # no last line end
+    np.testing.assert_array_equal(load_points(g), [[1, 2, 3], [4, 5, 6]])
+
+
+def _binary_mesh_ply(faces: list[list[int]], endian: str = "<", extra: bytes = b"",
+                     count: int | None = None) -> bytes:  # fmt: skip
+    verts = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [0, 0, 1]], f"{endian}f4")
+    order = {"<": "binary_little_endian", ">": "binary_big_endian"}[endian]
+    head = _header(order, b"element vertex 5\n" + _XYZ_PROPS,
+                   f"element face {len(faces) if count is None else count}\n".encode()
+                   + b"property list uchar int vertex_indices\n")  # fmt: skip
+    body = b"".join(bytes([len(face)]) + np.array(face, f"{endian}i4").tobytes() for face in faces)
+    return head + verts.tobytes() + body + extra
+
+
+@pytest.mark.parametrize("endian", ["<", ">"])
+def test_binary_ply_faces_are_walked_to_the_end_of_the_file(tmp_path, endian):
+    f = tmp_path / "mesh.ply"
+    faces = [[0, 1, 2], [0, 2, 3], [0, 1, 2, 3], [1, 2, 4]] * 50 + [[0, 4, 1]]
+    f.write_bytes(_binary_mesh_ply(faces, endian))
+    got = load_points(f, min_points=20)
+    assert got.shape == (25, 3)
+    assert load_points(f, min_points=0).shape == (5, 3)
+    f.write_bytes(_binary_mesh_ply(faces, endian, extra=b"\0" * 13))
+    msg = single_line_error(f, min_points=0)
+    assert "('element vertex 5', 'element face 201': 2,873 bytes); the file has 2,886" in msg, msg
+    f.write_bytes(_binary_mesh_ply(faces, endian, count=203))
+    msg = single_line_error(f, min_points=0)
+    assert "truncated: its header says 203 faces, the file holds 201" in msg, msg
+    f.write_bytes(_binary_mesh_ply(faces, endian)[:-3])
+    msg = single_line_error(f, min_points=0)
+    assert "truncated: its header says 201 faces, the file holds 200" in msg, msg
+
+
+def test_binary_ply_fewer_vertices_declared_than_the_mesh_holds(tmp_path):
+    """The extra vertices would be read as faces: the walk finds the file does not end."""
+    f = tmp_path / "mesh.ply"
+    data = _binary_mesh_ply([[0, 1, 2]]).replace(b"element vertex 5", b"element vertex 4")
+    f.write_bytes(data)
+    msg = single_line_error(f, min_points=0)
+    assert "is a count in the header too small?" in msg or "truncated" in msg, msg
+
+
+def test_binary_ply_negative_list_length(tmp_path):
+    f = tmp_path / "mesh.ply"
+    data = _binary_mesh_ply([[0, 1, 2]]).replace(b"list uchar int", b"list char int")
+    f.write_bytes(data[:-13] + bytes([0xFF]) + data[-12:])
+    msg = single_line_error(f, min_points=0)
+    assert "record 0 of PLY element 'face' has a list of length -1" in msg, msg
+
+
+def test_ply_element_without_properties(tmp_path):
+    f = tmp_path / "a.ply"
+    f.write_bytes(_header("ascii", b"element vertex 1\n" + _XYZ_PROPS, b"element extra 3\n")
+                  + b"1 2 3\n")  # fmt: skip
+    assert "the PLY header's 'element extra 3' has no properties" in single_line_error(f)
+
+
+def test_text_lines_are_counted_across_chunks(tmp_path, monkeypatch):
+    from meshmap.fitting import readers
+
+    text = b"1 2 3\r\n\r\n  \t\n4 5 6\r7 8 9\n\n\x0b\n10 11 12"
+    f = tmp_path / "t.txt"
+    f.write_bytes(text)
+    for chunk in (1, 2, 3, 5, 7, 1 << 22):
+        monkeypatch.setattr(readers, "_LINE_CHUNK", chunk)
+        assert readers._text_lines(f, 0) == 4
+        assert readers._text_lines(f, 7) == 3
+    f.write_bytes(b"")
+    assert readers._text_lines(f, 0) == 0
+
+
+def test_a_directory_is_named_as_one(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    for path in (".", tmp_path, "sub"):
+        (tmp_path / "sub").mkdir(exist_ok=True)
+        assert "is a directory, not a file" in single_line_error(path)
+        with pytest.raises(InputError, match="is a directory"):
+            point_count(path)
+
+
+def test_meshes_with_non_finite_or_huge_coordinates_stay_quiet(tmp_path, capfd):
+    stl = tmp_path / "inf.stl"
+    stl.write_text("solid s\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 0\n"
+                   "vertex 0 0 inf\nendloop\nendfacet\nendsolid s\n")  # fmt: skip
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        with pytest.warns(UserWarning, match="dropped 1 point"):
+            assert load_points(stl).shape == (2, 3)
+    # a normal trimesh cannot parse: its log records stay off the terminal
+    stl.write_text(stl.read_text().replace("inf", "1").replace("normal 0 0 1", "normal 0x1 0 0"))
+    assert load_points(stl, min_points=0).shape == (3, 3)
+    huge = tmp_path / "huge.obj"
+    huge.write_text("v 0 0 0\nv 3e200 0 0\nv 0 3e200 0\nf 1 2 3\n")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert load_points(huge, min_points=10).shape == (3, 3)  # its area overflows: no samples
+    out, err = capfd.readouterr()
+    assert out + err == ""
+
+
+@settings(max_examples=300, deadline=None, derandomize=True)
+@given(data=st.binary(max_size=40) | st.lists(st.sampled_from(
+    [b"1", b"x", b" ", b"\t", b"\n", b"\r", b"\r\n", b"\n\n"]), max_size=30).map(b"".join),
+    chunk=st.sampled_from([1, 2, 3, 7, 64]))  # fmt: skip
+def test_text_lines_counts_the_non_blank_lines_whatever_the_chunks(data, chunk):
+    """The fast count (no carriage return, no blank line in a chunk) and the byte-by-byte one
+    agree with splitting the text into lines, wherever the chunks end."""
+    with tempfile.NamedTemporaryFile(suffix=".txt") as f, \
+            mock.patch.object(readers, "_LINE_CHUNK", chunk):
+        f.write(data)
+        f.flush()
+        expected = sum(1 for ln in re.split(rb"\r|\n", data) if ln.strip(readers._BLANKS))
+        assert readers._text_lines(f.name, 0) == expected
