@@ -9,8 +9,8 @@ import re
 import tempfile
 import time
 import warnings
-from unittest import mock
 from pathlib import Path
+from unittest import mock
 
 import numpy as np
 import pytest
@@ -20,8 +20,8 @@ from hypothesis import strategies as st
 
 from meshmap._open3d import open3d
 from meshmap.errors import InputError, ParameterError
-from meshmap.fitting import readers
 from meshmap.fitting.readers import SUPPORTED_EXTENSIONS, load_points, point_count
+from meshmap.fitting.readers import _common as readers
 
 SCANS = Path(__file__).resolve().parents[1] / "data" / "scans"
 
@@ -1058,7 +1058,6 @@ def test_ply_element_without_properties(tmp_path):
 
 
 def test_text_lines_are_counted_across_chunks(tmp_path, monkeypatch):
-    from meshmap.fitting import readers
 
     text = b"1 2 3\r\n\r\n  \t\n4 5 6\r7 8 9\n\n\x0b\n10 11 12"
     f = tmp_path / "t.txt"
