@@ -12,6 +12,8 @@ import json
 import os
 from pathlib import Path
 
+import struct
+
 import numpy as np
 import pytest
 
@@ -34,6 +36,24 @@ FILES = {
     "bad-rotation.json": json.dumps({"type": "sphere", "params": {"R": 1},
                                      "rotation": [[1, 0, 0], [0, 1, 0], [0, 0.1, 1]]}),
 }
+_XYZ = b"property float x\nproperty float y\nproperty float z\n"
+_PCD = b"VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\n"
+_ROWS = b"0 0 0\n1 0 0\n0 1 0\n"
+#: Scans whose headers are wrong: each is refused in one line, nothing allocated for it.
+SCANS = {
+    "huge.ply": b"ply\nformat ascii 1.0\nelement vertex 99999999999\n" + _XYZ
+                + b"end_header\n" + _ROWS,
+    "trailing.ply": b"ply\nformat binary_little_endian 1.0\nelement vertex 2\n" + _XYZ
+                    + b"end_header\n" + np.zeros((3, 3), "<f4").tobytes(),
+    "points.pcd": _PCD + b"WIDTH 3\nHEIGHT 1\nPOINTS 99999999999999999999\nDATA ascii\n" + _ROWS,
+    "height.pcd": _PCD + b"WIDTH 3\nHEIGHT\nPOINTS 3\nDATA ascii\n" + _ROWS,
+    "negative.pcd": _PCD + b"WIDTH -2\nHEIGHT -3\nDATA ascii\n" + _ROWS,
+    "compressed.pcd": _PCD + b"WIDTH 1000\nHEIGHT 1\nPOINTS 1000\nDATA binary_compressed\n"
+                      + struct.pack("<II", 100, 12000) + bytes(range(100)),
+    "garbled.pcd": _PCD + b"WIDTH 100\nHEIGHT 1\nPOINTS 100\nDATA binary_compressed\n"
+                   + struct.pack("<II", 200, 1200) + bytes(range(200)),
+    "index.obj": b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 99999999999999999999\n",
+}  # fmt: skip
 SPHERE = ["--surface", "sphere", "--param", "R=38.1"]
 SPIRAL = ["--pattern", "spiral"]
 
@@ -88,6 +108,16 @@ CASES = {
     "surface file missing": ["map", "--surface", "none.json", *SPIRAL],
     "surface file and --param": ["map", "--surface", "nan-centre.json", "--param", "R=1",
                                  *SPIRAL],
+    # scans whose headers do not describe them
+    "PLY of 99999999999 vertices": ["fit", "huge.ply"],
+    "PLY with bytes after its vertices": ["fit", "trailing.ply"],
+    "PCD of 1e20 points": ["fit", "points.pcd"],
+    "PCD with an empty HEIGHT": ["fit", "height.pcd"],
+    "PCD with WIDTH -2 HEIGHT -3": ["fit", "negative.pcd"],
+    "PCD compressed, sizes impossible": ["fit", "compressed.pcd"],
+    "PCD compressed, data garbled": ["fit", "garbled.pcd"],
+    "OBJ face index of 20 digits": ["fit", "index.obj"],
+    "fit --seed -1": ["fit", "scan.xyz", "--seed", "-1"],
     # inputs that are not there, or not what they should be
     "fit a directory": ["fit", "."],
     "fit a missing scan": ["fit", "none.ply"],
@@ -107,6 +137,8 @@ def _snapshot(folder: Path) -> dict[str, str]:
 def test_bad_input_is_one_line_and_touches_nothing(argv, tmp_path, capsys, monkeypatch):
     for name, text in FILES.items():
         (tmp_path / name).write_text(text)
+    for name, data in SCANS.items():
+        (tmp_path / name).write_bytes(data)
     monkeypatch.chdir(tmp_path)
     before = _snapshot(tmp_path)
     code = main(argv)
@@ -116,4 +148,5 @@ def test_bad_input_is_one_line_and_touches_nothing(argv, tmp_path, capsys, monke
     assert len(lines) == 1 and lines[0].startswith("meshmap: error: "), err
     assert "Traceback" not in err
     assert _snapshot(tmp_path) == before
-    assert sorted(os.listdir(tmp_path)) == sorted(FILES)  # no file, not even a temporary one
+    # no file, not even a temporary one
+    assert sorted(os.listdir(tmp_path)) == sorted([*FILES, *SCANS])
