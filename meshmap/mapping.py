@@ -68,13 +68,17 @@ class PlacedCurve(Curve):
         """(n,) -> (n, 2) placed pattern ``r_mp`` in flat coordinates."""
         return self.pattern(theta) @ self.K[:2, :2].T + self.K[:2, 2]
 
+    def flat_derivative(self, theta: ArrayLike) -> Array:
+        """(n,) -> (n, 2) ``d r_mp / d theta = M r_cp'(theta)``."""
+        return self.pattern.derivative(theta) @ self.K[:2, :2].T
+
     def __call__(self, theta: ArrayLike) -> Array:
         """(n,) -> (n, 3) points on the surface."""
         return self.surface.point(self.flat(theta))
 
     def derivative(self, theta: ArrayLike) -> Array:
         """(n,) -> (n, 3) d point / d theta = J(uv) M r_cp'(theta)."""
-        duv = self.pattern.derivative(theta) @ self.K[:2, :2].T
+        duv = self.flat_derivative(theta)
         jac = self.surface.jacobian(self.flat(theta))
         return np.einsum("...ij,...j->...i", jac, duv)
 
@@ -193,6 +197,7 @@ def map_pattern(
         distortion=distortion(jac, points, uv),
         report={"pattern": pattern.describe(), "K": k.tolist()},
         name=pattern.name,
+        curve=curve,
         pattern=pattern,
         K=k,
     )

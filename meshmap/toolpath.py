@@ -10,14 +10,28 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass, field
+from typing import Protocol
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
-from meshmap.distortion import Distortion
+from meshmap.distortion import Distortion, distortion
 from meshmap.surface import Array, Surface
 
-__all__ = ["Toolpath", "unit_tangents"]
+__all__ = ["SurfaceCurve", "Toolpath", "unit_tangents"]
+
+
+class SurfaceCurve(Protocol):
+    """A continuous path on a surface through its flat coordinates: what a toolpath was
+    sampled from (a placed pattern, a spline)."""
+
+    surface: Surface
+
+    def flat(self, t: ArrayLike) -> Array:
+        """(m,) -> (m, 2) flat coordinates of the path at parameters ``t``."""
+
+    def flat_derivative(self, t: ArrayLike) -> Array:
+        """(m,) -> (m, 2) ``d uv / dt``."""
 
 
 @dataclass(frozen=True, eq=False, kw_only=True)
@@ -48,6 +62,13 @@ class Toolpath:
         smoothly there.
     name : str
         What the path is, for people: ``spiral``, ``spline through 12 points``.
+    breaks : tuple of int
+        Samples that start a new piece of the path (sorted, each in ``1 .. n - 1``): the move
+        from sample ``i - 1`` to a break ``i`` is not part of the path (a printer travels
+        there, lifted). Empty for a path in one piece.
+    curve : SurfaceCurve, optional
+        The continuous path the samples were taken from, when known: :meth:`resampled`
+        evaluates it at other parameters.
     """
 
     surface: Surface
@@ -61,43 +82,104 @@ class Toolpath:
     report: dict = field(default_factory=dict)
     closed: bool = False
     name: str = "path"
+    breaks: tuple[int, ...] = ()
+    curve: SurfaceCurve | None = None
 
     def __post_init__(self) -> None:
         for name in ("parameter", "uv", "points", "normals", "tangents"):
             value = np.array(getattr(self, name), dtype=np.float64)
             value.flags.writeable = False
             object.__setattr__(self, name, value)
+        breaks = tuple(int(i) for i in self.breaks)
+        if any(not 0 < i < len(self.parameter) for i in breaks) or list(breaks) != sorted(
+                set(breaks)):
+            raise ValueError(f"breaks must be sorted sample indices in 1 .. n - 1, got {breaks}")
+        if breaks and self.closed:
+            raise ValueError("a closed path is in one piece (no breaks)")
+        object.__setattr__(self, "breaks", breaks)
 
     def __len__(self) -> int:
         return len(self.parameter)
 
     @property
+    def pieces(self) -> list[slice]:
+        """The samples of each piece of the path, in order (one slice without breaks)."""
+        edges = [0, *self.breaks, len(self)]
+        return [slice(a, b) for a, b in zip(edges[:-1], edges[1:])]
+
+    @property
+    def drawn(self) -> NDArray[np.bool_]:
+        """(n - 1,) whether the segment from each sample to the next is part of the path
+        (False for the moves between pieces)."""
+        drawn = np.ones(max(len(self) - 1, 0), dtype=bool)
+        drawn[np.asarray(self.breaks, dtype=np.int64) - 1] = False
+        return drawn
+
+    @property
     def segment_lengths(self) -> Array:
-        """(n - 1,) lengths of the segments between consecutive samples (in 3D)."""
+        """(n - 1,) lengths of the segments between consecutive samples (in 3D), the moves
+        between pieces included (see :attr:`drawn`)."""
         return np.linalg.norm(np.diff(self.points, axis=0), axis=1)
 
     @property
     def length_3d(self) -> float:
-        """Length of the sampled path on the surface (polyline)."""
-        return float(np.sum(self.segment_lengths))
+        """Length of the sampled path on the surface (polyline, its pieces only)."""
+        return float(np.sum(self.segment_lengths[self.drawn]))
 
     @property
     def length_2d(self) -> float:
-        """Length of the sampled path in flat coordinates (polyline)."""
-        return float(np.sum(np.linalg.norm(np.diff(self.uv, axis=0), axis=1)))
+        """Length of the sampled path in flat coordinates (polyline, its pieces only)."""
+        flat = np.linalg.norm(np.diff(self.uv, axis=0), axis=1)
+        return float(np.sum(flat[self.drawn]))
 
     @property
     def max_turn_deg(self) -> float:
-        """Largest turning angle between consecutive sampled segments, in degrees."""
+        """Largest turning angle between consecutive sampled segments of a piece, in degrees."""
         seg = np.diff(self.points, axis=0)
+        drawn = self.drawn
         if self.closed:
-            seg = np.vstack([seg, seg[:1]])
+            seg, drawn = np.vstack([seg, seg[:1]]), np.append(drawn, True)
         if len(seg) < 2:
             return 0.0
         a, b = seg[:-1], seg[1:]
         cos = np.sum(a * b, axis=1)
         sin = np.linalg.norm(np.cross(a, b), axis=1)
-        return float(np.degrees(np.max(np.arctan2(sin, cos))))
+        turn = np.arctan2(sin, cos)[drawn[:-1] & drawn[1:]]
+        return float(np.degrees(np.max(turn))) if len(turn) else 0.0
+
+    def resampled(self, parameter: ArrayLike, breaks: tuple[int, ...] = ()) -> Toolpath:
+        """The path at other parameters, evaluated on :attr:`curve`: a plain toolpath with the
+        same surface, report, name and closedness.
+
+        Parameters
+        ----------
+        parameter : (m,) float
+            Increasing parameters, within the range of the samples.
+        breaks : tuple of int
+            The pieces of the new samples (see :attr:`breaks`).
+
+        Raises
+        ------
+        ValueError
+            When the path has no :attr:`curve`, or a parameter is outside the samples' range.
+        """
+        if self.curve is None:
+            raise ValueError(f"the {self.name} has no curve to evaluate at other parameters")
+        t = np.asarray(parameter, dtype=np.float64)
+        lo, hi = self.parameter[0], self.parameter[-1]
+        if t.ndim != 1 or len(t) < 2 or not (np.all(np.diff(t) > 0) and t[0] >= lo
+                                             and t[-1] <= hi):
+            raise ValueError("parameters must increase, within the samples' range")
+        uv = self.curve.flat(t)
+        points, normals, jac = self.surface.evaluate(uv)
+        tangents = unit_tangents(np.einsum("...ij,...j->...i", jac, self.curve.flat_derivative(t)),
+                                 points)
+        return Toolpath(
+            surface=self.surface, parameter_name=self.parameter_name, parameter=t, uv=uv,
+            points=points, normals=normals, tangents=tangents,
+            distortion=distortion(jac, points, uv), report=self.report, closed=self.closed,
+            name=self.name, breaks=breaks, curve=self.curve,
+        )
 
     def with_report(self, **entries: object) -> Toolpath:
         """A copy whose report has ``entries`` added (a placement adds its goals)."""
@@ -116,6 +198,7 @@ class Toolpath:
             self.parameter_name: [float(self.parameter[0]), float(self.parameter[-1])],
             "samples": len(self),
             "closed": self.closed,
+            "pieces": len(self.breaks) + 1,
             "length_3d": self.length_3d,
             "length_2d": self.length_2d,
             "max_turn_deg": self.max_turn_deg,

@@ -1,7 +1,8 @@
 """Writers of toolpaths: one module per format, one registry.
 
-Every format is a module of this package with a ``render(toolpath) -> str | bytes`` function,
-and one :class:`Writer` entry in :data:`WRITERS`; the command line offers ``--NAME FILE`` and
+Every format is a module of this package with a ``render(toolpath) -> str | bytes`` function
+(``render(toolpath, options)`` for a format with settings of its own: a printer's, a
+machine's), and one :class:`Writer` entry in :data:`WRITERS`; the command line offers ``--NAME FILE`` and
 ``-o FILE.SUFFIX`` for each entry. A new format is one module and one line here.
 
 :func:`write_toolpath` renders the requested formats and writes them all or none
@@ -13,7 +14,7 @@ from __future__ import annotations
 
 import importlib
 import os
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -44,9 +45,11 @@ class Writer:
     help: str
     module: str
 
-    def render(self, toolpath: Toolpath) -> str | bytes:
-        """The file's content for ``toolpath`` (text is written as UTF-8)."""
-        return importlib.import_module(self.module).render(toolpath)
+    def render(self, toolpath: Toolpath, options: object = None) -> str | bytes:
+        """The file's content for ``toolpath`` (text is written as UTF-8); ``options`` are the
+        format's settings, passed on when given."""
+        module = importlib.import_module(self.module)
+        return module.render(toolpath) if options is None else module.render(toolpath, options)
 
 
 #: Every format, in the order ``--help`` lists them.
@@ -75,7 +78,8 @@ def writer_for(path: str | os.PathLike[str]) -> Writer:
 
 
 def write_toolpath(toolpath: Toolpath, targets: Iterable[tuple[Writer, str | os.PathLike[str]]],
-                   inputs: Iterable[str | os.PathLike[str]] = ()) -> list[str]:
+                   inputs: Iterable[str | os.PathLike[str]] = (),
+                   options: Mapping[str, object] | None = None) -> list[str]:
     """Render each ``(writer, path)`` target and write them all or none.
 
     Parameters
@@ -86,6 +90,8 @@ def write_toolpath(toolpath: Toolpath, targets: Iterable[tuple[Writer, str | os.
         The files to write; each path at most once.
     inputs : iterable of path
         Files the job read: none of them may be overwritten.
+    options : mapping, optional
+        Settings of a format by its name (``{"gcode": settings}``), passed to its ``render``.
 
     Returns
     -------
@@ -96,5 +102,5 @@ def write_toolpath(toolpath: Toolpath, targets: Iterable[tuple[Writer, str | os.
 
     out = AtomicOutputs(inputs=inputs)
     for writer, path in targets:
-        out.add(path, writer.render(toolpath))
+        out.add(path, writer.render(toolpath, (options or {}).get(writer.name)))
     return out.commit()

@@ -2,7 +2,8 @@
 
 ``(u, v)`` are the flat coordinates in the surface's length unit (an isometric map keeps
 polyline lengths), the normals are unit and outward, the last column is ``theta`` for a
-pattern's path and ``t`` for a spline's. Numbers are written to full precision.
+pattern's path and ``t`` for a spline's; a path in several pieces has a ``piece`` column too
+(0, 1, ...). Numbers are written to full precision.
 """
 
 from __future__ import annotations
@@ -26,6 +27,9 @@ def path_columns(toolpath: Toolpath) -> dict[str, Array]:
     cols.update(zip(("nx", "ny", "nz"), toolpath.normals.T))
     cols.update(zip(("u", "v"), toolpath.uv.T))
     cols[toolpath.parameter_name] = toolpath.parameter
+    if toolpath.breaks:
+        cols["piece"] = np.repeat(np.arange(len(toolpath.pieces)),
+                                  [p.stop - p.start for p in toolpath.pieces])
     return cols
 
 
@@ -34,5 +38,5 @@ def table(columns: dict[str, Array]) -> str:
     data = np.column_stack([np.asarray(c, dtype=np.float64) for c in columns.values()])
     buf = io.StringIO()
     buf.write(",".join(columns) + "\n")
-    np.savetxt(buf, data, delimiter=",", fmt="%.17g")
+    np.savetxt(buf, data, delimiter=",", fmt="%.17g")  # a piece number is written as 0, 1, ...
     return buf.getvalue()

@@ -1,4 +1,5 @@
-"""PLY (ASCII): the path's samples as vertices with normals, and edges between consecutive ones.
+"""PLY (ASCII): the path's samples as vertices with normals, and edges between consecutive ones
+(none between the pieces of a path in several).
 
 Mesh viewers (MeshLab, CloudCompare, Blender) show it as a polyline over the part.
 """
@@ -15,7 +16,7 @@ from meshmap.toolpath import Toolpath
 def render(toolpath: Toolpath) -> str:
     """ASCII PLY text."""
     n = len(toolpath)
-    idx = np.arange(n - 1)
+    idx = np.arange(n - 1)[toolpath.drawn]
     edges = np.column_stack([idx, idx + 1])
     surface = toolpath.surface
     header = "\n".join([
