@@ -18,6 +18,9 @@ def add_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("-o", "--output-dir", default="meshmap-demo", metavar="DIR",
                    help="directory for the outputs (created; default meshmap-demo)")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    from meshmap.cli.stages import add_stage_args
+
+    add_stage_args(p)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -38,5 +41,5 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f"cannot create {args.output_dir}: {err.strerror}") from None
     base = os.path.join(args.output_dir, "spiral-hemisphere")
     write_and_report(path, [(WRITERS["csv"], base + ".csv"), (WRITERS["ply"], base + ".ply")],
-                     args.json)
+                     args)
     return 0

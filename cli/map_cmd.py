@@ -48,6 +48,6 @@ def run(args: argparse.Namespace) -> int:
     surface = surface_from_args(args)
     pattern, theta = pattern_from_args(args)
     path = map_pattern(surface, pattern, theta, samples=args.samples)
-    write_and_report(path, targets, args.json,
+    write_and_report(path, targets, args,
                      inputs=inputs)
     return 0

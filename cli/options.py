@@ -138,12 +138,18 @@ def add_output_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("-o", "--output", action="append", metavar="FILE",
                    help=f"write FILE, the format from its ending ({suffixes}); repeatable")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    from meshmap.cli.stages import add_stage_args
+
+    add_stage_args(p)
 
 
 def output_targets(args: argparse.Namespace, inputs: list[str]) -> list[tuple]:
     """``(writer, path)`` for every ``--FORMAT FILE`` and ``-o FILE``, in that order, checked
     before any work is done: none names one of ``inputs``, none is named twice, each
-    directory exists."""
+    directory exists; the export stages' settings are checked too
+    (:func:`meshmap.cli.stages.writer_options`)."""
+    from meshmap.cli.stages import writer_options
+
     from meshmap.export import writer_for
     from meshmap.export.atomic import AtomicOutputs
 
@@ -151,4 +157,5 @@ def output_targets(args: argparse.Namespace, inputs: list[str]) -> list[tuple]:
            if w.name != "json" and getattr(args, w.name, None)]
     out += [(writer_for(path), path) for path in args.output or []]
     AtomicOutputs(inputs=inputs).check([path for _, path in out])
+    writer_options(args)
     return out

@@ -2,22 +2,28 @@
 
 from __future__ import annotations
 
+import argparse
 import sys
 from collections.abc import Callable, Iterable
 
 
-def write_and_report(toolpath, targets: list[tuple], as_json: bool,
+def write_and_report(toolpath, targets: list[tuple], args: argparse.Namespace,
                      summarize: Callable[[dict], str] | None = None,
                      inputs: Iterable[str] = ()) -> None:
-    """Write every output atomically (never over an input), then print the summary or JSON.
+    """Run the export stages on the path, write every output atomically (never over an
+    input), then print the summary, or the JSON report with ``--json``.
 
     ``summarize`` turns the report into the human summary (:func:`path_summary` by default).
     """
+    from meshmap.cli.stages import prepare, writer_options
     from meshmap.export import write_toolpath
     from meshmap.export.json import dumps
 
+    toolpath = prepare(args, toolpath)
     report = toolpath.as_dict()
-    report["outputs"] = write_toolpath(toolpath, targets, inputs=inputs)
+    report["outputs"] = write_toolpath(toolpath, targets, inputs=inputs,
+                                       options=writer_options(args))
+    as_json = args.json
     sys.stdout.write(dumps(report) if as_json else (summarize or path_summary)(report))
 
 

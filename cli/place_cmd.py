@@ -106,7 +106,7 @@ def run(args: argparse.Namespace) -> int:
         project_waypoints_=args.project_waypoints, samples=args.samples,
         solver_samples=args.solver_samples, seed=args.seed, starts=args.starts,
     )
-    write_and_report(placement.toolpath, targets, args.json, summarize=summary, inputs=inputs)
+    write_and_report(placement.toolpath, targets, args, summarize=summary, inputs=inputs)
     return 0
 
 

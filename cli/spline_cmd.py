@@ -94,7 +94,7 @@ def run(args: argparse.Namespace) -> int:
     extra: dict = {"params_estimated": estimated is not None}
     if estimated is not None:
         extra["estimate"] = {"rms": estimated["rms"], "max_offset": estimated["max_offset"]}
-    write_and_report(path.with_report(**extra), targets, args.json, summarize=summary,
+    write_and_report(path.with_report(**extra), targets, args, summarize=summary,
                      inputs=inputs)
     return 0
 
