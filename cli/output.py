@@ -56,6 +56,19 @@ def outputs_line(r: dict) -> list[str]:
     return [f"  wrote       {', '.join(r['outputs'])}"] if r.get("outputs") else []
 
 
+def clearance_lines(r: dict) -> list[str]:
+    """The nozzle clearance in one line, when it was checked."""
+    c = r.get("clearance")
+    if not c:
+        return []
+    nozzle = f"nozzle {c['nozzle_half_angle_deg']:g} deg x {c['nozzle_length']:g}"
+    runs = len(c["ranges"])
+    found = (f"meets the surface at {c['violations']} samples ({c['local']} local,"
+             f" {c['global']} global; {runs} range{'s' if runs != 1 else ''})"
+             if c["violations"] else "clear")
+    return [f"  clearance   {nozzle}: {found}, worst tilt {c['worst_tilt_deg']:.3g} deg"]
+
+
 def path_summary(r: dict) -> str:
     """Human-readable summary of a pattern's path report."""
     d = r["distortion"]
@@ -68,4 +81,4 @@ def path_summary(r: dict) -> str:
                      f" in the plane ({100 * (r['length_3d'] / r['length_2d'] - 1):+.3g}%)")
     lines += distortion_lines(r)
     lines.append(f"  eq. (24)    E_i {d['E_i']:.3g}, E_c {d['E_c']:.3g} (consecutive samples)")
-    return "\n".join(lines + outputs_line(r)) + "\n"
+    return "\n".join(lines + clearance_lines(r) + outputs_line(r)) + "\n"

@@ -15,7 +15,13 @@ from meshmap.cli.options import (
     surface_from_args,
     surface_inputs,
 )
-from meshmap.cli.output import distortion_lines, outputs_line, surface_line, write_and_report
+from meshmap.cli.output import (
+    clearance_lines,
+    distortion_lines,
+    outputs_line,
+    surface_line,
+    write_and_report,
+)
 from meshmap.limits import MAX_PATH_SAMPLES, MAX_SOLVER_SAMPLES, MAX_STARTS
 
 NAME = "place"
@@ -136,4 +142,4 @@ def summary(r: dict) -> str:
     lines.append(f"  path        {r['samples']} samples, theta {r['theta'][0]:g} .."
                  f" {r['theta'][1]:g}, length {r['length_3d']:.6g} on the surface")
     lines += distortion_lines(r)[:2]
-    return "\n".join(lines + outputs_line(r)) + "\n"
+    return "\n".join(lines + clearance_lines(r) + outputs_line(r)) + "\n"

@@ -13,7 +13,7 @@ from meshmap.cli.options import (
     surface_from_args,
     surface_inputs,
 )
-from meshmap.cli.output import outputs_line, surface_line, write_and_report
+from meshmap.cli.output import clearance_lines, outputs_line, surface_line, write_and_report
 from meshmap.limits import MAX_PATH_SAMPLES
 
 NAME = "spline"
@@ -113,4 +113,4 @@ def summary(r: dict) -> str:
     ]
     if estimated:
         lines.append(f"  estimate    rms distance of the points {estimated['rms']:.3g}")
-    return "\n".join(lines + outputs_line(r)) + "\n"
+    return "\n".join(lines + clearance_lines(r) + outputs_line(r)) + "\n"

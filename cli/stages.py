@@ -22,8 +22,8 @@ from typing import TYPE_CHECKING
 if TYPE_CHECKING:
     from meshmap.toolpath import Toolpath
 
-#: The stages, in the order they run.
-STAGES: tuple[str, ...] = ()
+#: The stages, in the order they run (clearance last: it checks the samples the files get).
+STAGES: tuple[str, ...] = ("clearance_stage",)
 
 
 def _modules() -> list[ModuleType]:
