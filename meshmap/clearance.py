@@ -271,15 +271,14 @@ def mesh_tolerance(patch: Patch) -> float:
     if not len(patch.faces):
         return 0.0
     a, b, c = (patch.vertices[patch.faces[:, k]] for k in range(3))
-    ab, bc, ca = b - a, c - b, a - c
-    sq = np.column_stack([np.einsum("ij,ij->i", e, e) for e in (bc, ca, ab)])
-    sq.sort(axis=1)
-    longest = sq[:, 2]
-    obtuse = longest >= sq[:, 0] + sq[:, 1]
-    cross = np.cross(ab, -ca)
-    area2 = np.einsum("ij,ij->i", cross, cross)  # (twice the area)^2
+    ab, ac = b - a, c - a
+    d_ab, d_ac, dot = (np.einsum("ij,ij->i", ab, ab), np.einsum("ij,ij->i", ac, ac),
+                       np.einsum("ij,ij->i", ab, ac))
+    d_bc = d_ab + d_ac - 2 * dot
+    area2 = d_ab * d_ac - dot * dot  # (twice the area)^2, Lagrange's identity
+    longest = np.maximum(np.maximum(d_ab, d_ac), d_bc)
+    obtuse = 2 * longest >= d_ab + d_ac + d_bc  # the longest side^2 >= the other two's
     with np.errstate(divide="ignore", invalid="ignore"):
-        # R^2 = |a|^2 |b|^2 |c|^2 / (2 |ab x ac|)^2
-        circum2 = sq[:, 0] * sq[:, 1] * longest / (4 * area2)
+        circum2 = d_ab * d_ac * d_bc / (4 * area2)  # R = |ab| |ac| |bc| / (2 |ab x ac|)
     radius2 = np.where(obtuse | ~(area2 > 0), 0.25 * longest, circum2)
     return float(np.sqrt(np.max(radius2)))

@@ -301,3 +301,21 @@ def test_the_command_line_states_the_library_defaults():
 
     assert clearance_stage.DEFAULT_RESOLUTION == DEFAULT_CLEARANCE_RESOLUTION
     assert clearance_stage.MAX_RESOLUTION == MAX_CLEARANCE_RESOLUTION
+
+
+def test_a_spiral_in_a_bowl_collides_from_where_the_rim_reaches_the_cone():
+    # inside a sphere of radius R, the tip phi up from the bottom: the wall enters a cone of
+    # half angle 30 from phi2 = 120 - phi up, sqrt(3) R sin(60 - phi) above the tip; with
+    # L = R = 10 that is within the nozzle's length from phi = 60 - asin(1 / sqrt 3) up
+    R = 10.0
+    bowl = make_surface("sphere", {"R": R}, chart_center=[0, 0, -R])
+    path = map_pattern(bowl, make_pattern("spiral", {"alpha": 0.5}), (0, 6 * np.pi),
+                       samples=400)
+    found = check_clearance(path, 30, R, resolution=150)
+    phi = np.degrees(np.arccos(np.clip(-path.points[:, 2] / R, -1, 1)))
+    onset = 60 - np.degrees(np.arcsin(1 / np.sqrt(3)))  # 24.74 degrees
+    assert not found.local.any() and phi.max() > onset + 20
+    assert not found.intruded[phi < onset - 0.5].any()
+    assert found.intruded[phi > onset + 0.5].all()
+    (run,) = found.as_dict()["ranges"]
+    assert run["kind"] == "global" and run["end"] == path.parameter[-1]
