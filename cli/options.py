@@ -134,7 +134,7 @@ def add_output_args(p: argparse.ArgumentParser) -> None:
     for writer in WRITERS.values():
         if writer.name != "json":
             p.add_argument(f"--{writer.name}", metavar="FILE", help=f"write {writer.help}")
-    suffixes = ", ".join(s for w in WRITERS.values() for s in w.suffixes)
+    suffixes = ", ".join(s for w in WRITERS.values() if not w.option_only for s in w.suffixes)
     p.add_argument("-o", "--output", action="append", metavar="FILE",
                    help=f"write FILE, the format from its ending ({suffixes}); repeatable")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
@@ -153,8 +153,8 @@ def output_targets(args: argparse.Namespace, inputs: list[str]) -> list[tuple]:
     from meshmap.export import writer_for
     from meshmap.export.atomic import AtomicOutputs
 
-    out = [(w, getattr(args, w.name)) for w in WRITERS.values()
-           if w.name != "json" and getattr(args, w.name, None)]
+    out = [(w, getattr(args, w.dest)) for w in WRITERS.values()
+           if w.name != "json" and getattr(args, w.dest, None)]
     out += [(writer_for(path), path) for path in args.output or []]
     AtomicOutputs(inputs=inputs).check([path for _, path in out])
     writer_options(args)

@@ -41,7 +41,13 @@ def umask():
 def test_every_writer_is_in_the_registry_and_found_by_suffix():
     for writer in WRITERS.values():
         for suffix in writer.suffixes:
-            assert writer_for(f"out{suffix.upper()}") is writer
+            if writer.option_only:  # --NAME FILE only: -o never picks it
+                try:
+                    assert writer_for(f"out{suffix}") is not writer
+                except ParameterError:
+                    pass
+            else:
+                assert writer_for(f"out{suffix.upper()}") is writer
     with pytest.raises(ParameterError, match="unknown format"):
         writer_for("out.xyz")
 
@@ -54,7 +60,8 @@ def test_outputs_get_the_mode_a_plain_open_gives(tmp_path, path, umask, mask):
         fh.write("x")
     expected = stat.S_IMODE(plain.stat().st_mode)
     assert expected == 0o666 & ~mask
-    written = write_toolpath(path, [(w, tmp_path / f"p{w.suffixes[0]}") for w in WRITERS.values()])
+    written = write_toolpath(path, [(w, tmp_path / f"p-{w.name}{w.suffixes[0]}")
+                                    for w in WRITERS.values()])
     for name in written:
         assert stat.S_IMODE(os.stat(name).st_mode) == expected, name
 

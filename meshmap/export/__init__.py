@@ -3,7 +3,8 @@
 Every format is a module of this package with a ``render(toolpath) -> str | bytes`` function
 (``render(toolpath, options)`` for a format with settings of its own: a printer's, a
 machine's), and one :class:`Writer` entry in :data:`WRITERS`; the command line offers ``--NAME FILE`` and
-``-o FILE.SUFFIX`` for each entry. A new format is one module and one line here.
+``-o FILE.SUFFIX`` for each entry (``--NAME FILE`` alone for an ``option_only`` entry, whose
+file's ending chooses among its formats). A new format is one module and one line here.
 
 :func:`write_toolpath` renders the requested formats and writes them all or none
 (:class:`~meshmap.export.atomic.AtomicOutputs`). Importing this package is cheap: a format's
@@ -38,18 +39,40 @@ class Writer:
         What the file holds, for ``--help``.
     module : str
         The module whose ``render(toolpath)`` makes the file's content.
+    option_only : bool
+        Offered as ``--NAME FILE`` only, never chosen by ``-o`` (its endings may be another
+        format's: poses are ``.csv`` too). ``FILE`` may end in anything; when the entry has
+        several ``suffixes``, the one ``FILE`` ends in (else the first) is passed to
+        ``render(toolpath, options, suffix=...)``: the format within the entry.
     """
 
     name: str
     suffixes: tuple[str, ...]
     help: str
     module: str
+    option_only: bool = False
 
-    def render(self, toolpath: Toolpath, options: object = None) -> str | bytes:
+    @property
+    def dest(self) -> str:
+        """The attribute of parsed arguments that holds ``--NAME``'s file."""
+        return self.name.replace("-", "_")
+
+    def suffix_for(self, path: str | os.PathLike[str]) -> str:
+        """The entry's suffix that ``path`` ends in (case-insensitive), else its first."""
+        name = os.fspath(path).lower()
+        return next((s for s in self.suffixes if name.endswith(s)), self.suffixes[0])
+
+    def render(self, toolpath: Toolpath, options: object = None,
+               path: str | os.PathLike[str] | None = None) -> str | bytes:
         """The file's content for ``toolpath`` (text is written as UTF-8); ``options`` are the
-        format's settings, passed on when given."""
+        format's settings, passed on when given; ``path`` chooses the format within an
+        ``option_only`` entry of several suffixes."""
         module = importlib.import_module(self.module)
-        return module.render(toolpath) if options is None else module.render(toolpath, options)
+        args = () if options is None else (options,)
+        if self.option_only and len(self.suffixes) > 1:
+            suffix = self.suffixes[0] if path is None else self.suffix_for(path)
+            return module.render(toolpath, *args, suffix=suffix)
+        return module.render(toolpath, *args)
 
 
 #: Every format, in the order ``--help`` lists them.
@@ -62,6 +85,10 @@ WRITERS: dict[str, Writer] = {w.name: w for w in (
            "meshmap.export.json"),
     Writer("png", (".png",), "a picture: the path drawn on the surface around it",
            "meshmap.export.png"),
+    Writer("poses", (".csv", ".json"), "tool poses x,y,z,qx,qy,qz,qw, one row per sample"
+           " (CSV; JSON when FILE ends in .json)", "meshmap.export.poses", option_only=True),
+    Writer("gcode-5axis", (".nc",), "5-axis G-code, the tool along the surface normal"
+           " (see --kinematics)", "meshmap.export.gcode_5axis", option_only=True),
 )}
 
 
@@ -71,9 +98,9 @@ def writer_for(path: str | os.PathLike[str]) -> Writer:
 
     name = os.fspath(path).lower()
     for writer in WRITERS.values():
-        if name.endswith(writer.suffixes):
+        if not writer.option_only and name.endswith(writer.suffixes):
             return writer
-    known = ", ".join(s for w in WRITERS.values() for s in w.suffixes)
+    known = ", ".join(s for w in WRITERS.values() if not w.option_only for s in w.suffixes)
     raise ParameterError(f"-o {os.fspath(path)}: unknown format (use {known})")
 
 
@@ -102,5 +129,5 @@ def write_toolpath(toolpath: Toolpath, targets: Iterable[tuple[Writer, str | os.
 
     out = AtomicOutputs(inputs=inputs)
     for writer, path in targets:
-        out.add(path, writer.render(toolpath, (options or {}).get(writer.name)))
+        out.add(path, writer.render(toolpath, (options or {}).get(writer.name), path))
     return out.commit()
