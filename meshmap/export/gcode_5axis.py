@@ -151,9 +151,9 @@ def _header(toolpath: Toolpath, settings: FiveAxisSettings, joints) -> str:
     pose = settings.pose
     c = settings.rotary_center
     lines = [
-        f"meshmap 5-axis G-code: {toolpath.name} on the {surface.label}"
-        f" ({surface.map_name} map)",
-        f"samples {len(toolpath)} in {len(toolpath.breaks) + 1} piece(s),"
+        f"meshmap 5-axis G-code: {toolpath.name} on the {surface.label},"
+        f" {surface.map_name} map",
+        f"samples {len(toolpath)}, pieces {len(toolpath.breaks) + 1},"
         f" length {toolpath.length_3d:.6g}",
         f"tool tip: the surface point + standoff {pose.standoff:g} along the outward normal;"
         f" lead {pose.lead_deg:g} deg, tilt {pose.tilt_deg:g} deg",
@@ -167,8 +167,8 @@ def _header(toolpath: Toolpath, settings: FiveAxisSettings, joints) -> str:
             " about the table's Z; both right-handed, through the rotary centre"
             f" X{c[0]:g} Y{c[1]:g} Z{c[2]:g}; tool vector machine +Z",
             f"A {a.min():.4f} .. {a.max():.4f} deg, C {cc.min():.4f} .. {cc.max():.4f} deg;"
-            f" {int(joints.singular.sum())} sample(s) in the singular cone"
-            f" ({settings.singular_deg:g} deg; C interpolated), largest tool direction error"
+            f" samples in the singular cone of {settings.singular_deg:g} deg [C interpolated]"
+            f" {int(joints.singular.sum())}, largest tool direction error"
             f" {math.degrees(float(joints.deviation.max())):.3g} deg",
         ]
     else:
