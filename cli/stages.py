@@ -23,7 +23,7 @@ if TYPE_CHECKING:
     from meshmap.toolpath import Toolpath
 
 #: The stages, in the order they run (clearance last: it checks the samples the files get).
-STAGES: tuple[str, ...] = ("clearance_stage",)
+STAGES: tuple[str, ...] = ("poses_stage", "clearance_stage")
 
 
 def _modules() -> list[ModuleType]:
