@@ -13,9 +13,17 @@ import sys
 import warnings
 
 from meshmap import __version__
-from meshmap.cli import demo, fit_cmd, map_cmd, place_cmd, spline_cmd, surfaces_cmd
+from meshmap.cli import (
+    demo,
+    fit_cmd,
+    map_cmd,
+    place_cmd,
+    printers_cmd,
+    spline_cmd,
+    surfaces_cmd,
+)
 
-COMMANDS = (fit_cmd, map_cmd, place_cmd, spline_cmd, surfaces_cmd, demo)
+COMMANDS = (fit_cmd, map_cmd, place_cmd, spline_cmd, surfaces_cmd, printers_cmd, demo)
 
 EPILOG = """examples:
   meshmap demo                                  spiral on the paper's 38.1 mm hemisphere

@@ -15,6 +15,7 @@ from meshmap.cli.options import (
     surface_inputs,
 )
 from meshmap.cli.output import write_and_report
+from meshmap.cli.stages import stage_inputs
 
 NAME = "map"
 HELP = "map a 2D pattern onto a surface and write the path (CSV, PLY, JSON, PNG)"
@@ -43,7 +44,7 @@ def run(args: argparse.Namespace) -> int:
     """Map, report, write."""
     from meshmap.mapping import map_pattern
 
-    inputs = surface_inputs(args) + pattern_inputs(args)
+    inputs = surface_inputs(args) + pattern_inputs(args) + stage_inputs(args)
     targets = output_targets(args, inputs)
     surface = surface_from_args(args)
     pattern, theta = pattern_from_args(args)

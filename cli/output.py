@@ -52,8 +52,22 @@ def distortion_lines(r: dict) -> list[str]:
 
 
 def outputs_line(r: dict) -> list[str]:
-    """``wrote ...`` when files were written."""
-    return [f"  wrote       {', '.join(r['outputs'])}"] if r.get("outputs") else []
+    """The resampling and the G-code job when there are, then ``wrote ...`` when files were
+    written."""
+    out = []
+    if "resampling" in r:
+        rs = r["resampling"]
+        out.append(f"  resampled   {rs['samples_before']} -> {rs['samples_after']} samples")
+    if "gcode" in r:
+        g = r["gcode"]
+        seconds = int(round(g["time"]))
+        out.append(f"  G-code      {g['printer']}, {g['layers']} layer"
+                   f"{'s' if g['layers'] > 1 else ''}, printed {g['printed_length']:.6g} mm,"
+                   f" filament {g['filament_length']:.6g} mm, about"
+                   f" {seconds // 3600}:{seconds // 60 % 60:02d}:{seconds % 60:02d}")
+    if r.get("outputs"):
+        out.append(f"  wrote       {', '.join(r['outputs'])}")
+    return out
 
 
 def path_summary(r: dict) -> str:

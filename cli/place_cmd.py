@@ -16,6 +16,7 @@ from meshmap.cli.options import (
     surface_inputs,
 )
 from meshmap.cli.output import distortion_lines, outputs_line, surface_line, write_and_report
+from meshmap.cli.stages import stage_inputs
 from meshmap.limits import MAX_PATH_SAMPLES, MAX_SOLVER_SAMPLES, MAX_STARTS
 
 NAME = "place"
@@ -93,7 +94,7 @@ def run(args: argparse.Namespace) -> int:
     from meshmap.tables import read_points
 
     inputs = surface_inputs(args) + pattern_inputs(args) + ([args.waypoints] if args.waypoints
-                                                            else [])
+                                                            else []) + stage_inputs(args)
     targets = output_targets(args, inputs)
     bounds = [parse_bound(text) for text in args.bounds or []]
     surface = surface_from_args(args)

@@ -14,6 +14,7 @@ from meshmap.cli.options import (
     surface_inputs,
 )
 from meshmap.cli.output import outputs_line, surface_line, write_and_report
+from meshmap.cli.stages import stage_inputs
 from meshmap.limits import MAX_PATH_SAMPLES
 
 NAME = "spline"
@@ -71,7 +72,7 @@ def run(args: argparse.Namespace) -> int:
 
     if args.closed and args.bc:
         raise ParameterError("--closed makes a periodic spline; --bc does not apply")
-    inputs = [args.points, *surface_inputs(args)]
+    inputs = [args.points, *surface_inputs(args), *stage_inputs(args)]
     targets = output_targets(args, inputs)
     points = read_points(args.points)
     params = parse_assignments(args.param, "--param")

@@ -6,7 +6,9 @@ A stage is a module of :mod:`meshmap.cli` listed in :data:`STAGES`, with
 * ``prepare(args, toolpath) -> toolpath``: the path as the files get it (resampled, checked,
   with the stage's report added), or the same path when none of its options is given;
 * ``options(args) -> dict``: settings for writers by writer name (``{"gcode": settings}``),
-  checked before any work is done, so a bad value fails before the solve.
+  checked before any work is done, so a bad value fails before the solve;
+* optionally ``inputs(args) -> list``: the files its options read (a printer profile, start
+  code), which no output may overwrite.
 
 ``meshmap map``, ``place`` and ``spline`` run every stage, in order, on the path they make;
 the formats' writers then take the prepared path and their settings.
@@ -23,7 +25,7 @@ if TYPE_CHECKING:
     from meshmap.toolpath import Toolpath
 
 #: The stages, in the order they run.
-STAGES: tuple[str, ...] = ()
+STAGES: tuple[str, ...] = ("resample_stage", "gcode_stage")
 
 
 def _modules() -> list[ModuleType]:
@@ -41,6 +43,15 @@ def writer_options(args: argparse.Namespace) -> dict[str, object]:
     out: dict[str, object] = {}
     for stage in _modules():
         out.update(stage.options(args))
+    return out
+
+
+def stage_inputs(args: argparse.Namespace) -> list[str]:
+    """The files every stage's options read (none of them may be overwritten)."""
+    out: list[str] = []
+    for stage in _modules():
+        if hasattr(stage, "inputs"):
+            out += stage.inputs(args)
     return out
 
 

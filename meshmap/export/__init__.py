@@ -62,6 +62,8 @@ WRITERS: dict[str, Writer] = {w.name: w for w in (
            "meshmap.export.json"),
     Writer("png", (".png",), "a picture: the path drawn on the surface around it",
            "meshmap.export.png"),
+    Writer("gcode", (".gcode", ".gco"), "G-code for a 3-axis printer (see the G-code options)",
+           "meshmap.export.gcode"),
 )}
 
 
