@@ -44,8 +44,8 @@ def add_args(p: argparse.ArgumentParser) -> None:
                    help="machine coordinates of the model's origin (default: the bed's centre"
                         " in X and Y, 0 in Z)")
     for key, text in PROFILE_OPTIONS.items():
-        g.add_argument("--" + key.replace("_", "-"), type=float, metavar="MM"
-                       if "mm/min" not in text else "MM/MIN", help=text)
+        unit = "MM/MIN" if text.endswith("mm/min") else "MM"
+        g.add_argument("--" + key.replace("_", "-"), type=float, metavar=unit, help=text)
     g.add_argument("--e-per-mm", type=float, metavar="E",
                    help="filament per mm of path (default: line width x layer height over the"
                         " filament's cross-section)")

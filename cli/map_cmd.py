@@ -18,7 +18,7 @@ from meshmap.cli.output import write_and_report
 from meshmap.cli.stages import stage_inputs
 
 NAME = "map"
-HELP = "map a 2D pattern onto a surface and write the path (CSV, PLY, JSON, PNG)"
+HELP = "map a 2D pattern onto a surface and write the path (CSV, PLY, JSON, PNG, G-code)"
 EPILOG = """examples:
   meshmap map --surface sphere --param R=38.1 --pattern spiral --theta 0:6pi --csv path.csv
   meshmap map --surface cylinder --param a=2 --pattern raster \\
@@ -26,6 +26,8 @@ EPILOG = """examples:
   meshmap map --surface torus --param c=3 --param a=1 --map paper --pattern rose --json
   meshmap map --surface sphere --param R=38.1 --center 20,0,30 --pattern my_polyline.csv
   meshmap map --surface surface.json --pattern spiral -o path.csv
+  meshmap map --surface sphere --param R=38.1 --pattern spiral --printer lulzbot-taz5 \\
+              --layers 3 --max-deviation 0.01 --gcode spiral.gcode
 
 Flat coordinates (u, v) are in the surface's length unit and centred on the chart centre
 (--center, projected onto the surface; each surface has a natural default). `meshmap

@@ -6,8 +6,9 @@ A writer draws straight segments between samples; the path is a curve on the sur
 
 * ``max_deviation``: the curve between the two samples stays within the tolerance of the
   chord between them, probed at a quarter, half and three quarters of the segment's parameter
-  interval (the distance of each probe to the chord, in 3D); a failing segment is split in two
-  at its middle;
+  interval (the distance of each probe to the chord, in 3D); a failing segment, whose worst
+  probe is ``e`` off, is split into ``max(2, ceil(sqrt(e / tolerance)))`` equal parameter
+  steps (a chord's deviation shrinks as the square of its length);
 * ``max_segment``: the chord is no longer than the length; a failing segment is split into
   ``ceil(chord / max_segment)`` equal parameter steps.
 
@@ -30,7 +31,7 @@ __all__ = ["chord_deviation", "resample"]
 
 #: Where each segment is probed, as fractions of its parameter interval.
 PROBES = (0.25, 0.5, 0.75)
-#: Passes before giving up (each at least halves every failing segment).
+#: Passes before giving up (each splits every failing segment in two or more).
 MAX_PASSES = 60
 
 

@@ -16,6 +16,7 @@ from meshmap import Bound, fit_spline, make_pattern, map_pattern, surface_from_d
 from meshmap.cli.main import main
 from meshmap.errors import ParameterError
 from meshmap.export import WRITERS, write_toolpath
+from meshmap.printing.settings import gcode_settings
 
 
 @pytest.fixture(scope="module")
@@ -76,7 +77,9 @@ def test_every_writer_writes_a_path_on_the_triangles(cylinder, name, tmp_path):
     path = map_pattern(cylinder, make_pattern("rose", {"alpha": 0.8}), None, samples=50)
     writer = WRITERS[name]
     target = tmp_path / f"path{writer.suffixes[0]}"
-    assert write_toolpath(path, [(writer, target)]) == [str(target)]
+    # the half cylinder reaches z = -1.5: lift it onto the printer's bed
+    options = {"gcode": gcode_settings(origin=(110, 110, 5))}
+    assert write_toolpath(path, [(writer, target)], options=options) == [str(target)]
     assert target.stat().st_size > 0
     if name == "json":
         again = surface_from_dict(json.loads(target.read_text()))

@@ -33,8 +33,9 @@ __all__ = ["render"]
 _CHUNK = 50_000
 
 
-def render(toolpath: Toolpath, settings: GcodeSettings) -> str:
-    """The G-code of ``toolpath`` printed with ``settings``.
+def render(toolpath: Toolpath, settings: GcodeSettings | None = None) -> str:
+    """The G-code of ``toolpath`` printed with ``settings`` (default: the generic Marlin
+    printer's, :func:`meshmap.printing.settings.gcode_settings`).
 
     Raises
     ------
@@ -42,6 +43,10 @@ def render(toolpath: Toolpath, settings: GcodeSettings) -> str:
         The job leaves the machine's volume, folds an offset surface, or is over the limits
         (see :func:`meshmap.printing.program.build_program`).
     """
+    if settings is None:
+        from meshmap.printing.settings import gcode_settings
+
+        settings = gcode_settings()
     program = build_program(toolpath, settings)
     return "".join(_Writer(program).text(toolpath))
 

@@ -31,7 +31,7 @@ def e_per_mm(line_width: float, layer_height: float, filament_diameter: float) -
     --------
     >>> round(e_per_mm(0.45, 0.2, 1.75), 6)  # a 1.75 mm printer's usual bead
     0.037418
-    >>> e_per_mm(1.0, 1.0, 2 / math.sqrt(math.pi))  # a filament of unit area
-    1.0
+    >>> round(e_per_mm(0.4, 0.25, 2.85), 6)  # the LulzBot TAZ 5's, "3 mm" filament
+    0.015675
     """
     return line_width * layer_height / (math.pi * filament_diameter ** 2 / 4)
