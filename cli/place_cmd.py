@@ -22,6 +22,7 @@ from meshmap.cli.output import (
     surface_line,
     write_and_report,
 )
+from meshmap.cli.stages import stage_inputs
 from meshmap.limits import MAX_PATH_SAMPLES, MAX_SOLVER_SAMPLES, MAX_STARTS
 
 NAME = "place"
@@ -99,7 +100,7 @@ def run(args: argparse.Namespace) -> int:
     from meshmap.tables import read_points
 
     inputs = surface_inputs(args) + pattern_inputs(args) + ([args.waypoints] if args.waypoints
-                                                            else [])
+                                                            else []) + stage_inputs(args)
     targets = output_targets(args, inputs)
     bounds = [parse_bound(text) for text in args.bounds or []]
     surface = surface_from_args(args)

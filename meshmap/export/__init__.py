@@ -85,6 +85,8 @@ WRITERS: dict[str, Writer] = {w.name: w for w in (
            "meshmap.export.json"),
     Writer("png", (".png",), "a picture: the path drawn on the surface around it",
            "meshmap.export.png"),
+    Writer("gcode", (".gcode", ".gco"), "G-code for a 3-axis printer (see the G-code options)",
+           "meshmap.export.gcode"),
     Writer("poses", (".csv", ".json"), "tool poses x,y,z,qx,qy,qz,qw, one row per sample"
            " (CSV; JSON when FILE ends in .json)", "meshmap.export.poses", option_only=True),
     Writer("gcode-5axis", (".nc",), "5-axis G-code, the tool along the surface normal"
