@@ -1,8 +1,9 @@
 """Measured reasons for meshmap's dependency choices: its own code beside the library's.
 
 Sections (``--only``): ``qp`` placement's fixed-theta QP, numpy vs cvxpy; ``lm`` meshmap's
-Levenberg-Marquardt vs scipy's; ``picture`` ``meshmap.preview`` vs matplotlib (mplot3d), and
-whether points behind the surface are hidden; ``readers`` binary PLY by meshmap, trimesh and
+Levenberg-Marquardt vs scipy's; ``picture`` meshmap's matplotlib pictures (one depth-sorted
+collection, :mod:`meshmap.plot3d`) vs mplot3d's own artists: time, and whether points and paths
+behind the surface are hidden; ``readers`` binary PLY by meshmap, trimesh and
 Open3D, LZF-compressed PCD by Open3D, python-lzf and plain Python; ``imports`` the import time
 of ``meshmap`` commands by package. Both ways run in one process, interleaved: medians of
 ``--repeat`` runs and ratios (``docs/dependencies.md`` explains them). A missing library is
@@ -201,91 +202,170 @@ def bench_lm(args, tmp: Path) -> None:
           f" {base.inlier_count} / {alt.inlier_count}")
 
 
-def bench_picture(args, tmp: Path) -> None:
-    print("\n== 3. pictures: meshmap.preview vs matplotlib (mplot3d), 960 x 720 ==")
-    from meshmap.fitting import fit, sample_cloud
-    from meshmap.preview import Figure
+def _grid_faces(rows: int, cols: int) -> np.ndarray:
+    """Two triangles for each cell of a rows x cols grid of vertices (row-major)."""
+    index = np.arange(rows * cols).reshape(rows, cols)
+    a, b = index[:-1, :-1].ravel(), index[:-1, 1:].ravel()
+    c, d = index[1:, 1:].ravel(), index[1:, :-1].ravel()
+    return np.concatenate([np.column_stack([a, b, c]), np.column_stack([a, c, d])])
 
+
+HUES = {"blue": lambda im: (im[..., 2] - im[..., 0] > 0.4) & (im[..., 2] - im[..., 1] > 0.3),
+        "orange": lambda im: (im[..., 0] - im[..., 2] > 0.4) & (im[..., 1] - im[..., 2] > 0.1)}
+
+
+def _inside(mask: np.ndarray, k: int = 3) -> np.ndarray:
+    """The mask shrunk by ``k`` pixels (thin lines vanish)."""
+    out = mask.copy()
+    for dy in range(-k, k + 1):
+        for dx in range(-k, k + 1):
+            out &= np.roll(mask, (dy, dx), axis=(0, 1))
+    return out
+
+
+def _occlusion(name: str, t: float, render) -> str:
+    """One line: how much of the blue (hidden) and orange (visible) overlays shows, over the
+    surface (more than 3 px inside its outline) and in all, beside the overlays drawn alone."""
+    img, bare, plain = render(), render(overlay_only=True), render(surface_only=True)
+    over = _inside(np.max(plain, axis=-1) < 0.9)   # the surface, not the panes or grid lines
+    n = {hue: (int(np.sum(f(img) & over)), int(np.sum(f(img))), int(np.sum(f(bare))))
+         for hue, f in HUES.items()}
+    return (f"    {name:16s} {ms(t):>8s}: blue over the surface {n['blue'][0]:6d} (in all"
+            f" {n['blue'][1]}, drawn alone {n['blue'][2]}), orange {n['orange'][0]:6d} (in all"
+            f" {n['orange'][1]}, alone {n['orange'][2]})")
+
+
+def bench_picture(args, tmp: Path) -> None:
+    print("\n== 3. pictures: matplotlib, one depth-sorted collection (meshmap.plot3d) vs"
+          " mplot3d's artists ==")
+    if not have("matplotlib"):
+        return
+    from meshmap import make_pattern, make_surface, map_pattern
+    from meshmap.export import png as path_png
+    from meshmap.fitting import fit, sample_cloud
+    from meshmap.fitting.picture import fit_picture
+    from meshmap.plot3d import Scene, new_figure
+
+    imp = import_times({"numpy": ("", "import numpy"),
+                        "mpl": ("import numpy", "import matplotlib.figure, mpl_toolkits.mplot3d,"
+                                " matplotlib.backends.backend_agg")}, args.repeat)
+    print(f"  import after numpy: matplotlib + mplot3d + Agg {ms(imp['mpl'])} (numpy itself"
+          f" {ms(imp['numpy'])})")
     pts = sample_cloud("sphere", {"R": 1.0}, args.picture_points, noise=0.003, seed=2).points
     f = fit(pts, type="sphere")
-    r, lim, R, c = f.residuals(pts), f.threshold, f.params["R"], f.surface.center
+    R, c = f.params["R"], f.surface.center
     AZ, EL = 30.0, 20.0
     u, v = np.meshgrid(np.linspace(0, 2 * np.pi, 260), np.linspace(0, np.pi, 130))
     unit = np.stack([np.cos(u) * np.sin(v), np.sin(u) * np.sin(v), np.cos(v)], axis=-1)
     grid = c + R * unit
+    faces = _grid_faces(*grid.shape[:2])
     a, e = np.radians(AZ), np.radians(EL)
-    depth = (pts - c) @ [np.cos(e) * np.cos(a), np.cos(e) * np.sin(a), np.sin(e)] / R
+    eye = np.array([np.cos(e) * np.cos(a), np.cos(e) * np.sin(a), np.sin(e)])
+    depth = (pts - c) @ eye / R
     hide = (depth < 0) | (depth > 0.8)  # the back half, which the surface hides, and a cap
     FRONT, BACK = np.array([1.0, 0.55, 0.0]), np.array([0.0, 0.2, 1.0])
     colours = np.where((depth > 0)[:, None], FRONT, BACK)[hide]
-    title = f"sphere R = {R:.4g}, rms {f.rms:.3g}"
+    GREY = (0.80, 0.80, 0.84)
 
-    def meshmap_png(residuals: bool, surface: bool = True) -> tuple[bytes, np.ndarray]:
-        fig = Figure(960, 720, view=(AZ, EL))
-        if surface:
-            fig.surface(grid.reshape(-1, 3), unit.reshape(-1, 3), color=(0.80, 0.80, 0.84))
-        if residuals:
-            fig.points(pts, values=np.clip(r, -lim, lim), cmap="coolwarm", vmin=-lim,
-                       vmax=lim, size=2, label="signed distance to the fit")
-        else:
-            fig.points(pts[hide], color=colours, size=2)
-        return fig.title(title).to_png(), fig.render() / 255.0
+    def canvas(fig) -> np.ndarray:
+        fig.canvas.draw()
+        return np.asarray(fig.canvas.buffer_rgba())[..., :3] / 255.0
 
-    print(f"  a fitted sphere ({grid.shape[0]} x {grid.shape[1]} samples) under a ball scan of"
-          f" {len(pts)} points coloured by residual")
-    renderers = {"meshmap": meshmap_png}
-    if have("matplotlib"):
-        mpl = ("import matplotlib\nmatplotlib.use('Agg')\n"
-               "import matplotlib.pyplot, mpl_toolkits.mplot3d")
-        imp = import_times({"meshmap": ("import numpy", "import meshmap.preview"),
-                            "mpl": ("import numpy", mpl)}, args.repeat)
-        print(f"  import after numpy: meshmap.preview {ms(imp['meshmap'])}, matplotlib + mplot3d"
-              f" {ms(imp['mpl'])} ({imp['mpl'] / imp['meshmap']:.0f}x)")
-        import matplotlib
+    def ball_scene(overlay_only: bool = False, surface_only: bool = False) -> np.ndarray:
+        scene = Scene(AZ, EL)
+        scene.mesh(grid.reshape(-1, 3), faces, (1.0, 1.0, 1.0, 0.0) if overlay_only else GREY)
+        if not surface_only:
+            scene.dots(pts[hide], colours, size=3.5, lift=f.threshold, sides=3)
+        fig = new_figure(960, 720)
+        scene.draw(fig.add_subplot(projection="3d"))
+        return canvas(fig)
 
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
+    def ball_mplot3d(overlay_only: bool = False, surface_only: bool = False) -> np.ndarray:
+        fig = new_figure(960, 720)
+        ax = fig.add_subplot(projection="3d")
+        if not overlay_only:
+            ax.plot_surface(*np.moveaxis(grid, -1, 0), color=GREY, rcount=100, ccount=100,
+                            linewidth=0)
+        if not surface_only:  # s: dots as wide as the scene's (3.5 px)
+            ax.scatter(*pts[hide].T, c=colours, s=(3.5 * 0.72) ** 2, depthshade=False)
+        ax.view_init(elev=EL, azim=AZ)
+        ax.set_box_aspect((1, 1, 1))
+        return canvas(fig)
 
-        def mpl_png(residuals: bool, surface: bool = True) -> tuple[bytes, np.ndarray]:
-            fig = plt.figure(figsize=(9.6, 7.2), dpi=100)
-            ax = fig.add_subplot(projection="3d")
-            if surface:
-                ax.plot_surface(*np.moveaxis(grid, -1, 0), color=(0.80, 0.80, 0.84), rcount=100,
-                                ccount=100, linewidth=0)
-            if residuals:  # s=13: dots as wide as meshmap's (5 px)
-                sc = ax.scatter(*pts.T, c=np.clip(r, -lim, lim), cmap="coolwarm", vmin=-lim,
-                                vmax=lim, s=13, depthshade=False)
-                fig.colorbar(sc, ax=ax, shrink=0.6, label="signed distance to the fit")
-            else:
-                ax.scatter(*pts[hide].T, c=colours, s=13, depthshade=False)
-            ax.view_init(elev=EL, azim=AZ)
-            ax.set_box_aspect((1, 1, 1))
-            ax.set_title(title)
-            buf = io.BytesIO()
-            fig.savefig(buf, format="png")
-            img = np.asarray(fig.canvas.buffer_rgba())[..., :3] / 255.0
-            plt.close(fig)
-            return buf.getvalue(), img
-
-        renderers["matplotlib"] = mpl_png
-    t, out = timed({k: (lambda fn=fn: fn(True)) for k, fn in renderers.items()}, args.repeat)
-    print("  render + PNG: " + "; ".join(
-        f"{k} {ms(t[k])}, {len(out[k][0]) / 1e3:.0f} kB ({t[k] / t['meshmap']:.2f}x meshmap)"
-        for k in renderers))
+    print(f"  a ball scanned all round ({len(pts)} points, 0.3 % noise), fitted as a sphere,"
+          f" drawn 960 x 720 over {grid.shape[0]} x {grid.shape[1]} surface samples")
+    t, _ = timed({"fit --png": lambda: fit_picture(f, pts)}, args.repeat)
+    print(f"  fit --png (meshmap.fitting.picture: {len(pts)} points coloured by residual):"
+          f" {ms(t['fit --png'])}")
+    print(f"  hidden points: the back half of the cloud (blue) and a cap facing the viewer"
+          f" (orange), {np.count_nonzero(hide)} points; correct: no blue over the surface")
     keep = Path(args.keep) if args.keep else tmp
     keep.mkdir(parents=True, exist_ok=True)
-    print(f"  hidden points: the back half of the cloud (blue) and a cap facing the viewer"
-          f" (orange), {np.count_nonzero(hide)} points; correct: no full blue pixel")
+    renderers = {"plot3d.Scene": ball_scene, "mplot3d artists": ball_mplot3d}
+    t, out = timed(renderers, args.repeat)
     for name, render in renderers.items():
-        (keep / f"picture-{name}.png").write_bytes(out[name][0])
-        png, img = render(False)
-        (keep / f"hidden-{name}.png").write_bytes(png)
-        n = [int(np.sum(np.linalg.norm(im - col, axis=-1) < 0.2))
-             for im in (img, render(False, surface=False)[1]) for col in (BACK, FRONT)]
-        print(f"    {name:10s} blue pixels {n[0]:6d} ({n[2]} without the surface),"
-              f" orange {n[1]:6d} ({n[3]} without the surface)")
-    print(f"  pictures: {keep}{os.sep}picture-*.png, hidden-*.png" +
+        _save_rgb(keep / f"hidden-{name.split()[0]}.png", out[name])
+        print(_occlusion(name, t[name], render))
+
+    # a path round a cylinder: its back half must be hidden by the cylinder
+    a_cyl = 5.0
+    s_ = np.linspace(0, 1, 2000)
+    helix = np.column_stack([a_cyl * np.cos(4 * np.pi * s_), a_cyl * np.sin(4 * np.pi * s_),
+                             -8 + 16 * s_])
+    behind = helix[:, :2] @ eye[:2] < 0  # the axis is z: depth is the horizontal part
+    seg_colour = np.where((behind[:-1] | behind[1:])[:, None], BACK, FRONT)
+    tu, tz = np.meshgrid(np.linspace(0, 2 * np.pi, 180), np.linspace(-9, 9, 60))
+    band = np.stack([a_cyl * np.cos(tu), a_cyl * np.sin(tu), tz], axis=-1)
+    band_faces = _grid_faces(*band.shape[:2])
+
+    def helix_scene(overlay_only: bool = False, surface_only: bool = False) -> np.ndarray:
+        scene = Scene(AZ, EL)
+        scene.mesh(band.reshape(-1, 3), band_faces, (1.0, 1.0, 1.0, 0.0) if overlay_only
+                   else GREY)
+        if not surface_only:
+            scene.polyline(helix, seg_colour, width=2.2)
+        fig = new_figure(960, 720)
+        scene.draw(fig.add_subplot(projection="3d"))
+        return canvas(fig)
+
+    def helix_mplot3d(overlay_only: bool = False, surface_only: bool = False) -> np.ndarray:
+        from mpl_toolkits.mplot3d.art3d import Line3DCollection
+
+        fig = new_figure(960, 720)
+        ax = fig.add_subplot(projection="3d")
+        if not overlay_only:
+            ax.plot_surface(*np.moveaxis(band, -1, 0), color=GREY, rcount=60, ccount=180,
+                            linewidth=0)
+        if not surface_only:
+            ax.add_collection3d(Line3DCollection(np.stack([helix[:-1], helix[1:]], axis=1),
+                                                 colors=seg_colour, linewidths=2.2))
+        ax.set_xlim(-9, 9), ax.set_ylim(-9, 9), ax.set_zlim(-9, 9)
+        ax.view_init(elev=EL, azim=AZ)
+        ax.set_box_aspect((1, 1, 1))
+        return canvas(fig)
+
+    print("  hidden path: a helix twice round a cylinder, its back half blue, its front half"
+          " orange; correct: no blue over the surface, all the orange")
+    renderers = {"plot3d.Scene": helix_scene, "mplot3d artists": helix_mplot3d}
+    t, out = timed(renderers, args.repeat)
+    for name, render in renderers.items():
+        _save_rgb(keep / f"helix-{name.split()[0]}.png", out[name])
+        print(_occlusion(name, t[name], render))
+
+    sphere = make_surface("sphere", {"R": 38.1})
+    spiral = map_pattern(sphere, make_pattern("spiral"), (0, 6 * np.pi))
+    t, out = timed({"png": lambda: path_png.render(spiral)}, args.repeat)
+    (keep / "path.png").write_bytes(out["png"])
+    print(f"  map --png (a spiral on a sphere, three panels, {path_png.SIZE[0]} x"
+          f" {path_png.SIZE[1]}): {ms(t['png'])}, {len(out['png']) / 1e3:.0f} kB")
+    print(f"  pictures: {keep}{os.sep}hidden-*.png, helix-*.png, path.png" +
           ("" if args.keep else " (removed at exit: pass --keep DIR)"))
+
+
+def _save_rgb(path: Path, img: np.ndarray) -> None:
+    from matplotlib.image import imsave
+
+    imsave(path, np.clip(img, 0, 1))
 
 
 def _py_lzf(src: bytes, limit: int) -> bytes:

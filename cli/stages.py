@@ -23,7 +23,7 @@ if TYPE_CHECKING:
     from meshmap.toolpath import Toolpath
 
 #: The stages, in the order they run.
-STAGES: tuple[str, ...] = ()
+STAGES: tuple[str, ...] = ("picture_stage",)
 
 
 def _modules() -> list[ModuleType]:

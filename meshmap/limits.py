@@ -12,7 +12,8 @@ import numbers
 
 from meshmap.errors import ParameterError
 
-__all__ = ["MAX_PATH_SAMPLES", "MAX_SOLVER_SAMPLES", "MAX_STARTS", "check_count", "human_bytes"]
+__all__ = ["MAX_PATCH_RESOLUTION", "MAX_PATH_SAMPLES", "MAX_SOLVER_SAMPLES", "MAX_STARTS",
+           "check_count", "human_bytes"]
 
 #: Samples of a written path (map, place, spline): each holds its point, normal, tangent,
 #: flat coordinates, parameter and Jacobian, about :data:`PATH_SAMPLE_BYTES` while it is built.
@@ -24,6 +25,8 @@ SOLVER_SAMPLE_BYTES = 400
 #: Starts of a placement's search: each is screened on 384 samples and may be polished.
 MAX_STARTS = 10_000
 START_BYTES = 400 * 384
+#: Grid cells along each side of the surface patch under a path (16 million vertices at most).
+MAX_PATCH_RESOLUTION = 4000
 
 
 def human_bytes(n: float) -> str:

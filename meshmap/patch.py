@@ -13,13 +13,11 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from meshmap.errors import ParameterError
-from meshmap.limits import check_count
+from meshmap.limits import MAX_PATCH_RESOLUTION, check_count
 from meshmap.surface import Array, Surface
 
 __all__ = ["MAX_PATCH_RESOLUTION", "Patch", "surface_patch"]
 
-#: Largest number of grid cells along each side of a patch (16 million vertices at most).
-MAX_PATCH_RESOLUTION = 4000
 #: Memory a grid vertex takes: point, normal, flat coordinates and the Jacobian, float64.
 _VERTEX_BYTES = 8 * (3 + 3 + 2 + 6)
 

@@ -125,6 +125,27 @@ CASES = {
     "place with nothing to meet": ["place", *SPHERE, *SPIRAL],
     "unknown surface": ["map", "--surface", "sphear", *SPIRAL],
     "unknown pattern": ["map", *SPHERE, "--pattern", "spirale"],
+    # pictures and 3D files: the patch and the tube (checked before the work)
+    "map --patch-resolution 1": ["map", *SPHERE, *SPIRAL, "--glb", "s.glb",
+                                 "--patch-resolution", "1"],
+    "map --patch-resolution 1e9": ["map", *SPHERE, *SPIRAL, "--ply-surface", "s.ply",
+                                   "--patch-resolution", "1000000000"],
+    "place --patch-margin -1": ["place", *SPHERE, *SPIRAL, "--waypoints", "w.csv",
+                                "--project-waypoints", "--png", "s.png", "--patch-margin", "-1"],
+    "map --patch-margin inf": ["map", *SPHERE, *SPIRAL, "--glb", "s.glb", "--patch-margin",
+                               "inf"],
+    "spline --tube-width 0": ["spline", "points.csv", *SPHERE, "--glb", "s.glb",
+                              "--tube-width", "0"],
+    "map --tube-width nan": ["map", *SPHERE, *SPIRAL, "--glb", "s.glb", "--tube-width", "nan"],
+    "map --tube-width -1": ["map", *SPHERE, *SPIRAL, "--tube-width", "-1"],
+    "map --glb over its pattern": ["map", "--surface", "plane", "--pattern", "p.csv",
+                                   "--glb", "p.csv"],
+    "map --png and --glb one file": ["map", *SPHERE, *SPIRAL, "--png", "s.out", "--glb",
+                                     "s.out"],
+    "map -o x.surface.ply twice": ["map", *SPHERE, *SPIRAL, "--ply-surface", "s.surface.ply",
+                                   "-o", "s.surface.ply"],
+    "map --ply-surface over its pattern": ["map", "--surface", "plane", "--pattern", "p.csv",
+                                           "--ply-surface", "p.csv"],
 }
 
 

@@ -178,3 +178,13 @@ def test_a_link_to_an_input_is_refused(tmp_path, capsys):
                        "-o", tmp_path / "out.csv")
     assert code == 2 and "it is an input of this job" in err
     assert pattern.read_text() == "u,v\n0,0\n1,0\n"
+
+
+def test_atomic_outputs_write_bytes_and_text(tmp_path):
+    png = b"\x89PNG\r\n\x1a\n" + bytes(range(256))
+    with AtomicOutputs() as out:
+        out.add(tmp_path / "a.png", png)
+        out.add(tmp_path / "a.csv", "x\n1\n")
+    assert (tmp_path / "a.png").read_bytes() == png
+    assert (tmp_path / "a.csv").read_text() == "x\n1\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.csv", "a.png"]

@@ -31,7 +31,8 @@ class Writer:
     Attributes
     ----------
     name : str
-        The format's name, also the command-line option (``--csv FILE``).
+        The format's name, also the command-line option (``--csv FILE``; an underscore is a
+        dash there: ``ply_surface`` is ``--ply-surface``).
     suffixes : tuple of str
         File name endings that select it for ``-o FILE`` (lower case, with the dot).
     help : str
@@ -60,19 +61,25 @@ WRITERS: dict[str, Writer] = {w.name: w for w in (
            "meshmap.export.ply"),
     Writer("json", (".json",), "the report: surface, chart, pattern or points, distortion",
            "meshmap.export.json"),
-    Writer("png", (".png",), "a picture: the path drawn on the surface around it",
-           "meshmap.export.png"),
+    Writer("png", (".png",), "a picture: the path on the surface with its way points and"
+           " collisions in 3D, the planar pattern after K, x, y, z against the parameter with"
+           " the bounds", "meshmap.export.png"),
+    Writer("glb", (".glb",), "a 3D scene (glTF binary): the surface under the path, the path"
+           " as a tube, the way points as spheres", "meshmap.export.glb"),
+    Writer("ply_surface", (".surface.ply",), "the surface under the path as a PLY triangle"
+           " mesh: per-vertex normals and flat coordinates u, v", "meshmap.export.ply_surface"),
 )}
 
 
 def writer_for(path: str | os.PathLike[str]) -> Writer:
-    """The writer whose suffix ends ``path`` (case-insensitive), or :class:`ParameterError`."""
+    """The writer whose suffix ends ``path`` (case-insensitive; the longest that does:
+    ``.surface.ply`` before ``.ply``), or :class:`ParameterError`."""
     from meshmap.errors import ParameterError
 
     name = os.fspath(path).lower()
-    for writer in WRITERS.values():
-        if name.endswith(writer.suffixes):
-            return writer
+    ends = [(len(s), w) for w in WRITERS.values() for s in w.suffixes if name.endswith(s)]
+    if ends:
+        return max(ends, key=lambda e: e[0])[1]
     known = ", ".join(s for w in WRITERS.values() for s in w.suffixes)
     raise ParameterError(f"-o {os.fspath(path)}: unknown format (use {known})")
 
