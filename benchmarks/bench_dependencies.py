@@ -509,6 +509,7 @@ def bench_imports(args, tmp: Path) -> None:
         "python -c pass": None,
         "meshmap --help": ["--help"],
         "meshmap map": ["map", *sphere, "--theta", "0:6pi", "--json"],
+        "meshmap map --png": ["map", *sphere, "--theta", "0:6pi", "--png", str(tmp / "map.png")],
         "meshmap fit .xyz": ["fit", str(scans / "sphere-cap.xyz"), "--json"],
         "meshmap fit .stl": ["fit", str(scans / "pin-coarse.stl"), "--json"],
         "meshmap fit --png": ["fit", str(scans / "cylinder-partial.ply"), "--png",

@@ -84,14 +84,18 @@ def fit_picture(fit: Fit, points: Array, *, title: str | None = None, seed: int 
     if len(sample) > 20000:
         sample = sample[rng.choice(len(sample), 20000, replace=False)]
     vertices, normals, faces = _surface_mesh(fit, sample)
-    used = np.unique(faces)
-    scene = Scene(*view_toward(_outward(normals[used], vertices[used])))
+    a, b, c = (vertices[faces[:, k]] for k in range(3))
+    cross = np.cross(b - a, c - a)
+    area = np.linalg.norm(cross, axis=1)
+    facing = np.divide(cross, area[:, None], out=np.zeros_like(cross), where=area[:, None] > 0)
+    facing *= np.sign(np.sum(facing * normals[faces].sum(axis=1), axis=1))[:, None]
+    scene = Scene(*view_toward(_outward(facing, (a + b + c) / 3), area))
     if len(faces):
         scene.mesh(vertices, faces, (0.80, 0.80, 0.84))
     lim = fit.threshold if fit.threshold > 0 else float(np.max(np.abs(r)) or 1.0)
     norm = Normalize(-lim, lim)
     cmap = colormaps["coolwarm"]
-    scene.dots(points, cmap(norm(np.clip(r, -lim, lim))), size=4.0, lift=lim, sides=3)
+    scene.dots(points, cmap(norm(np.clip(r, -lim, lim))), size=3.5, lift=lim, sides=3)
     fig = new_figure(width, height)
     ax = fig.add_subplot(projection="3d")
     fig.subplots_adjust(left=0.0, right=0.9, bottom=0.02, top=0.93)

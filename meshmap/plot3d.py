@@ -70,21 +70,24 @@ def png_bytes(fig: Figure) -> bytes:
     return buf.getvalue()
 
 
-def view_toward(normals: ArrayLike) -> tuple[float, float]:
+def view_toward(normals: ArrayLike, weights: ArrayLike | None = None) -> tuple[float, float]:
     """``(azimuth, elevation)`` in degrees of a three-quarter view of a surface whose normals
-    are ``normals``: from the side they face on average, at least 20 and at most 55 degrees
-    above the horizon (below it for a surface facing down), the usual azimuth -60 degrees for
-    a surface facing up or down."""
+    are ``normals`` (averaged with ``weights``, e.g. areas): from the side they face on
+    average, or from the other side where that is below (a surface is drawn two-sided, and so
+    world z stays up), 20 to 55 degrees above the horizon and 30 degrees round from the
+    normal; from the usual azimuth -60 degrees for a surface facing up or down."""
     n = np.asarray(normals, dtype=np.float64).reshape(-1, 3)
-    n = n[np.all(np.isfinite(n), axis=1)]
-    mean = n.mean(axis=0) if len(n) else np.zeros(3)
+    w = np.ones(len(n)) if weights is None else np.asarray(weights, dtype=np.float64).ravel()
+    ok = np.all(np.isfinite(n), axis=1) & np.isfinite(w)
+    mean = (w[ok, None] * n[ok]).sum(axis=0) / max(float(np.sum(w[ok])), 1e-300)
     size = float(np.linalg.norm(mean))
     mean = mean / size if size > 0.3 else np.array([0.0, 0.0, 1.0])
-    elevation = float(np.degrees(np.arcsin(np.clip(mean[2], -1.0, 1.0))))
+    if mean[2] < 0:
+        mean = -mean
+    elevation = float(np.degrees(np.arcsin(np.clip(mean[2], 0.0, 1.0))))
     across = float(np.hypot(mean[0], mean[1]))
-    azimuth = float(np.degrees(np.arctan2(mean[1], mean[0]))) if across > 0.2 else -60.0
-    sign = -1.0 if elevation < -20 else 1.0
-    return azimuth, sign * float(np.clip(abs(elevation), 20.0, 55.0))
+    azimuth = float(np.degrees(np.arctan2(mean[1], mean[0]))) - 30.0 if across > 0.2 else -60.0
+    return azimuth, float(np.clip(elevation, 20.0, 55.0))
 
 
 def _eye(azimuth: float, elevation: float) -> Array:

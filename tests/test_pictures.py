@@ -147,11 +147,16 @@ def test_dots_hidden_by_a_sphere_do_not_show():
     assert near(img, BLUE).sum() == 0
 
 
-def test_the_view_faces_the_surface():
+def test_the_view_faces_the_surface_with_z_up():
     assert view_toward(np.tile([0.0, 0.0, 1.0], (5, 1))) == (-60.0, 55.0)
+    assert view_toward(np.tile([0.0, 0.0, -1.0], (5, 1))) == (-60.0, 55.0)
     azimuth, elevation = view_toward(np.tile([0.0, 1.0, 0.0], (5, 1)))
-    assert azimuth == pytest.approx(90.0) and elevation == 20.0
-    assert view_toward(np.tile([0.0, 0.0, -1.0], (5, 1)))[1] == -55.0
+    assert azimuth == pytest.approx(60.0) and elevation == 20.0
+    # facing down and out: seen from the other side, above
+    azimuth, elevation = view_toward([[1.0, 0.0, -1.0]])
+    assert azimuth == pytest.approx(150.0) and elevation == pytest.approx(45.0)
+    # weights: the large face decides
+    assert view_toward([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0]], weights=[1.0, 9.0])[1] == 20.0
 
 
 # ------------------------------------------------------------------------- the path PNG
@@ -196,10 +201,10 @@ def test_the_panels_show_the_placement_its_way_points_and_bounds():
     planar, coords = fig.axes[1], fig.axes[2]
     lines = {line.get_label(): line for line in planar.get_lines()}
     # the pattern before K, and the path after it: K applied to the pattern
-    design = np.column_stack(lines["pattern r_cp(θ), before K"].get_data())
+    design = np.column_stack(lines["r_cp(θ), before K"].get_data())
     np.testing.assert_allclose(design, path.pattern(path.parameter), atol=1e-12)
     flat = path.K @ np.vstack([path.pattern(path.parameter).T, np.ones(len(path))])
-    after = np.column_stack(lines["after K: flat (u, v)"].get_data())
+    after = np.column_stack(lines["after K: (u, v)"].get_data())
     np.testing.assert_allclose(after, flat[:2].T, atol=1e-9)
     # the way points where the continuous path is at their theta
     theta = [w["theta"] for w in placement.waypoints]

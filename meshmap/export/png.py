@@ -114,7 +114,8 @@ def _surface_panel(ax, toolpath: Toolpath, settings: SceneSettings, idx: Array, 
                                              settings.margin))
     except ParameterError:  # no part of the surface to draw: the path alone
         mesh = None
-    scene = Scene(*view_toward(mesh.normals if mesh is not None else toolpath.normals))
+    # from where the path is seen best: the side its normals face
+    scene = Scene(*view_toward(toolpath.normals))
     if mesh is not None:
         scene.mesh(mesh.vertices, mesh.faces, SURFACE)
     colours = np.where(red[:, None], COLLISION, PATH)
@@ -122,7 +123,7 @@ def _surface_panel(ax, toolpath: Toolpath, settings: SceneSettings, idx: Array, 
     wps = waypoints(toolpath)
     if wps:
         scene.dots(np.array([w.point for w in wps]), WAYPOINT, size=11)
-    scene.dots(toolpath.points[:1], START, size=9)
+    scene.dots(toolpath.points[:1], START, size=11, lift=1e-3 * toolpath.surface.size)
     scene.draw(ax)
     ax.set_xlabel("x"), ax.set_ylabel("y"), ax.set_zlabel("z")
     ax.set_title("the path on the surface", fontsize=11)
@@ -140,10 +141,14 @@ def _planar_panel(ax, toolpath: Toolpath, idx: Array, drawn: Array, red: Array) 
     from meshmap.mapping import MappedPath
 
     uv = toolpath.uv[idx]
-    if isinstance(toolpath, MappedPath):
+    if isinstance(toolpath, MappedPath) and np.array_equal(toolpath.K, np.eye(3)):
+        ax.plot(*_with_gaps(uv, drawn).T, color=PATH, lw=1.6,
+                label="r_cp(θ) = (u, v), K = I")
+        ax.set_title("the planar pattern (K the identity)", fontsize=11)
+    elif isinstance(toolpath, MappedPath):
         design = _with_gaps(toolpath.pattern(toolpath.parameter[idx]), drawn)
-        ax.plot(*design.T, color="0.55", lw=1.4, ls="--", label="pattern r_cp(θ), before K")
-        ax.plot(*_with_gaps(uv, drawn).T, color=PATH, lw=1.6, label="after K: flat (u, v)")
+        ax.plot(*design.T, color="0.55", lw=1.4, ls="--", label="r_cp(θ), before K")
+        ax.plot(*_with_gaps(uv, drawn).T, color=PATH, lw=1.6, label="after K: (u, v)")
         ax.set_title("the planar pattern after K", fontsize=11)
     else:
         ax.plot(*_with_gaps(uv, drawn).T, color=PATH, lw=1.6, label="flat (u, v)")
@@ -153,15 +158,15 @@ def _planar_panel(ax, toolpath: Toolpath, idx: Array, drawn: Array, red: Array) 
         segments = np.stack([uv[:-1], uv[1:]], axis=1)[red]
         ax.add_collection(LineCollection(segments, colors=[COLLISION], linewidths=2.4,
                                          label="nozzle collision"))
-    ax.plot(*uv[0], "o", color=START, label="start")
     wps = waypoints(toolpath)
     if wps:
         flat = parameter_values(toolpath, np.array([w.parameter for w in wps]), toolpath.uv)
-        ax.plot(*flat.T, "o", color=WAYPOINT, ms=7, label="way points")
+        ax.plot(*flat.T, "o", color=WAYPOINT, ms=8, label="way points")
+    ax.plot(*uv[0], "o", color=START, ms=5, label="start")
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("u"), ax.set_ylabel("v")
     ax.grid(True, lw=0.4, alpha=0.5)
-    ax.legend(loc="best", fontsize=9, framealpha=0.8)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=9)
 
 
 def _parameter_label(toolpath: Toolpath) -> str:
