@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import argparse
 import importlib.util
-import io
 import os
 import re
 import statistics
@@ -247,8 +246,9 @@ def bench_picture(args, tmp: Path) -> None:
     from meshmap.plot3d import Scene, new_figure
 
     imp = import_times({"numpy": ("", "import numpy"),
-                        "mpl": ("import numpy", "import matplotlib.figure, mpl_toolkits.mplot3d,"
-                                " matplotlib.backends.backend_agg")}, args.repeat)
+                        "mpl": ("import numpy", ("import matplotlib.figure, mpl_toolkits.mplot3d,"
+                                                 " matplotlib.backends.backend_agg"))},
+                       args.repeat)
     print(f"  import after numpy: matplotlib + mplot3d + Agg {ms(imp['mpl'])} (numpy itself"
           f" {ms(imp['numpy'])})")
     pts = sample_cloud("sphere", {"R": 1.0}, args.picture_points, noise=0.003, seed=2).points

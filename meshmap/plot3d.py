@@ -52,10 +52,9 @@ _SEAM = 0.3
 
 def new_figure(width: int, height: int, dpi: int = 100) -> Figure:
     """A matplotlib figure of ``width`` x ``height`` pixels on an Agg canvas (headless)."""
+    import mpl_toolkits.mplot3d  # noqa: F401  (registers the 3d projection)
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
-
-    import mpl_toolkits.mplot3d  # noqa: F401  (registers the 3d projection)
 
     fig = Figure(figsize=(width / dpi, height / dpi), dpi=dpi)
     FigureCanvasAgg(fig)
@@ -87,7 +86,7 @@ def view_toward(normals: ArrayLike, weights: ArrayLike | None = None) -> tuple[f
     elevation = float(np.degrees(np.arcsin(np.clip(mean[2], 0.0, 1.0))))
     across = float(np.hypot(mean[0], mean[1]))
     azimuth = float(np.degrees(np.arctan2(mean[1], mean[0]))) - 30.0 if across > 0.2 else -60.0
-    return azimuth, float(np.clip(elevation, 20.0, 55.0))
+    return (azimuth + 180.0) % 360.0 - 180.0, float(np.clip(elevation, 20.0, 55.0))
 
 
 def _eye(azimuth: float, elevation: float) -> Array:

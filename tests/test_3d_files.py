@@ -74,6 +74,36 @@ def test_the_root_node_turns_z_up_into_gltf_y_up(spiral):
     np.testing.assert_allclose(R @ [0, 0, 1], [0, 1, 0])           # meshmap's up is glTF's
 
 
+def test_the_glb_is_gltf_2_as_the_specification_reads(spiral):
+    """Read by hand (the binary header, the JSON chunk), not through trimesh's loader."""
+    import json
+    import struct
+
+    data = glb.render(spiral)
+    magic, version, length = struct.unpack("<4sII", data[:12])
+    assert (magic, version, length) == (b"glTF", 2, len(data))
+    size, kind = struct.unpack("<I4s", data[12:20])
+    assert kind == b"JSON"
+    doc = json.loads(data[20:20 + size])
+    assert doc["asset"]["version"] == "2.0"
+    nodes = doc["nodes"]
+    (root,) = [nodes[i] for i in doc["scenes"][doc["scene"]]["nodes"]]
+    assert root["name"] == "meshmap"
+    assert sorted(nodes[i]["name"] for i in root["children"]) == ["path", "surface"]
+    matrix = np.array(root["matrix"]).reshape(4, 4).T          # glTF matrices are by columns
+    np.testing.assert_allclose(matrix @ [0, 0, 1, 0], [0, 1, 0, 0])   # z up becomes y up
+    np.testing.assert_allclose(matrix @ [0, 1, 0, 0], [0, 0, -1, 0])
+    materials = {m["name"]: m for m in doc["materials"]}
+    assert materials["surface"]["doubleSided"] is True
+    mesh = patch(spiral)
+    (surface,) = [m for m in doc["meshes"] if m["name"] == "surface"]
+    position = doc["accessors"][surface["primitives"][0]["attributes"]["POSITION"]]
+    assert position["count"] == len(mesh.vertices)
+    np.testing.assert_allclose(position["min"], mesh.vertices.min(axis=0), atol=F32 * 38.1)
+    np.testing.assert_allclose(position["max"], mesh.vertices.max(axis=0), atol=F32 * 38.1)
+    assert "NORMAL" in surface["primitives"][0]["attributes"]
+
+
 def test_the_tube_follows_the_path_at_its_radius(spiral):
     width = 0.8
     scene = load_glb(glb.render(spiral, SceneSettings(tube_width=width)))

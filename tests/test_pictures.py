@@ -234,8 +234,9 @@ def test_pieces_are_separate_lines():
 
 
 def test_a_long_path_is_thinned_keeping_the_ends_of_its_pieces():
-    path = spiral_on_sphere(50_000)
-    path = path.resampled(path.parameter, breaks=(12_345,))
+    path = spiral_on_sphere()
+    path = path.resampled(np.linspace(path.parameter[0], path.parameter[-1], 50_000),
+                          breaks=(12_345,))
     idx, drawn = png.drawn_samples(path)
     assert len(idx) <= png.MAX_DRAWN + 4
     assert {0, 12_344, 12_345, len(path) - 1} <= set(idx.tolist())
@@ -259,6 +260,6 @@ def test_pictures_need_no_display_and_leave_pyplot_alone():
             "assert 'matplotlib.pyplot' not in sys.modules; print('ok')")
     env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY",
                                                               "MPLBACKEND")}
-    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                          env=env, timeout=120)
+    done = subprocess.run([sys.executable, "-c", code], check=False, capture_output=True,
+                          text=True, env=env, timeout=120)
     assert done.returncode == 0 and done.stdout.strip() == "ok", done.stderr

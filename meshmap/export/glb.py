@@ -19,8 +19,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from meshmap.export.layers import SceneSettings, collision_segments, oriented_faces, patch, \
-    waypoints
+from meshmap.export.layers import (
+    SceneSettings,
+    collision_segments,
+    oriented_faces,
+    patch,
+    waypoints,
+)
 from meshmap.export.tube import tube
 from meshmap.toolpath import Toolpath
 

@@ -17,8 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from meshmap.errors import ParameterError
-from meshmap.limits import check_count
-from meshmap.limits import MAX_PATCH_RESOLUTION
+from meshmap.limits import MAX_PATCH_RESOLUTION, check_count
 from meshmap.patch import Patch, surface_patch
 from meshmap.surface import Array
 from meshmap.toolpath import Toolpath

@@ -27,8 +27,8 @@ def render(toolpath: Toolpath, options: SceneSettings | None = None) -> bytes:
     header = "\n".join([
         "ply",
         "format binary_little_endian 1.0",
-        f"comment meshmap: the {surface.label} under the {toolpath.name}"
-        f" ({surface.map_name} map; u, v are its flat coordinates)",
+        (f"comment meshmap: the {surface.label} under the {toolpath.name}"
+         f" ({surface.map_name} map; u, v are its flat coordinates)"),
         f"element vertex {len(mesh.vertices)}",
         *(f"property double {name}" for name in VERTEX.names),
         f"element face {len(faces)}",
