@@ -169,7 +169,7 @@ class Scene:
     def dots(self, points: ArrayLike, color: ArrayLike, size: float = 6.0,
              lift: float = 0.0, sides: int = 6) -> None:
         """Dots ``size`` pixels across facing the viewer (hexagons, or triangles with
-        ``sides=3``: a quarter of the work for a cloud), in one colour or one a dot; ``lift``
+        ``sides=3``: a quarter of the triangles, for a cloud), in one colour or one a dot; ``lift``
         moves them towards the viewer by that much more than the surface's largest triangle
         (data lying up to ``lift`` behind the surface still shows)."""
         if sides not in (3, 6):
@@ -177,14 +177,16 @@ class Scene:
         p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
         self._dots.append(_Dots(p, _rgba(color, len(p)), float(size), float(lift), sides))
 
-    def _light_world(self) -> Array:
+    def _screen(self) -> tuple[Array, Array, Array]:
+        """The screen's right and up directions in the world, and the eye's."""
         eye = self.eye
         right = np.cross([0.0, 0.0, 1.0], eye)
-        if np.linalg.norm(right) < 1e-9:
-            right = np.array([1.0, 0.0, 0.0]) * np.sign(eye[2])
-        right /= np.linalg.norm(right)
-        up = np.cross(eye, right)
-        return _LIGHT[0] * right + _LIGHT[1] * up + _LIGHT[2] * eye
+        size = float(np.linalg.norm(right))
+        right = right / size if size > 1e-9 else np.array([1.0, 0.0, 0.0])  # looking along z
+        return right, np.cross(eye, right), eye
+
+    def _light_world(self) -> Array:
+        return _LIGHT @ np.array(self._screen())
 
     def bounds(self) -> tuple[Array, Array]:
         """Lower and upper corners of everything added (finite coordinates only)."""
@@ -211,11 +213,7 @@ class Scene:
         ax.set_proj_type("ortho")
         ax.view_init(elev=self.elevation, azim=self.azimuth)
         ax.apply_aspect()
-        eye = self.eye
-        right = np.cross([0.0, 0.0, 1.0], eye)
-        right = right / np.linalg.norm(right) if np.linalg.norm(right) > 1e-9 else \
-            np.array([1.0, 0.0, 0.0])
-        up = np.cross(eye, right)
+        right, up, eye = self._screen()
         # pixels per data unit across the screen (the same along both screen axes)
         probe = np.array([centre, centre + half * right, centre + half * up])
         x, y, _ = proj3d.proj_transform(*probe.T, ax.get_proj())
