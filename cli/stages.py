@@ -26,7 +26,8 @@ if TYPE_CHECKING:
 
 #: The stages, in the order they run (resampling first: every later stage and every file
 #: takes its samples; clearance last: it checks the samples the files get).
-STAGES: tuple[str, ...] = ("resample_stage", "gcode_stage", "poses_stage", "clearance_stage")
+STAGES: tuple[str, ...] = ("resample_stage", "gcode_stage", "poses_stage", "picture_stage",
+           "clearance_stage")
 
 
 def _modules() -> list[ModuleType]:

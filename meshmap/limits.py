@@ -12,8 +12,8 @@ import numbers
 
 from meshmap.errors import ParameterError
 
-__all__ = ["MAX_GCODE_MOVES", "MAX_PATH_SAMPLES", "MAX_SOLVER_SAMPLES", "MAX_STARTS", "check_count",
-           "human_bytes"]
+__all__ = ["MAX_GCODE_MOVES", "MAX_PATCH_RESOLUTION", "MAX_PATH_SAMPLES", "MAX_SOLVER_SAMPLES",
+           "MAX_STARTS", "check_count", "human_bytes"]
 
 #: Samples of a written path (map, place, spline): each holds its point, normal, tangent,
 #: flat coordinates, parameter and Jacobian, about :data:`PATH_SAMPLE_BYTES` while it is built.
@@ -29,6 +29,8 @@ START_BYTES = 400 * 384
 #: in memory with its numbers while the file is written, about :data:`GCODE_MOVE_BYTES`.
 MAX_GCODE_MOVES = 10_000_000
 GCODE_MOVE_BYTES = 200
+#: Grid cells along each side of the surface patch under a path (16 million vertices at most).
+MAX_PATCH_RESOLUTION = 4000
 
 
 def human_bytes(n: float) -> str:
