@@ -53,20 +53,20 @@ def main() -> None:
     pose = PoseSettings(lead_deg=10.0, tilt_deg=5.0)
     poses = tool_poses(path, pose)
     joints = ac_table_inverse(poses.positions, poses.tool_vectors, along=path.parameter)
+    pose_rows = np.column_stack([poses.positions, poses.quaternions])
+    joint_rows = np.column_stack([joints.xyz, np.degrees(joints.a), np.degrees(joints.c)])
+    vector_rows = np.column_stack([poses.positions, poses.tool_vectors])
     cases = {
         "poses (CSV)": (
             lambda: WRITERS["poses"].render(path, pose, "poses.csv"),
-            lambda d=np.column_stack([poses.positions, poses.quaternions]):
-                _savetxt(d, delimiter=",", fmt="%.17g")),
+            lambda: _savetxt(pose_rows, delimiter=",", fmt="%.17g")),
         "gcode-5axis ac-table": (
             lambda: WRITERS["gcode-5axis"].render(path, FiveAxisSettings(pose=pose)),
-            lambda d=np.column_stack([joints.xyz, np.degrees(joints.a), np.degrees(joints.c)]):
-                _savetxt(d, fmt="G1 X%.4f Y%.4f Z%.4f A%.4f C%.4f")),
+            lambda: _savetxt(joint_rows, fmt="G1 X%.4f Y%.4f Z%.4f A%.4f C%.4f")),
         "gcode-5axis tool-vector": (
             lambda: WRITERS["gcode-5axis"].render(
                 path, FiveAxisSettings(kinematics="tool-vector", pose=pose)),
-            lambda d=np.column_stack([poses.positions, poses.tool_vectors]):
-                _savetxt(d, fmt="G1 X%.4f Y%.4f Z%.4f I%.6f J%.6f K%.6f")),
+            lambda: _savetxt(vector_rows, fmt="G1 X%.4f Y%.4f Z%.4f I%.6f J%.6f K%.6f")),
     }
     print(f"median of {args.repeat} runs, interleaved")
     print(f"{'file':<26}{'meshmap ms':>12}{'savetxt ms':>12}{'ratio':>8}  goal <= 2")

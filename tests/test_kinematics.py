@@ -232,11 +232,11 @@ def test_gcode_retracts_and_travels_between_pieces(kinematics):
     retract = words[100]
     rapid = words[101]
     if kinematics == "ac-table":
-        tip, vec = ac_table_forward([[retract[k] for k in "XYZ"]], [math.radians(retract["A"])],
+        tip, _ = ac_table_forward([[retract[k] for k in "XYZ"]], [math.radians(retract["A"])],
                                     [math.radians(retract["C"])])
         np.testing.assert_allclose(tip[0], poses.positions[99] + 2.0 * poses.tool_vectors[99],
                                    atol=1e-3)
-        tip, vec = ac_table_forward([[rapid[k] for k in "XYZ"]], [math.radians(rapid["A"])],
+        tip, _ = ac_table_forward([[rapid[k] for k in "XYZ"]], [math.radians(rapid["A"])],
                                     [math.radians(rapid["C"])])
         np.testing.assert_allclose(tip[0], poses.positions[100] + 2.0 * poses.tool_vectors[100],
                                    atol=1e-3)

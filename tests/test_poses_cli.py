@@ -44,7 +44,7 @@ def test_every_path_command_writes_poses_and_5axis_gcode(command, tmp_path, caps
     poses, gcode, report = tmp_path / "t.csv", tmp_path / "t.nc", tmp_path / "r.json"
     code = main([*argv, *SETTINGS, "--poses", str(poses), "--gcode-5axis", str(gcode),
                  "-o", str(report)])
-    out, err = capsys.readouterr()
+    err = capsys.readouterr().err
     assert code == 0, err
     assert "warning" not in err
     doc = json.loads(report.read_text())

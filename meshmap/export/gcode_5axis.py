@@ -151,25 +151,25 @@ def _header(toolpath: Toolpath, settings: FiveAxisSettings, joints) -> str:
     pose = settings.pose
     c = settings.rotary_center
     lines = [
-        f"meshmap 5-axis G-code: {toolpath.name} on the {surface.label},"
-        f" {surface.map_name} map",
-        f"samples {len(toolpath)}, pieces {len(toolpath.breaks) + 1},"
-        f" length {toolpath.length_3d:.6g}",
-        f"tool tip: the surface point + standoff {pose.standoff:g} along the outward normal;"
-        f" lead {pose.lead_deg:g} deg, tilt {pose.tilt_deg:g} deg",
-        f"feed {settings.feed:g} per minute; retract {settings.retract:g} along the tool"
-        " between pieces; lengths in the surface's unit (G21: mm)",
+        (f"meshmap 5-axis G-code: {toolpath.name} on the {surface.label},"
+         f" {surface.map_name} map"),
+        (f"samples {len(toolpath)}, pieces {len(toolpath.breaks) + 1},"
+         f" length {toolpath.length_3d:.6g}"),
+        (f"tool tip: the surface point + standoff {pose.standoff:g} along the outward normal;"
+         f" lead {pose.lead_deg:g} deg, tilt {pose.tilt_deg:g} deg"),
+        (f"feed {settings.feed:g} per minute; retract {settings.retract:g} along the tool"
+         " before and after each piece; lengths in the surface's unit (G21: mm)"),
     ]
     if joints is not None:
         a, cc = np.degrees(joints.a), np.degrees(joints.c)
         lines += [
-            "kinematics ac-table: table-table; A tilts the table about machine X, C turns it"
-            " about the table's Z; both right-handed, through the rotary centre"
-            f" X{c[0]:g} Y{c[1]:g} Z{c[2]:g}; tool vector machine +Z",
-            f"A {a.min():.4f} .. {a.max():.4f} deg, C {cc.min():.4f} .. {cc.max():.4f} deg;"
-            f" samples in the singular cone of {settings.singular_deg:g} deg [C interpolated]"
-            f" {int(joints.singular.sum())}, largest tool direction error"
-            f" {math.degrees(float(joints.deviation.max())):.3g} deg",
+            ("kinematics ac-table: table-table; A tilts the table about machine X, C turns it"
+             " about the table's Z; both right-handed, through the rotary centre"
+             f" X{c[0]:g} Y{c[1]:g} Z{c[2]:g}; tool vector machine +Z"),
+            (f"A {a.min():.4f} .. {a.max():.4f} deg, C {cc.min():.4f} .. {cc.max():.4f} deg;"
+             f" samples in the singular cone of {settings.singular_deg:g} deg [C interpolated]"
+             f" {int(joints.singular.sum())}, largest tool direction error"
+             f" {math.degrees(float(joints.deviation.max())):.3g} deg"),
         ]
     else:
         lines.append("kinematics tool-vector: X Y Z the tool tip in part coordinates, I J K the"

@@ -152,7 +152,7 @@ def tool_frames(normals: Array, tangents: Array) -> tuple[Array, NDArray[np.bool
     Examples
     --------
     >>> f, _ = tool_frames(np.array([[0.0, 0.0, 1.0]]), np.array([[1.0, 0.0, 0.0]]))
-    >>> f[0].round(12).tolist()  # x forward, y to the right (-Y), z down
+    >>> (f[0].round(12) + 0.0).tolist()  # x forward, y to the right (-Y), z down
     [[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]]
     """
     z = -np.asarray(normals, dtype=np.float64)
