@@ -35,12 +35,16 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
 
 from meshmap.errors import ParameterError
 from meshmap.surface import Array
+
+if TYPE_CHECKING:
+    from meshmap.toolpath import Toolpath
 
 __all__ = ["PoseSettings", "ToolPoses", "frame_quaternions", "tool_frames", "tool_poses"]
 
@@ -186,7 +190,7 @@ def _least_axis(z: Array) -> Array:
     return np.eye(3)[np.argmin(np.abs(z), axis=1)]
 
 
-def tool_poses(toolpath, settings: PoseSettings | None = None) -> ToolPoses:
+def tool_poses(toolpath: Toolpath, settings: PoseSettings | None = None) -> ToolPoses:
     """The tool's pose at every sample of ``toolpath`` (a :class:`~meshmap.toolpath.Toolpath`).
 
     Parameters
