@@ -35,12 +35,16 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
 
 from meshmap.errors import ParameterError
 from meshmap.surface import Array
+
+if TYPE_CHECKING:
+    from meshmap.toolpath import Toolpath
 
 __all__ = ["PoseSettings", "ToolPoses", "frame_quaternions", "tool_frames", "tool_poses"]
 
@@ -152,7 +156,7 @@ def tool_frames(normals: Array, tangents: Array) -> tuple[Array, NDArray[np.bool
     Examples
     --------
     >>> f, _ = tool_frames(np.array([[0.0, 0.0, 1.0]]), np.array([[1.0, 0.0, 0.0]]))
-    >>> f[0].round(12).tolist()  # x forward, y to the right (-Y), z down
+    >>> (f[0].round(12) + 0.0).tolist()  # x forward, y to the right (-Y), z down
     [[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]]
     """
     z = -np.asarray(normals, dtype=np.float64)
@@ -186,7 +190,7 @@ def _least_axis(z: Array) -> Array:
     return np.eye(3)[np.argmin(np.abs(z), axis=1)]
 
 
-def tool_poses(toolpath, settings: PoseSettings | None = None) -> ToolPoses:
+def tool_poses(toolpath: Toolpath, settings: PoseSettings | None = None) -> ToolPoses:
     """The tool's pose at every sample of ``toolpath`` (a :class:`~meshmap.toolpath.Toolpath`).
 
     Parameters
