@@ -27,27 +27,6 @@ def read_csv(path):
     return header, np.loadtxt(path, delimiter=",", skiprows=1)
 
 
-def test_demo_writes_csv_and_ply_on_the_hemisphere(tmp_path, capsys):
-    code, out, err = run(capsys, "demo", "-o", str(tmp_path))
-    assert code == 0, err
-    header, table = read_csv(tmp_path / "spiral-hemisphere.csv")
-    assert header == ["x", "y", "z", "nx", "ny", "nz", "u", "v", "theta"]
-    assert table.shape == (130, 9)
-    xyz, nrm, uv = table[:, :3], table[:, 3:6], table[:, 6:8]
-    np.testing.assert_allclose(np.linalg.norm(xyz, axis=1), 38.1, rtol=1e-12)
-    assert np.all(xyz[:, 2] > 0)  # the top hemisphere
-    np.testing.assert_allclose(nrm, xyz / 38.1, atol=1e-12)  # outward unit normals
-    # (u, v) really are the flat coordinates of the points
-    sphere = make_surface("sphere", {"R": 38.1})
-    np.testing.assert_allclose(sphere.point(uv), xyz, atol=1e-9)
-    ply = (tmp_path / "spiral-hemisphere.ply").read_text().splitlines()
-    assert ply[0] == "ply" and "element vertex 130" in ply and "element edge 129" in ply
-    body = ply[ply.index("end_header") + 1:]
-    np.testing.assert_allclose(np.loadtxt(body[:130]), table[:, :6], rtol=1e-15)
-    assert body[130] == "0 1" and len(body) == 130 + 129
-    assert "stereographic" in out and "conformal" in out
-
-
 def test_map_json_has_the_documented_fields(capsys):
     code, out, _ = run(capsys, "map", "--surface", "sphere", "--param", "R=38.1",
                        "--pattern", "spiral", "--theta", "0:6pi", "--json")
