@@ -133,7 +133,7 @@ def add_output_args(p: argparse.ArgumentParser) -> None:
     """``--FORMAT FILE`` for every writer, ``-o FILE`` and ``--json``."""
     for writer in WRITERS.values():
         if writer.name != "json":
-            p.add_argument(f"--{writer.name.replace('_', '-')}", dest=writer.name, metavar="FILE",
+            p.add_argument(f"--{writer.name.replace('_', '-')}", dest=writer.dest, metavar="FILE",
                            help=f"write {writer.help}")
     suffixes = ", ".join(s for w in WRITERS.values() if not w.option_only for s in w.suffixes)
     p.add_argument("-o", "--output", action="append", metavar="FILE",
