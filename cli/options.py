@@ -9,7 +9,7 @@ import argparse
 import os
 
 from meshmap.export import WRITERS
-from meshmap.limits import MAX_PATH_SAMPLES
+from meshmap.limits import MAX_DESIGN_POINTS, MAX_PATH_SAMPLES
 
 
 def parse_assignments(items: list[str] | None, what: str) -> dict[str, float]:
@@ -103,22 +103,42 @@ def add_pattern_args(
     samples_help: str = "samples, evenly spaced along the path on the surface, plus the"
                         f" pattern's corners (default 130, 2 to {MAX_PATH_SAMPLES:,})",
 ) -> None:
-    """``--pattern``, ``--pattern-param``, ``--theta``, ``--samples``."""
+    """``--pattern``, ``--pattern-param``, ``--theta``, ``--samples``, and for designs
+    ``--chord-tolerance`` and ``--design-origin``."""
     p.add_argument("--pattern", required=True, metavar="NAME|FILE",
-                   help="spiral, square_spiral, boustrophedon, raster, rose, or a CSV of u,v")
+                   help="spiral, square_spiral, boustrophedon, raster, rose, a CSV of u,v, or a"
+                        " design: an SVG drawing (.svg) or a planar G-code file (.gcode, .gco,"
+                        " .g), in mm, each stroke a piece of the path")
     p.add_argument("--pattern-param", action="append", metavar="NAME=VALUE",
                    help="pattern parameter, e.g. alpha=1, omega=2 (repeatable)")
     p.add_argument("--theta", metavar="START:END",
                    help="parameter range, e.g. 0:6pi or -pi:pi (default: the pattern's own)")
     p.add_argument("--samples", type=int, default=130, help=samples_help)
+    p.add_argument("--chord-tolerance", type=float, metavar="MM",
+                   help="for an SVG or G-code pattern: the largest distance between its curves"
+                        " (Beziers, arcs) and the chords that replace them (default 0.01 mm;"
+                        f" a design may take at most {MAX_DESIGN_POINTS:,} points)")
+    p.add_argument("--design-origin", choices=("file", "center"),
+                   help="for an SVG or G-code pattern: its coordinates as in the file (the"
+                        " default), or moved so that its box is centred on flat (0, 0)")
 
 
 def pattern_from_args(args: argparse.Namespace):
     """The pattern and theta range ``--pattern``, ``--pattern-param`` and ``--theta`` give."""
     from meshmap.cli.numbers import parse_theta_range
+    from meshmap.designs import is_design
+    from meshmap.errors import ParameterError
     from meshmap.patterns import make_pattern
 
-    pattern = make_pattern(args.pattern, parse_assignments(args.pattern_param, "--pattern-param"))
+    if not is_design(args.pattern):
+        for option in ("chord_tolerance", "design_origin"):
+            if getattr(args, option) is not None:
+                raise ParameterError(f"--{option.replace('_', '-')} applies to SVG and G-code"
+                                     f" patterns only (.svg, .gcode, .gco, .g), not to"
+                                     f" {args.pattern!r}")
+
+    pattern = make_pattern(args.pattern, parse_assignments(args.pattern_param, "--pattern-param"),
+                           chord_tolerance=args.chord_tolerance, origin=args.design_origin)
     theta = parse_theta_range(args.theta) if args.theta else None
     return pattern, theta
 

@@ -51,6 +51,23 @@ def distortion_lines(r: dict) -> list[str]:
     ]
 
 
+def pattern_name(r: dict) -> str:
+    """``spiral``, or ``svg drawing 'logo.svg'`` for a design."""
+    p = r["pattern"]
+    if "pieces" in p and p.get("file"):
+        return f"{p['format']} drawing {p['file']!r}"
+    return p["name"]
+
+
+def pieces_line(r: dict) -> list[str]:
+    """How many pieces the path has, when more than one."""
+    if r.get("pieces", 1) < 2:
+        return []
+    travel = r["pattern"].get("travel")
+    extra = f", {travel:.6g} of travel between them in the plane" if travel else ""
+    return [f"  pieces      {r['pieces']} (each after the first starts a break{extra})"]
+
+
 def outputs_line(r: dict) -> list[str]:
     """``wrote ...`` when files were written."""
     return [f"  wrote       {', '.join(r['outputs'])}"] if r.get("outputs") else []
@@ -60,9 +77,10 @@ def path_summary(r: dict) -> str:
     """Human-readable summary of a pattern's path report."""
     d = r["distortion"]
     lines = [
-        f"{r['pattern']['name']} on {surface_line(r)} with the {r['map']} map ({r['map_kind']})",
+        f"{pattern_name(r)} on {surface_line(r)} with the {r['map']} map ({r['map_kind']})",
         f"  samples     {r['samples']}, theta {r['theta'][0]:g} .. {r['theta'][1]:g}",
     ]
+    lines += pieces_line(r)
     if r["length_2d"]:
         lines.append(f"  length      {r['length_3d']:.6g} on the surface, {r['length_2d']:.6g}"
                      f" in the plane ({100 * (r['length_3d'] / r['length_2d'] - 1):+.3g}%)")

@@ -15,7 +15,14 @@ from meshmap.cli.options import (
     surface_from_args,
     surface_inputs,
 )
-from meshmap.cli.output import distortion_lines, outputs_line, surface_line, write_and_report
+from meshmap.cli.output import (
+    distortion_lines,
+    outputs_line,
+    pattern_name,
+    pieces_line,
+    surface_line,
+    write_and_report,
+)
 from meshmap.limits import MAX_PATH_SAMPLES, MAX_SOLVER_SAMPLES, MAX_STARTS
 
 NAME = "place"
@@ -114,7 +121,7 @@ def summary(r: dict) -> str:
     """Human-readable summary of a placement report."""
     pl = r["placement"]
     lines = [
-        (f"{r['pattern']['name']} on {surface_line(r)} with the {r['map']} map:"
+        (f"{pattern_name(r)} on {surface_line(r)} with the {r['map']} map:"
          f" {pl['transform']} K, objective {pl['objective']}"),
         (f"  verdict     {pl['verdict']}: {pl['equations']} equations,"
          f" {pl['dof']} degrees of freedom"),
@@ -135,5 +142,6 @@ def summary(r: dict) -> str:
                      f" {b['achieved']:.9g}, error {b['error']:.3g} ({b['kind']}, {b['mode']})")
     lines.append(f"  path        {r['samples']} samples, theta {r['theta'][0]:g} .."
                  f" {r['theta'][1]:g}, length {r['length_3d']:.6g} on the surface")
+    lines += pieces_line(r)
     lines += distortion_lines(r)[:2]
     return "\n".join(lines + outputs_line(r)) + "\n"

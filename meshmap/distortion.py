@@ -54,18 +54,25 @@ class Distortion:
         return asdict(self)
 
 
-def path_errors(points_3d: ArrayLike, points_2d: ArrayLike) -> tuple[float, float]:
+def path_errors(points_3d: ArrayLike, points_2d: ArrayLike,
+                drawn: ArrayLike | None = None) -> tuple[float, float]:
     """The paper's E_i and E_c (eq. 24) over consecutive samples.
 
     ``E_i = sum_k (|P_{k+1} - P_k| - |q_{k+1} - q_k|)^2`` compares segment lengths on the
     surface and in the plane; ``E_c = sum_k (a3_k - a2_k)^2`` compares the turning angles
-    between consecutive segments (radians).
+    between consecutive segments (radians). ``drawn`` ((n - 1,) bool, optional) leaves out
+    the segments that are not part of the path (the travels between pieces) and the turns
+    next to them.
     """
     p = np.asarray(points_3d, dtype=np.float64)
     q = np.asarray(points_2d, dtype=np.float64)
     dp, dq = np.diff(p, axis=0), np.diff(q, axis=0)
     lp, lq = np.linalg.norm(dp, axis=1), np.linalg.norm(dq, axis=1)
-    e_i = float(np.sum((lp - lq) ** 2))
+    if drawn is None:
+        e_i = float(np.sum((lp - lq) ** 2))
+    else:
+        drawn = np.asarray(drawn, dtype=bool)
+        e_i = float(np.sum(((lp - lq) ** 2)[drawn]))
 
     def turning(d: Array, lengths: Array) -> Array:
         a, b = d[:-1], d[1:]
@@ -75,11 +82,14 @@ def path_errors(points_3d: ArrayLike, points_2d: ArrayLike) -> tuple[float, floa
         return np.arctan2(sin, cos)
 
     keep = (lp[:-1] > 0) & (lp[1:] > 0) & (lq[:-1] > 0) & (lq[1:] > 0)
+    if drawn is not None:
+        keep &= drawn[:-1] & drawn[1:]
     e_c = float(np.sum((turning(dp, lp) - turning(dq, lq))[keep] ** 2)) if len(dp) > 1 else 0.0
     return e_i, e_c
 
 
-def distortion(jacobian: ArrayLike, points_3d: ArrayLike, points_2d: ArrayLike) -> Distortion:
+def distortion(jacobian: ArrayLike, points_3d: ArrayLike, points_2d: ArrayLike,
+               drawn: ArrayLike | None = None) -> Distortion:
     """Summarise the distortion of a map along a sampled path.
 
     Parameters
@@ -90,13 +100,15 @@ def distortion(jacobian: ArrayLike, points_3d: ArrayLike, points_2d: ArrayLike) 
         The mapped samples.
     points_2d : (n, 2) float
         The flat samples.
+    drawn : (n - 1,) bool, optional
+        Which segments are part of the path (see :func:`path_errors`); all when omitted.
     """
     s1, s2 = singular_values(jacobian)
     ok = np.isfinite(s1) & np.isfinite(s2)
     s1, s2 = s1[ok], s2[ok]
     with np.errstate(divide="ignore"):
         ratio = np.where(s2 > 0, s1 / s2, np.inf)
-    e_i, e_c = path_errors(points_3d, points_2d)
+    e_i, e_c = path_errors(points_3d, points_2d, drawn)
     return Distortion(
         sigma_min=float(np.min(s2)),
         sigma_max=float(np.max(s1)),

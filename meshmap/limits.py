@@ -12,7 +12,8 @@ import numbers
 
 from meshmap.errors import ParameterError
 
-__all__ = ["MAX_PATH_SAMPLES", "MAX_SOLVER_SAMPLES", "MAX_STARTS", "check_count", "human_bytes"]
+__all__ = ["MAX_DESIGN_POINTS", "MAX_PATH_SAMPLES", "MAX_SOLVER_SAMPLES", "MAX_STARTS",
+           "check_count", "human_bytes"]
 
 #: Samples of a written path (map, place, spline): each holds its point, normal, tangent,
 #: flat coordinates, parameter and Jacobian, about :data:`PATH_SAMPLE_BYTES` while it is built.
@@ -21,6 +22,9 @@ PATH_SAMPLE_BYTES = 320
 #: Samples that bracket a placement's extremes: every solver step evaluates the surface there.
 MAX_SOLVER_SAMPLES = 1_000_000
 SOLVER_SAMPLE_BYTES = 400
+#: Points of a drawing read from an SVG or G-code file, its curves sampled to the chord
+#: tolerance: every point becomes a sample of the path, so the limit is the path's.
+MAX_DESIGN_POINTS = MAX_PATH_SAMPLES
 #: Starts of a placement's search: each is screened on 384 samples and may be polished.
 MAX_STARTS = 10_000
 START_BYTES = 400 * 384

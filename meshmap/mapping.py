@@ -17,7 +17,7 @@ from meshmap.distortion import distortion
 from meshmap.errors import ParameterError
 from meshmap.limits import MAX_PATH_SAMPLES, PATH_SAMPLE_BYTES, check_count
 from meshmap.patterns import Pattern
-from meshmap.sampling import Curve, sample_arclength
+from meshmap.sampling import Curve, sample_arclength, sample_pieces
 from meshmap.surface import Surface
 from meshmap.tolerances import SINGULAR_M
 from meshmap.toolpath import Toolpath, unit_tangents
@@ -122,6 +122,28 @@ def _check_in_domain(surface: Surface, theta: Array, uv: Array, normals: Array) 
         )
 
 
+def _drawn(n: int, breaks: tuple[int, ...]) -> NDArray[np.bool_]:
+    """(n - 1,) False for the moves into the breaks."""
+    drawn = np.ones(n - 1, dtype=bool)
+    drawn[np.asarray(breaks, dtype=np.intp) - 1] = False
+    return drawn
+
+
+def _pieces(pattern: Pattern, start: float, end: float) -> Array | None:
+    """The pattern's pieces within the range, or None when the range is one piece."""
+    if not end > start:
+        return None
+    ranges = pattern.piece_ranges(start, end)
+    if len(ranges) == 0:
+        raise ParameterError(
+            f"theta range {start:g}:{end:g} holds none of the pieces of the {pattern.name}"
+            " (it lies on a travel between them)"
+        )
+    if len(ranges) == 1 and ranges[0, 0] == start and ranges[0, 1] == end:
+        return None
+    return ranges
+
+
 def map_pattern(
     surface: Surface,
     pattern: Pattern,
@@ -144,7 +166,9 @@ def map_pattern(
         ``[b1, b2]``; the pattern's default range when omitted.
     samples : int
         Number of samples, evenly spaced by arc length along the path on the surface (2 to
-        :data:`meshmap.limits.MAX_PATH_SAMPLES`).
+        :data:`meshmap.limits.MAX_PATH_SAMPLES`). A pattern in pieces (a drawing) shares
+        them among its pieces by length, each piece's two ends among them; no sample lies on
+        a travel between pieces, and each piece after the first starts a break of the path.
     K : (3, 3) float, optional
         Planar transform of eq. (9); identity when omitted.
     keep_corners : bool
@@ -172,16 +196,29 @@ def map_pattern(
                           bytes_each=PATH_SAMPLE_BYTES)
     curve = PlacedCurve(pattern, surface, k)
     start, end = float(theta_range[0]), float(theta_range[1])
+    pieces = _pieces(pattern, start, end)
     if end > start:  # a dense check first (sample_arclength refuses bad ranges itself)
         dense = np.linspace(start, end, 4097)
+        if pieces is not None:  # travels between pieces are not part of the path
+            dense = dense[~pattern.on_travel(dense)]
         flat = curve.flat(dense)
         _check_in_domain(surface, dense, flat, surface.evaluate(flat)[1])
-    theta, _ = sample_arclength(curve, (start, end), int(samples))
+    if pieces is None:
+        theta, _ = sample_arclength(curve, (start, end), int(samples))
+    else:
+        theta, _ = sample_pieces(curve, pieces, int(samples))
     if keep_corners:
         theta = np.union1d(theta, pattern.corners(start, end))
     if include_theta is not None:
         extra = np.asarray(include_theta, dtype=np.float64).ravel()
-        theta = np.union1d(theta, extra[(extra >= start) & (extra <= end)])
+        extra = extra[(extra >= start) & (extra <= end)]
+        theta = np.union1d(theta, extra if pieces is None else extra[~pattern.on_travel(extra)])
+    breaks: tuple[int, ...] = ()
+    if pieces is not None:
+        within = np.searchsorted(pieces[:, 0], theta, side="right") - 1
+        theta = theta[(within >= 0) & (theta <= pieces[np.maximum(within, 0), 1])]
+        within = np.searchsorted(pieces[:, 0], theta, side="right") - 1
+        breaks = tuple(int(i) for i in np.flatnonzero(np.diff(within)) + 1)
     uv = curve.flat(theta)
     points, normals, jac = surface.evaluate(uv)
     _check_in_domain(surface, theta, uv, normals)
@@ -194,9 +231,10 @@ def map_pattern(
         points=points,
         normals=normals,
         tangents=unit_tangents(np.einsum("...ij,...j->...i", jac, duv), points),
-        distortion=distortion(jac, points, uv),
+        distortion=distortion(jac, points, uv, _drawn(len(theta), breaks) if breaks else None),
         report={"pattern": pattern.describe(), "K": k.tolist()},
         name=pattern.name,
+        breaks=breaks,
         curve=curve,
         pattern=pattern,
         K=k,

@@ -206,6 +206,22 @@ class Pattern(Curve):
         """(k,) theta values in ``(start, end)`` where the direction jumps (none if smooth)."""
         return np.zeros(0)
 
+    def piece_ranges(self, start: float, end: float) -> Array:
+        """The pieces of the pattern within ``[start, end]``, as theta intervals.
+
+        Returns
+        -------
+        ranges : (k, 2) float
+            Increasing, disjoint ``[begin, end]`` intervals; ``[[start, end]]`` for a pattern
+            in one piece (a drawing of several pieces has a travel between consecutive ones).
+        """
+        return np.array([[float(start), float(end)]])
+
+    def on_travel(self, theta: ArrayLike) -> NDArray[np.bool_]:
+        """Whether each theta lies on a travel between two pieces (strictly between them):
+        never, for a pattern in one piece."""
+        return np.zeros(np.shape(theta), dtype=bool)
+
     # description ------------------------------------------------------------------------
     def describe(self) -> dict:
         """JSON-ready description: name, params, formula, default theta, source, note."""
@@ -614,7 +630,7 @@ PATTERNS: dict[str, type[Pattern]] = {
     cls.name: cls for cls in (Spiral, SquareSpiral, Boustrophedon, Rose, Raster)
 }
 
-_PATH_SUFFIXES = {".csv", ".txt", ".tsv", ".dat", ".xy"}
+_PATH_SUFFIXES = {".csv", ".txt", ".tsv", ".dat", ".xy", ".svg", ".gcode", ".gco", ".g"}
 
 
 def _looks_like_path(text: str) -> bool:
@@ -627,19 +643,25 @@ def _looks_like_path(text: str) -> bool:
 
 
 def make_pattern(
-    name_or_path: str | os.PathLike[str], params: Mapping[str, Any] | None = None
+    name_or_path: str | os.PathLike[str], params: Mapping[str, Any] | None = None, *,
+    chord_tolerance: float | None = None, origin: str | None = None,
 ) -> Pattern:
-    """Build a pattern by name (:data:`PATTERNS`) or from a CSV file of ``u,v`` points.
+    """Build a pattern by name (:data:`PATTERNS`), from a CSV file of ``u,v`` points, or from
+    a design (an SVG drawing or a planar G-code file: :func:`meshmap.designs.read_design`).
 
     Parameters
     ----------
     name_or_path : str or path-like
         ``spiral``, ``square_spiral``, ``boustrophedon``, ``rose``, ``raster`` (``-`` and
-        capitals are accepted: ``Square-Spiral``), or the path of a CSV file (see
-        :func:`read_polyline_csv`).
+        capitals are accepted: ``Square-Spiral``), the path of a CSV file (see
+        :func:`read_polyline_csv`), or of a ``.svg``, ``.gcode``, ``.gco`` or ``.g`` file.
     params : mapping of str to float, optional
         The pattern's parameters (real numbers); defaults for missing
         ones. A file pattern takes none.
+    chord_tolerance : float, optional
+        For a design: the largest distance in mm between its curves and their chords.
+    origin : {"file", "center"}, optional
+        For a design: its coordinates as in the file (the default), or centred on (0, 0).
 
     Returns
     -------
@@ -664,6 +686,14 @@ def make_pattern(
     if not isinstance(key, str):
         raise ParameterError(f"pattern name must be text, got {type(key).__name__}")
     normal = key.strip().lower().replace("-", "_")
+    from meshmap.designs import is_design, read_design
+
+    design = bool(key.strip()) and is_design(key)
+    if not design:
+        for value, what in ((chord_tolerance, "a chord tolerance"), (origin, "an origin")):
+            if value is not None:
+                raise ParameterError(f"{what} applies to SVG and G-code patterns only, not to"
+                                     f" {key!r}")
     if normal in PATTERNS:
         return PATTERNS[normal](**params)
     if key.strip() and _looks_like_path(key):
@@ -672,8 +702,11 @@ def make_pattern(
                 f"pattern file {key!r} takes no parameters (got {', '.join(sorted(params))});"
                 " place it with K instead"
             )
+        if design:
+            return read_design(key, chord_tolerance, origin or "file")
         return Polyline.from_csv(key)
     known = ", ".join(PATTERNS)
     raise UnknownNameError(
-        f"unknown pattern {key!r} (patterns: {known}, or the path of a CSV file of u,v points)"
+        f"unknown pattern {key!r} (patterns: {known}, the path of a CSV file of u,v points,"
+        " or of an SVG or G-code design)"
     )

@@ -5,7 +5,8 @@ pattern (:mod:`meshmap.patterns`), a pattern placed on a surface (:mod:`meshmap.
 spline on a surface (:mod:`meshmap.spline`). :func:`sample_arclength` spaces samples evenly
 along a whole range (the paper printed 130 evenly spaced points per pattern);
 :func:`sample_between` does so within each interval between given knots (the points a spline
-passes through stay among the samples).
+passes through stay among the samples); :func:`sample_pieces` spreads samples over disjoint
+pieces of a curve (a drawing's strokes), none between them.
 """
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ from meshmap.tolerances import RANGE_ROUNDING
 
 Array = NDArray[np.float64]
 
-__all__ = ["Curve", "sample_arclength", "sample_between"]
+__all__ = ["Curve", "sample_arclength", "sample_between", "sample_pieces"]
 
 
 class Curve(ABC):
@@ -271,3 +272,94 @@ def _invert_arclength(curve: Curve, start: float, end: float, count: int) -> Arr
     targets = np.linspace(0.0, total, count)[1:-1]
     theta = _theta_at_lengths(speed, grid, cum, targets)
     return np.concatenate([[start], theta, [end]])
+
+
+def sample_pieces(curve: Curve, pieces: ArrayLike, n: int) -> tuple[Array, tuple[int, ...]]:
+    """About ``n`` samples over disjoint pieces of a curve, by arc length, none between them.
+
+    Each piece gets a number of segments proportional to its arc length (at least one: its
+    two ends are always among the samples), evenly spaced along it; nothing is sampled or
+    evaluated between pieces. The arc length is integrated as in :func:`sample_arclength`,
+    with panel boundaries at the curve's :meth:`~Curve.breakpoints`.
+
+    Parameters
+    ----------
+    curve : Curve
+        The curve (a drawing placed on a surface).
+    pieces : (k, 2) float
+        Increasing, disjoint ``[begin, end]`` theta intervals, ``end > begin``.
+    n : int
+        Samples wanted, ``n >= 2``; ``2 k`` when that is more (each piece's two ends).
+
+    Returns
+    -------
+    theta : (m,) float
+        Increasing, with each piece's ends exactly.
+    breaks : tuple of int
+        The index of each piece's first sample, after the first piece.
+
+    Raises
+    ------
+    ParameterError
+        For pieces that overlap or are empty, a piece of zero length, or a curve that is not
+        finite on them.
+    """
+    ranges = np.asarray(pieces, dtype=np.float64).reshape(-1, 2)
+    count = _check_count(n)
+    starts, ends = ranges[:, 0], ranges[:, 1]
+    if len(ranges) == 0 or not (np.all(ends > starts) and np.all(starts[1:] > ends[:-1])):
+        raise ParameterError("pieces must be increasing, disjoint theta intervals")
+    k = len(ranges)
+    width = ends - starts
+    panels = int(min(_MAX_PANELS, max(_MIN_PANELS, math.ceil(16 * width.sum()
+                                                             * curve.frequency))))
+    per = np.maximum(1, np.ceil(panels * width / width.sum())).astype(np.intp)
+    first = np.concatenate([[0], np.cumsum(per + 1)[:-1]])
+    piece = np.repeat(np.arange(k), per + 1)
+    step = (np.arange(len(piece)) - first[piece]) / per[piece]
+    grid = starts[piece] + width[piece] * step
+    grid[first + per] = ends
+    corners = np.asarray(curve.breakpoints(float(starts[0]), float(ends[-1])),
+                         dtype=np.float64).reshape(-1)
+    at = np.searchsorted(starts, corners, side="right") - 1
+    inside = (at >= 0) & (corners < ends[np.maximum(at, 0)]) & (corners > starts[np.maximum(at, 0)])
+    grid, index = np.unique(np.concatenate([grid, corners[inside]]), return_index=True)
+    piece = np.concatenate([piece, at[inside]])[index]
+    same = piece[1:] == piece[:-1]  # panels within a piece (the others span a travel)
+    lengths = np.zeros(len(grid) - 1)
+    with np.errstate(over="ignore", invalid="ignore"):  # refused below, in one line
+        lengths[same] = _gauss(curve.speed, grid[:-1][same], grid[1:][same])
+    if not np.all(np.isfinite(lengths)):
+        bad = grid[:-1][~np.isfinite(lengths)][0]
+        raise ParameterError(
+            f"the curve is not finite near theta = {bad:.6g} (it leaves the domain where it is"
+            " defined), so its arc length cannot be measured"
+        )
+    cum = np.concatenate([[0.0], np.cumsum(lengths)])
+    begin = cum[np.searchsorted(grid, starts)]
+    piece_length = cum[np.searchsorted(grid, ends)] - begin
+    if not np.all(piece_length > 0):
+        bad = int(np.argmin(piece_length > 0))
+        raise ParameterError(
+            f"piece {bad + 1} (theta {starts[bad]:g}:{ends[bad]:g}) has zero length; nothing"
+            " to sample"
+        )
+    segments = _share(max(count - k, k), piece_length)
+    interval = np.repeat(np.arange(k), segments - 1)
+    j = np.arange(len(interval)) - np.repeat(np.cumsum(segments - 1) - (segments - 1),
+                                             segments - 1) + 1
+    targets = begin[interval] + j / segments[interval] * piece_length[interval]
+    inner = _theta_at_lengths(curve.speed, grid, cum, targets)
+    theta = np.unique(np.concatenate([starts, ends, inner]))
+    breaks = tuple(int(i) for i in np.searchsorted(theta, starts[1:]))
+    return theta, breaks
+
+
+def _share(total: int, weights: Array) -> NDArray[np.intp]:
+    """``total`` split in proportion to ``weights``, at least 1 each (largest remainders)."""
+    ideal = total * weights / weights.sum()
+    out = np.maximum(1, np.floor(ideal)).astype(np.intp)
+    short = total - int(out.sum())
+    if short > 0:
+        out[np.argsort(-(ideal - out), kind="stable")[:short]] += 1
+    return out

@@ -174,10 +174,15 @@ class Toolpath:
         points, normals, jac = self.surface.evaluate(uv)
         tangents = unit_tangents(np.einsum("...ij,...j->...i", jac, self.curve.flat_derivative(t)),
                                  points)
+        drawn = None
+        if breaks and all(0 < int(i) < len(t) for i in breaks):  # (bad ones refused below)
+            drawn = np.ones(len(t) - 1, dtype=bool)
+            drawn[np.asarray(breaks, dtype=np.int64) - 1] = False
         return Toolpath(
             surface=self.surface, parameter_name=self.parameter_name, parameter=t, uv=uv,
             points=points, normals=normals, tangents=tangents,
-            distortion=distortion(jac, points, uv), report=self.report, closed=self.closed,
+            distortion=distortion(jac, points, uv, drawn), report=self.report,
+            closed=self.closed,
             name=self.name, breaks=breaks, curve=self.curve,
         )
 

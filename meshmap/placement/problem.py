@@ -78,8 +78,9 @@ class Problem:
 
     def __post_init__(self) -> None:
         lo, hi = self.theta_range
-        self.theta = np.union1d(np.linspace(lo, hi, self.samples),
-                                self.pattern.breakpoints(lo, hi))
+        theta = np.union1d(np.linspace(lo, hi, self.samples), self.pattern.breakpoints(lo, hi))
+        # a pattern in pieces: way points are sought on the pieces, not on the travels
+        self.theta = theta[~self.pattern.on_travel(theta)]
         self._across = np.array(self.across).reshape(-1, 2)
 
     # the path ----------------------------------------------------------------------------

@@ -85,6 +85,7 @@ def screen(problem: Problem, p: Array) -> tuple[Array, Array]:
     on the screening samples."""
     lo, hi = problem.theta_range
     theta = np.union1d(np.linspace(lo, hi, SCREEN_SAMPLES), problem.pattern.breakpoints(lo, hi))
+    theta = theta[~problem.pattern.on_travel(theta)]  # a pattern in pieces: not on travels
     basis = problem.transform.basis(problem.pattern(theta))  # (n, 2, d)
     Q = problem.Q
     W = _inverse_sqrt(Q)
