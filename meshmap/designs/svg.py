@@ -4,7 +4,10 @@ The file is read by `svgelements <https://github.com/meerk40t/svgelements>`_ (MI
 resolves what the drawing looks like: units, ``viewBox`` and ``preserveAspectRatio``, nested
 groups and their transforms, ``<use>``, CSS styles, and shapes (``path``, ``circle``,
 ``ellipse``, ``rect`` with rounded corners, ``line``, ``polyline``, ``polygon``) as path
-segments in CSS pixels (96 per inch). Elements that are not displayed (``display: none``,
+segments, each shape in its own coordinates with the affine map to the page in CSS pixels
+(96 per inch). meshmap samples each segment in the shape's coordinates, to the tolerance
+divided by the map's largest stretch, and maps the points (an affine map takes a chord error
+of ``e`` to at most ``stretch * e``). Elements that are not displayed (``display: none``,
 ``<defs>``) are not drawn; text and images are not paths and are ignored with a warning.
 
 meshmap then turns pixels into millimetres (``25.4 / 96`` mm per px, so ``1in = 25.4 mm``,
@@ -67,7 +70,10 @@ def read_svg(path: str | os.PathLike[str], chord_tolerance: float,
     label = f"pattern file {os.fspath(path)!r}"
     p = _existing_file(path, label)
     try:
-        svg = se.SVG.parse(str(p), reify=True, ppi=96.0)
+        # reify=False: the shapes stay in their own coordinates with their transform, which
+        # meshmap applies to the sampled points (svgelements' own transform of an elliptic
+        # arc is wrong under a skew: a circle in matrix(1,0.2,-0.3,1,..) came out 2 mm off)
+        svg = se.SVG.parse(str(p), reify=False, ppi=96.0)
     except OSError as err:
         raise InputError(f"{label} cannot be read ({err.strerror or err})") from None
     except Exception as err:  # ElementTree's ParseError, or svgelements on a broken value
@@ -76,7 +82,9 @@ def read_svg(path: str | os.PathLike[str], chord_tolerance: float,
         raise InputError(f"{label} is not an SVG drawing (its root element is not <svg>)")
 
     tol_px = chord_tolerance / MM_PER_PX
-    plan: list[tuple[object, int]] = []  # (segment, steps), counted before anything is made
+    # (segment, steps), and (None, affine) where an element starts: counted before anything
+    # is made
+    plan: list[tuple[object, object]] = []
     total = 0.0
     shapes = ignored_text = ignored_images = 0
     for element in svg.elements():
@@ -89,9 +97,17 @@ def read_svg(path: str | os.PathLike[str], chord_tolerance: float,
         if not isinstance(element, se.Shape):
             continue
         shapes += 1
-        plan.append((None, 0))  # each element is pieces of its own
-        for seg in (element if isinstance(element, se.Path) else se.Path(element)).segments():
-            steps = _steps(seg, se, tol_px)
+        m = element.transform
+        affine = np.array([[m.a, m.c, m.e], [m.b, m.d, m.f]], dtype=np.float64)
+        stretch = float(np.linalg.norm(affine[:, :2], 2))  # the most it lengthens a chord error
+        if not (math.isfinite(stretch) and np.all(np.isfinite(affine))):
+            raise InputError(f"{label}: a transform that is not finite")
+        if stretch == 0:
+            continue  # scaled to a point: nothing to draw
+        plan.append((None, affine))  # each element is pieces of its own
+        shape = element if isinstance(element, se.Path) else se.Path(element)
+        for seg in shape.segments(transformed=False):
+            steps = _steps(seg, se, tol_px / stretch)
             total += steps
             check_total(total, limit, label, chord_tolerance)
             plan.append((seg, int(steps)))
@@ -135,19 +151,23 @@ def _straight(seg, se) -> bool:
         seg.rx and seg.ry and seg.sweep)
 
 
-def _pieces(plan: list[tuple[object, int]], se) -> list[Array]:
-    """One polyline (in px, y down) per subpath (``None`` in the plan: a new element)."""
+def _pieces(plan: list[tuple[object, object]], se) -> list[Array]:
+    """One polyline (in px, y down) per subpath (``None`` in the plan: a new element, with
+    the affine map from its coordinates to the page's)."""
     pieces: list[Array] = []
     current: list[Array] = []
+    affine = np.eye(2, 3)
 
     def flush() -> None:
         if len(current) > 1:
-            pieces.append(np.concatenate(current))
+            pts = np.concatenate(current)
+            pieces.append(pts @ affine[:, :2].T + affine[:, 2])
         current.clear()
 
     for seg, steps in plan:
         if seg is None:
             flush()
+            affine = steps
             continue
         if isinstance(seg, se.Move):
             flush()
