@@ -169,7 +169,6 @@ def output_targets(args: argparse.Namespace, inputs: list[str]) -> list[tuple]:
     directory exists; the export stages' settings are checked too
     (:func:`meshmap.cli.stages.writer_options`)."""
     from meshmap.cli.stages import writer_options
-
     from meshmap.export import writer_for
     from meshmap.export.atomic import AtomicOutputs
 

@@ -322,7 +322,8 @@ def sample_pieces(curve: Curve, pieces: ArrayLike, n: int) -> tuple[Array, tuple
     corners = np.asarray(curve.breakpoints(float(starts[0]), float(ends[-1])),
                          dtype=np.float64).reshape(-1)
     at = np.searchsorted(starts, corners, side="right") - 1
-    inside = (at >= 0) & (corners < ends[np.maximum(at, 0)]) & (corners > starts[np.maximum(at, 0)])
+    own = np.maximum(at, 0)
+    inside = (at >= 0) & (corners > starts[own]) & (corners < ends[own])
     grid, index = np.unique(np.concatenate([grid, corners[inside]]), return_index=True)
     piece = np.concatenate([piece, at[inside]])[index]
     same = piece[1:] == piece[:-1]  # panels within a piece (the others span a travel)

@@ -125,7 +125,55 @@ CASES = {
     "place with nothing to meet": ["place", *SPHERE, *SPIRAL],
     "unknown surface": ["map", "--surface", "sphear", *SPIRAL],
     "unknown pattern": ["map", *SPHERE, "--pattern", "spirale"],
+    # designs (SVG and G-code patterns) that cannot be drawn
+    "map -o over its SVG pattern": ["map", "--surface", "plane", "--pattern", "d.svg",
+                                    "--csv", "d.svg"],
+    "map -o over its G-code pattern": ["map", "--surface", "plane", "--pattern", "d.gcode",
+                                       "-o", "d.gcode.csv", "--csv", "d.gcode"],
+    "SVG that is not XML": ["map", "--surface", "plane", "--pattern", "not-xml.svg"],
+    "SVG whose root is not svg": ["map", "--surface", "plane", "--pattern", "html.svg"],
+    "SVG with nothing to draw": ["map", "--surface", "plane", "--pattern", "empty.svg"],
+    "SVG file missing": ["map", "--surface", "plane", "--pattern", "none.svg"],
+    "SVG circle beyond the point limit": ["map", "--surface", "plane", "--pattern", "huge.svg",
+                                          "--chord-tolerance", "1e-6"],
+    "G-code without an extruding move": ["map", "--surface", "plane", "--pattern",
+                                         "travel.gcode"],
+    "G-code at two heights": ["map", "--surface", "plane", "--pattern", "layers.gcode"],
+    "G-code line unreadable": ["map", "--surface", "plane", "--pattern", "garbled.gcode"],
+    "G-code arc beyond the point limit": ["map", "--surface", "plane", "--pattern",
+                                          "arc.gcode", "--chord-tolerance", "1e-9"],
+    "G-code binary": ["map", "--surface", "plane", "--pattern", "binary.gco"],
+    "--chord-tolerance 0": ["map", "--surface", "plane", "--pattern", "d.svg",
+                            "--chord-tolerance", "0"],
+    "--chord-tolerance nan": ["map", "--surface", "plane", "--pattern", "d.svg",
+                              "--chord-tolerance", "nan"],
+    "--chord-tolerance with a spiral": ["map", *SPHERE, *SPIRAL, "--chord-tolerance", "0.1"],
+    "--design-origin with a CSV": ["map", "--surface", "plane", "--pattern", "p.csv",
+                                   "--design-origin", "center"],
+    "--pattern-param with an SVG": ["map", "--surface", "plane", "--pattern", "d.svg",
+                                    "--pattern-param", "alpha=2"],
+    "map --theta on a travel": ["map", "--surface", "plane", "--pattern", "d.gcode",
+                                "--theta", "25:26"],
+    "place a drawing of pieces with bounds": ["place", *SPHERE, "--pattern", "d.gcode",
+                                              "--design-origin", "center", "--bounds",
+                                              "z=30:"],
 }
+_SVG = '<svg xmlns="http://www.w3.org/2000/svg" {}</svg>'
+FILES.update({
+    "d.svg": _SVG.format('width="200mm" height="200mm" viewBox="0 0 200 200"><circle cx="100"'
+                         ' cy="100" r="90"/><rect x="10" y="10" width="20" height="20"/>'),
+    "not-xml.svg": "M 0 0 L 10 10",
+    "html.svg": "<html><body><p>not a drawing</p></body></html>",
+    "empty.svg": _SVG.format('width="10mm" height="10mm"><text x="1" y="1">no paths</text>'),
+    "huge.svg": _SVG.format('><circle cx="0" cy="0" r="1e9"/>'),
+    # two strokes 10 mm apart: theta 20..30 is the travel between them
+    "d.gcode": "G1 X10 Y0 E1\nG1 X20 Y0 E2\nG0 X30 Y0\nG1 X40 Y0 E3\n",
+    "travel.gcode": "G21\nG90\nG0 X10 Y10\nG1 X20 Y20 F1200\nG1 E-1\n",
+    "layers.gcode": "G1 Z0.2\nG1 X10 Y0 E1\nG1 Z0.4\nG1 X0 Y0 E2\n",
+    "garbled.gcode": "G1 X10 Y0 E1\nG1 X20 Y=5 E2\n",
+    "arc.gcode": "G2 X0 Y0 I1000000 J0 E1\n",
+    "binary.gco": "GCDE\x00\x01\x00\x00",
+})
 
 
 def _snapshot(folder: Path) -> dict[str, str]:

@@ -14,8 +14,8 @@ import math
 
 import numpy as np
 import pytest
-
 from curve_distance import round_trip_error
+
 from meshmap import make_surface
 from meshmap.cli.main import main
 from meshmap.errors import InputError

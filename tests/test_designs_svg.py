@@ -10,8 +10,8 @@ import warnings
 
 import numpy as np
 import pytest
-
 from curve_distance import round_trip_error
+
 from meshmap import make_surface
 from meshmap.cli.main import main
 from meshmap.errors import InputError
@@ -39,20 +39,20 @@ def rotation(deg: float) -> np.ndarray:
     return np.array([[math.cos(a), -math.sin(a)], [math.sin(a), math.cos(a)]])
 
 
-def ellipse(center, radius, n=100_001, linear=np.eye(2), shift=np.zeros(2)):
+def ellipse(center, radius, n=100_001, linear=None, shift=(0.0, 0.0)):
     """Dense points of ``shift + linear (center + radius (cos t, sin t))``, closed."""
     t = np.linspace(0.0, 2 * math.pi, n)
     pts = np.asarray(center) + radius * np.stack([np.cos(t), np.sin(t)], -1)
-    return pts @ linear.T + shift
+    return pts @ (np.eye(2) if linear is None else linear).T + np.asarray(shift)
 
 
-def cubic(p, n=100_001, linear=np.eye(2), shift=np.zeros(2)):
+def cubic(p, n=100_001, linear=None, shift=(0.0, 0.0)):
     """Dense points of the cubic Bezier with control points ``p`` (4, 2), transformed."""
     t = np.linspace(0.0, 1.0, n)[:, None]
     p = np.asarray(p, dtype=np.float64)
     pts = ((1 - t) ** 3 * p[0] + 3 * (1 - t) ** 2 * t * p[1] + 3 * (1 - t) * t ** 2 * p[2]
            + t ** 3 * p[3])
-    return pts @ linear.T + shift
+    return pts @ (np.eye(2) if linear is None else linear).T + np.asarray(shift)
 
 
 def page(user: np.ndarray, mm_per_unit: float, height_mm: float) -> np.ndarray:
@@ -81,7 +81,7 @@ def test_cubic_bezier_round_trip(tmp_path):
     ctrl = np.array([[10.0, 10.0], [20.0, 80.0], [70.0, -30.0], [90.0, 50.0]])
     path = write(tmp_path, '<path d="M 10 10 C 20 80 70 -30 90 50"/>')
     for tol in (0.05, 0.002):
-        pattern, tp = mapped(path, tol)
+        _, tp = mapped(path, tol)
         truth = page(cubic(ctrl), 1.0, 100.0)
         there, back = round_trip_error(tp.points[:, :2], truth)
         assert there <= tol and back <= tol
@@ -180,7 +180,7 @@ def test_viewbox_aspect_is_kept(tmp_path):
 def test_y_is_flipped_to_a_right_handed_frame(tmp_path):
     # right then up on the screen (y down in SVG): right then up in (u, v)
     path = write(tmp_path, '<path d="M 10 90 L 20 90 L 20 80"/>')
-    pattern, tp = mapped(path)
+    pattern, _ = mapped(path)
     d1, d2 = np.diff(pattern.vertices, axis=0)
     assert d1[0] > 0 and d2[1] > 0 and d1[0] * d2[1] - d1[1] * d2[0] > 0  # a left turn
 
@@ -197,14 +197,15 @@ def test_shapes_and_several_paths_are_pieces(tmp_path):
     tol = 0.01
     pattern, tp = mapped(path, tol)
     assert pattern.pieces == 8 and len(tp.breaks) == 7
-    v = lambda pts: np.array([[x, 100.0 - y] for x, y in pts])  # noqa: E731
+    v = lambda pts: np.array([[x, 100.0 - y] for x, y in pts])
     pieces = [tp.points[p, :2] for p in tp.pieces]
     # straight shapes: their corners exactly, every sample on their sides
     for got, corners in ((pieces[0], v([(10, 10), (40, 10), (40, 30), (10, 30), (10, 10)])),
                          (pieces[2], v([(10, 50), (40, 60)])),
                          (pieces[3], v([(50, 50), (60, 60), (70, 50)])),
                          (pieces[4], v([(10, 70), (30, 70), (20, 90), (10, 70)])),
-                         (pieces[6], v([(85, 40), (95, 40)])), (pieces[7], v([(85, 45), (95, 45)]))):
+                         (pieces[6], v([(85, 40), (95, 40)])),
+                         (pieces[7], v([(85, 45), (95, 45)]))):
         assert all(np.any(np.all(np.abs(got - c) < 1e-12, axis=1)) for c in corners)
         there, back = round_trip_error(got, np.concatenate([
             np.linspace(a, b, 20001) for a, b in zip(corners[:-1], corners[1:])]))
@@ -235,11 +236,30 @@ def test_design_origin_center(tmp_path):
     assert pattern.describe()["shift"] == pytest.approx([-25.0, -75.0])
 
 
+def test_the_bundled_leaf():
+    from pathlib import Path
+
+    leaf = Path(__file__).resolve().parent.parent / "data" / "patterns" / "leaf.svg"
+    pattern = make_pattern(str(leaf))
+    # outline, midrib, stalk, six veins (three of them mirrored by scale(1,-1)), the drop
+    assert pattern.pieces == 10
+    assert pattern.describe()["page_height"] == pytest.approx(30.0, rel=1e-13)
+    cut = np.searchsorted(pattern._cum, np.r_[pattern.starts, pattern.ends])
+    pieces = [pattern.vertices[a:b + 1] for a, b in zip(cut[:10], cut[10:])]
+    np.testing.assert_allclose(pieces[1][:, 1], 15.0, atol=1e-12)  # the midrib, y = 30 of 60
+    for drawn, mirrored in zip(pieces[3:6], pieces[6:9]):  # mirrored about the midrib
+        np.testing.assert_allclose(mirrored, drawn * [1, -1] + [0, 30.0], atol=1e-12)
+
+
 def test_bad_svg_files(tmp_path):
     for text, needle in (("not xml", "cannot be read as an SVG"),
                          ("<html><body/></html>", "root element is not <svg>"),
                          (SVG.format(attrs="", body=""), "no paths to draw"),
-                         (SVG.format(attrs="", body='<path d="M 1 1"/>'), "no paths to draw")):
+                         (SVG.format(attrs="", body='<path d="M 1 1"/>'), "no paths to draw"),
+                         (SVG.format(attrs='width="40Q" height="40Q"', body='<path d="M 0 0 L'
+                                     ' 1 1"/>'), "Q \\(quarter"),
+                         (SVG.format(attrs='width="4em" height="4em" viewBox="0 0 9 9"',
+                                     body='<path d="M 0 0 L 1 1"/>'), "cannot be read")):
         p = tmp_path / "bad.svg"
         p.write_text(text)
         with pytest.raises(InputError, match=needle):
@@ -267,7 +287,8 @@ def test_cli_map_and_place_take_an_svg(tmp_path, capsys):
     pattern = make_pattern(str(svg), origin="center", chord_tolerance=0.02)
     k = 0.5 * rotation(20)
     wps = sphere.point(pattern.vertices[[3, len(pattern.vertices) - 2]] @ k.T + [2.0, 1.0])
-    (tmp_path / "w.csv").write_text("x,y,z\n" + "\n".join(",".join(f"{c:.17g}" for c in w) for w in wps))
+    rows = [",".join(f"{c:.17g}" for c in w) for w in wps]
+    (tmp_path / "w.csv").write_text("x,y,z\n" + "\n".join(rows) + "\n")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         code = main(["place", "--surface", "sphere", "--param", "R=38.1", "--pattern", str(svg),

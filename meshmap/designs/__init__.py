@@ -97,5 +97,6 @@ def check_chord_tolerance(value: object) -> float:
     """The chord tolerance as a positive finite float, or :class:`ParameterError`."""
     if isinstance(value, bool) or not isinstance(value, numbers.Real) or not (
             math.isfinite(value) and value > 0):
-        raise ParameterError(f"chord tolerance must be a positive number of mm, got {value!r}")
+        raise ParameterError(f"the chord tolerance (--chord-tolerance) must be a positive number"
+                             f" of mm, got {value!r}")
     return float(value)

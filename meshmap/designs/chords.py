@@ -7,14 +7,16 @@ straight chords, the distance from ``f(t)`` to the chord of its step is at most
 close to the polyline and every point of the polyline that close to the curve, so ``n`` is
 chosen with ``h^2 / 8 max |f''| <= tolerance``:
 
-==========================  ============================================  =================
-curve                        ``max |f''|`` (parameter)                     steps ``n``
-==========================  ============================================  =================
-quadratic Bezier ``P0..P2``  ``2 |P0 - 2 P1 + P2|`` (``t`` in 0..1)        ``sqrt(M / 8 tol)``
-cubic Bezier ``P0..P3``      ``6 max(|P0 - 2 P1 + P2|, |P1 - 2 P2 + P3|)``  ``sqrt(M / 8 tol)``
-elliptic arc, semi-axes      ``max(a, b)`` (the ellipse's angle ``t``)      ``|sweep| sqrt(max(a, b) / 8 tol)``
-``a, b``, or a circle
-==========================  ============================================  =================
+=============================  ==================================================
+curve                          ``M = max |f''|`` (parameter), steps ``n``
+=============================  ==================================================
+quadratic Bezier ``P0 P1 P2``  ``2 |P0 - 2 P1 + P2|`` (``t`` in 0..1);
+                               ``n = sqrt(M / 8 tol)``
+cubic Bezier ``P0 .. P3``      ``6 max(|P0 - 2 P1 + P2|, |P1 - 2 P2 + P3|)``;
+                               ``n = sqrt(M / 8 tol)``
+elliptic arc, semi-axes a, b   ``max(a, b)`` (the ellipse's angle ``t``);
+(a circle: a = b = r)          ``n = |sweep| sqrt(M / 8 tol)``
+=============================  ==================================================
 
 (``n`` rounded up, at least 1.) A cubic's ``f''`` is linear in ``t``, so its largest value is
 at an end: the bound is its exact maximum.

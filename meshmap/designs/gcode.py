@@ -192,8 +192,8 @@ def read_gcode(path: str | os.PathLike[str], chord_tolerance: float,
                 raise InputError(f"{where}: arcs outside the XY plane (G{s.plane}) are not"
                                  " supported")
             points = _arc(s, start, target, axes, chord_tolerance, where,
-                          lambda steps: check_total(count + 1 + steps, limit, label,
-                                                    chord_tolerance))
+                          lambda steps, used=count: check_total(used + 1 + steps, limit,
+                                                                label, chord_tolerance))
             arcs += 1
         else:
             points = [(target[0], target[1])]

@@ -76,10 +76,14 @@ def read_svg(path: str | os.PathLike[str], chord_tolerance: float,
         svg = se.SVG.parse(str(p), reify=False, ppi=96.0)
     except OSError as err:
         raise InputError(f"{label} cannot be read ({err.strerror or err})") from None
-    except Exception as err:  # ElementTree's ParseError, or svgelements on a broken value
+    except Exception as err:  # noqa: BLE001 (ParseError, or svgelements on a broken value)
         raise InputError(f"{label} cannot be read as an SVG drawing ({_one_line(err)})") from None
     if not isinstance(svg, se.SVG):
         raise InputError(f"{label} is not an SVG drawing (its root element is not <svg>)")
+    for name in ("width", "height"):
+        if re.search(r"\d\s*q\s*$", str(svg.values.get(name, "")), re.IGNORECASE):
+            raise InputError(f"{label}: the page's {name} is in Q (quarter millimetres), which"
+                             " svgelements reads as px; give it in mm")
 
     tol_px = chord_tolerance / MM_PER_PX
     # (segment, steps), and (None, affine) where an element starts: counted before anything

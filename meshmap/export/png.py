@@ -35,7 +35,9 @@ def figure(toolpath: Toolpath) -> Figure:
     if len(grid):
         points, normals, _ = surface.evaluate(grid)
         fig.surface(points, normals)
-    fig.polyline(toolpath.points, label=toolpath.name)
+    # a NaN row lifts the pen: the moves between pieces are not drawn
+    fig.polyline(np.insert(toolpath.points, list(toolpath.breaks), np.nan, axis=0),
+                 label=toolpath.name)
     fig.points(toolpath.points[:1], color=(0.1, 0.6, 0.2), size=5, label="start")
     fig.title(f"{toolpath.name} on the {surface.label}, {surface.map_name} map"
               f" ({surface.map_kind}), length {toolpath.length_3d:.4g}")
