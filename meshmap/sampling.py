@@ -279,8 +279,9 @@ def sample_pieces(curve: Curve, pieces: ArrayLike, n: int) -> tuple[Array, tuple
 
     Each piece gets a number of segments proportional to its arc length (at least one: its
     two ends are always among the samples), evenly spaced along it; nothing is sampled or
-    evaluated between pieces. The arc length is integrated as in :func:`sample_arclength`,
-    with panel boundaries at the curve's :meth:`~Curve.breakpoints`.
+    evaluated between pieces. The arc length is integrated by 16-point Gauss-Legendre on
+    panels bounded by the curve's :meth:`~Curve.breakpoints` and a uniform grid (at least
+    2048 panels, four a piece), and inverted by Newton steps as in :func:`sample_arclength`.
 
     Parameters
     ----------
@@ -311,8 +312,10 @@ def sample_pieces(curve: Curve, pieces: ArrayLike, n: int) -> tuple[Array, tuple
         raise ParameterError("pieces must be increasing, disjoint theta intervals")
     k = len(ranges)
     width = ends - starts
-    panels = int(min(_MAX_PANELS, max(_MIN_PANELS, math.ceil(16 * width.sum()
-                                                             * curve.frequency))))
+    # panels of the quadrature: the breakpoints (a drawing's vertices, where the curve may
+    # turn) and a uniform grid of at least 2048, a few per piece; between breakpoints the
+    # curve is smooth, and 16-point Gauss-Legendre is exact to rounding on such panels
+    panels = int(min(_MAX_PANELS, max(_MIN_PANELS, 4 * k)))
     per = np.maximum(1, np.ceil(panels * width / width.sum())).astype(np.intp)
     first = np.concatenate([[0], np.cumsum(per + 1)[:-1]])
     piece = np.repeat(np.arange(k), per + 1)

@@ -42,12 +42,14 @@ _COMMENT = re.compile(r"\([^)]*\)|;.*")
 _LINE_NUMBER = re.compile(r"^N\s*\d+\s*")
 _CHECKSUM = re.compile(r"\*\s*\d+\s*$")
 _WORD = re.compile(r"([A-Z])\s*([+-]?(?:\d+\.?\d*|\.\d+))")
+_WORDS_ONLY = re.compile(r"(?:\s*[A-Z]\s*[+-]?(?:\d+\.?\d*|\.\d+))*\s*$")
+_MOTION = {0.0, 1.0, 2.0, 3.0}
 #: Extruding moves whose heights differ by less than this (mm) are at one height.
 SAME_HEIGHT = 1e-6
 #: An arc's end may miss its circle by this much (mm), or this fraction of its radius.
 ARC_MISS, ARC_MISS_REL = 2e-3, 1e-3
 #: G words that neither move the nozzle nor change how coordinates are read.
-_STILL = {4.0, 10.0, 11.0, 17.0, 21.0, 20.0, 90.0, 91.0, 90.1, 91.1, 92.0, 80.0, 94.0}
+_STILL = {4.0, 10.0, 11.0, 17.0, 18.0, 19.0, 20.0, 21.0, 80.0, 90.0, 91.0, 90.1, 91.1, 94.0}
 
 
 class _State:
@@ -106,62 +108,71 @@ def read_gcode(path: str | os.PathLike[str], chord_tolerance: float,
         current.clear()
 
     for lineno, raw in enumerate(text.split("\n"), 1):
-        code = _CHECKSUM.sub("", _LINE_NUMBER.sub("", _COMMENT.sub("", raw).strip().upper()))
-        if not code or code == "%":
+        code = raw
+        if ";" in code or "(" in code:
+            code = _COMMENT.sub("", code)
+        code = code.strip().upper()
+        if not code:
             continue
+        if code[0] == "N":
+            code = _LINE_NUMBER.sub("", code)
+        if "*" in code:
+            code = _CHECKSUM.sub("", code)
         head = _WORD.match(code)
         if head is None or head.group(1) not in "GXYZEIJR":
             if head is not None and head.group(1) == "M" and float(head.group(2)) in (82, 83):
                 s.relative_e = float(head.group(2)) == 83
             continue  # M, T, F, S lines and macros: their text is theirs (M117 shows it)
-        words = _WORD.findall(code)
-        where = f"{label}: line {lineno}"
-        gs = [float(v) for k, v in words if k == "G"]
+        gs: list[float] = []
         axes: dict[str, float] = {}
-        for k, v in words:
-            if k in "XYZEIJR":
+        for k, v in _WORD.findall(code):
+            if k == "G":
+                gs.append(float(v))
+            elif k in "XYZEIJR":
                 if k in axes:
-                    raise InputError(f"{where}: {k} given twice in {_show(raw)}")
+                    raise InputError(f"{label}: line {lineno}: {k} given twice in {_show(raw)}")
                 axes[k] = float(v)
-        for g in gs:  # the modes first, as the line's motion is read in them
-            if g in (20.0, 21.0):
-                s.unit = 25.4 if g == 20.0 else 1.0
-            elif g in (90.0, 91.0):
-                s.relative = s.relative_e = g == 91.0
-            elif g in (90.1, 91.1):
-                s.absolute_ij = g == 90.1
-            elif g in (17.0, 18.0, 19.0):
-                s.plane = int(g)
-        if 92.0 in gs:
-            for i, k in enumerate("XYZ"):
-                if k in axes:
-                    s.offset[i] = s.pos[i] - axes[k] * s.unit
-            if "E" in axes:
-                s.e = axes["E"] * s.unit
+        if gs:
+            for g in gs:  # the modes first, as the line's motion is read in them
+                if g in (20.0, 21.0):
+                    s.unit = 25.4 if g == 20.0 else 1.0
+                elif g in (90.0, 91.0):
+                    s.relative = s.relative_e = g == 91.0
+                elif g in (90.1, 91.1):
+                    s.absolute_ij = g == 90.1
+                elif g in (17.0, 18.0, 19.0):
+                    s.plane = int(g)
+            if 92.0 in gs:
+                for i, k in enumerate("XYZ"):
+                    if k in axes:
+                        s.offset[i] = s.pos[i] - axes[k] * s.unit
+                if "E" in axes:
+                    s.e = axes["E"] * s.unit
+                continue
+            if 28.0 in gs:
+                named = [i for i, k in enumerate("XYZ") if k in axes] or [0, 1, 2]
+                for i in named:
+                    s.pos[i] = s.offset[i] = 0.0
+                flush()
+                travels += 1
+                continue
+            motion = [g for g in gs if g in _MOTION]
+            other = [g for g in gs if g not in _MOTION and g not in _STILL]
+            if any(math.floor(g) in (5.0, 6.0) for g in other):
+                raise InputError(f"{label}: line {lineno}: G{_g(other[0])} (Bezier or direct"
+                                 " moves) is not supported; export the design with G1 (or"
+                                 " G2/G3) moves")
+            if other:  # a move meshmap does not follow (probing, parking, cleaning): a travel
+                flush()
+                continue
+            if motion:
+                s.motion = motion[-1]
+        if not axes:
             continue
-        if 28.0 in gs:
-            named = [i for i, k in enumerate("XYZ") if k in axes] or [0, 1, 2]
-            for i in named:
-                s.pos[i] = s.offset[i] = 0.0
-            flush()
-            travels += 1
-            continue
-        motion = [g for g in gs if g in (0.0, 1.0, 2.0, 3.0)]
-        other = [g for g in gs if g not in (0.0, 1.0, 2.0, 3.0) and g not in _STILL
-                 and g not in (18.0, 19.0)]
-        if any(math.floor(g) in (5.0, 6.0) for g in other):
-            raise InputError(f"{where}: G{_g(other[0])} (Bezier or direct moves) is not"
-                             " supported; export the design with G1 (or G2/G3) moves")
-        if other:  # a move meshmap does not follow (probing, parking, cleaning): a travel
-            flush()
-            continue
-        if motion:
-            s.motion = motion[-1]
-        if not any(k in axes for k in "XYZEIJR"):
-            continue
+        where = f"{label}: line {lineno}"
         if s.motion is None:
             raise InputError(f"{where}: coordinates before any motion word (G0, G1, G2, G3)")
-        if _WORD.sub("", code).strip():
+        if not _WORDS_ONLY.match(code):
             raise InputError(f"{where}: cannot read {_show(raw)} as G-code words")
         start = list(s.pos)
         target = [start[i] if k not in axes else start[i] + axes[k] * s.unit if s.relative
