@@ -180,3 +180,22 @@ def test_place_through_way_points_on_pieces():
 def test_place_refuses_bounds_on_pieces():
     with pytest.raises(ParameterError, match="pieces"):
         place(drawing(), make_surface("sphere", {"R": 38.1}), bounds=[parse_bound("z=20:")])
+
+
+def test_pieces_on_a_triangulated_surface():
+    # the Surface contract alone: a drawing on a piecewise-linear cylinder, and placed
+    # through way points there
+    from triangulated import triangulated_cylinder
+
+    cyl = triangulated_cylinder()
+    small = [0.08 * s for s in STROKES]
+    d = Drawing(small)
+    path = map_pattern(cyl, d, samples=80)
+    assert len(path.breaks) == 2 and not d.on_travel(path.theta).any()
+    _, dist = cyl.project(path.points)
+    assert np.max(dist) <= 1e-12 * cyl.size
+    for piece, stroke in zip(path.pieces, small):
+        np.testing.assert_allclose(path.uv[piece][[0, -1]], stroke[[0, -1]], atol=1e-15)
+    wps = cyl.point(np.array([small[0][2], small[2][1]]) + [0.1, 0.2])
+    result = place(d, cyl, waypoints=wps, transform="rigid", starts=8)
+    assert result.verdict == "feasible" and len(result.toolpath.breaks) == 2

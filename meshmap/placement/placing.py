@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 import warnings
 from dataclasses import dataclass
 
@@ -211,8 +210,6 @@ def place(
         combination=LEAST_SQUARES if over else CONSTRAINED, periods=periods, scale=surface.size,
     )
     sol = solve(problem, seed=seed, n_starts=starts)
-    if pieces > 1:
-        sol = _off_travels(problem, sol)
     K = tr.K(sol.p)
     extent = pattern(np.linspace(*theta_range, 257))
     flat = _check_not_collapsed(K, float(np.ptp(extent, axis=0).max()), surface.size)
@@ -220,33 +217,6 @@ def place(
     path = map_pattern(surface, pattern, theta_range, samples=samples, K=K,
                        include_theta=np.concatenate(extra), allow_flat=flat)
     return _report(problem, sol, K, path, wps, sides, bounds_mode, objective, equations, over)
-
-
-def _off_travels(problem: Problem, sol: Solution) -> Solution:
-    """A way point the solver put on a travel between pieces moves to the nearer end of that
-    travel (in the plane), so that its reported distance is to the drawn path; warned."""
-    theta = sol.target_theta.copy()
-    on = problem.pattern.on_travel(theta)
-    if not np.any(on):
-        return sol
-    ends, starts = problem.pattern.ends, problem.pattern.starts  # a pattern in pieces has them
-    k = np.searchsorted(ends, theta[on], side="left")
-    before, after = ends[k - 1], starts[k]
-    targets = np.array([t.target for t in problem.targets])[on]
-
-    def miss(t: Array) -> Array:
-        return np.linalg.norm(problem.flat(sol.p, t) - targets, axis=-1)
-
-    theta[on] = np.where(miss(before) <= miss(after), before, after)
-    off = np.flatnonzero(on)[miss(theta[on]) > GOAL_MET * problem.scale]
-    if len(off) == 0:  # on a travel by rounding only: at its end
-        return dataclasses.replace(sol, target_theta=theta)
-    which = ", ".join(str(i + 1) for i in off)
-    warnings.warn(
-        f"way point {which} fell on a travel between pieces of the {problem.pattern.name};"
-        " its distance is measured to the nearest end of that travel (more --starts, or way"
-        " points nearer the drawn pieces, may do better)", UserWarning, stacklevel=3)
-    return dataclasses.replace(sol, target_theta=theta)
 
 
 def _require_smooth(surface: Surface) -> None:

@@ -237,8 +237,31 @@ def target_shifts(problem: Problem, p: Array, th: Array) -> Array:
     return np.array([problem.shift(flat[i] - t.target) for i, t in enumerate(problem.targets)])
 
 
+def on_pieces(problem: Problem, p: Array, th: Array) -> Array:
+    """The target thetas, each one on a travel between pieces of the pattern moved to the
+    nearer end of that travel (nearer its target in the plane): a way point is met by the
+    drawn pieces only. The same thetas for a pattern in one piece."""
+    on = problem.pattern.on_travel(th)
+    if not np.any(on):
+        return th
+    ends, starts = problem.pattern.ends, problem.pattern.starts  # a pattern in pieces has them
+    k = np.searchsorted(ends, th[on], side="left")
+    before, after = ends[k - 1], starts[k]
+    goal = np.array([t.target for t in problem.targets])[on]
+
+    def miss(t: Array) -> Array:
+        delta = problem.flat(p, t) - goal
+        return np.linalg.norm(delta - np.array([problem.shift(d) for d in delta]), axis=-1)
+
+    out = th.copy()
+    out[on] = np.where(miss(before) <= miss(after), before, after)
+    return out
+
+
 def evaluate(problem: Problem, p: Array, th: Array, iterations: int = 0) -> Solution:
-    """Every goal's miss for ``p`` and target thetas ``th``, with the extremes relocated."""
+    """Every goal's miss for ``p`` and target thetas ``th`` (on the pattern's pieces: see
+    :func:`on_pieces`), with the extremes relocated."""
+    th = on_pieces(problem, p, th)
     misses = []
     if problem.targets:
         flat = problem.flat(p, th)
