@@ -25,10 +25,13 @@ EPILOG = """examples:
   meshmap map --surface torus --param c=3 --param a=1 --map paper --pattern rose --json
   meshmap map --surface sphere --param R=38.1 --center 20,0,30 --pattern my_polyline.csv
   meshmap map --surface surface.json --pattern spiral -o path.csv
+  meshmap map --surface sphere --param R=38.1 --pattern data/patterns/leaf.svg \\
+              --design-origin center --csv leaf.csv
 
 Flat coordinates (u, v) are in the surface's length unit and centred on the chart centre
 (--center, projected onto the surface; each surface has a natural default). `meshmap
-surfaces` lists the surfaces, their parameters and maps.
+surfaces` lists the surfaces, their parameters and maps. An SVG or G-code pattern is read in
+mm, each stroke a piece of the path (travels between them are breaks, not drawn).
 """
 
 
