@@ -28,10 +28,13 @@ EPILOG = """examples:
   meshmap map --surface surface.json --pattern spiral -o path.csv
   meshmap map --surface sphere --param R=38.1 --pattern spiral --printer lulzbot-taz5 \\
               --layers 3 --max-deviation 0.01 --gcode spiral.gcode
+  meshmap map --surface sphere --param R=38.1 --pattern data/patterns/leaf.svg \\
+              --design-origin center --csv leaf.csv
 
 Flat coordinates (u, v) are in the surface's length unit and centred on the chart centre
 (--center, projected onto the surface; each surface has a natural default). `meshmap
-surfaces` lists the surfaces, their parameters and maps.
+surfaces` lists the surfaces, their parameters and maps. An SVG or G-code pattern is read in
+mm, each stroke a piece of the path (travels between them are breaks, not drawn).
 """
 
 

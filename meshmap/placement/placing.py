@@ -181,6 +181,12 @@ def place(
     theta_range = (float(theta_range[0]), float(theta_range[1]))
     if not theta_range[1] > theta_range[0]:
         raise ParameterError(f"theta range must increase, got {theta_range}")
+    pieces = len(pattern.piece_ranges(*theta_range))
+    if bounds and pieces > 1:
+        raise ParameterError(
+            f"bounds on a pattern of {pieces} pieces are not supported (the path's extremes"
+            " would be sought on the travels between them too); place it through way points"
+        )
     wps = [] if waypoints is None else project_waypoints(
         surface, waypoints, waypoint_tolerance, project_waypoints_)
     sides = bound_sides(surface, list(bounds or []), bounds_mode)
