@@ -255,14 +255,6 @@ CASES = {
                                    "-o", "s.surface.ply"],
     "map --ply-surface over its pattern": ["map", "--surface", "plane", "--pattern", "p.csv",
                                            "--ply-surface", "p.csv"],
-}
-FILES.update({
-    "start.gcode": "G28\n",
-    "printer.toml": 'base = "lulzbot-taz5"\nfeed = 900.0\n',
-    "typo.toml": "feeed = 900.0\n",
-    "broken.toml": "feed = = 900\n",
-    "flat-bed.toml": "bed = [200, 200, 0]\n",
-    "no-base.toml": 'base = "prusa-mk9"\n',
     # designs (SVG and G-code patterns) that cannot be drawn
     "map -o over its SVG pattern": ["map", "--surface", "plane", "--pattern", "d.svg",
                                     "--csv", "d.svg"],
@@ -296,6 +288,14 @@ FILES.update({
                                               "--design-origin", "center", "--bounds",
                                               "z=30:"],
 }
+FILES.update({
+    "start.gcode": "G28\n",
+    "printer.toml": 'base = "lulzbot-taz5"\nfeed = 900.0\n',
+    "typo.toml": "feeed = 900.0\n",
+    "broken.toml": "feed = = 900\n",
+    "flat-bed.toml": "bed = [200, 200, 0]\n",
+    "no-base.toml": 'base = "prusa-mk9"\n',
+})
 _SVG = '<svg xmlns="http://www.w3.org/2000/svg" {}</svg>'
 FILES.update({
     "d.svg": _SVG.format('width="200mm" height="200mm" viewBox="0 0 200 200"><circle cx="100"'
