@@ -28,7 +28,7 @@ surface departs from its triangles by their sagitta, of second order in the spac
 
 The mesh covers the path's flat box grown by a margin: first the cone's top radius
 ``L tan alpha`` in flat units (divided by the chart's smallest length scale on the path and
-by the cosine of the steepest tilt),
+by the cosine of the steepest tilt; at most the path's flat size, or that reach if larger),
 then grown by half, at the same spacing, until no vertex of the mesh's outer edge lies within any
 tip's reach (the vertical cylinder of radius ``L tan alpha`` from ``L`` below the tip to ``L``
 above it), up to :data:`MAX_CLEARANCE_CELLS` cells a side. Surface that leaves every reach and
@@ -211,9 +211,13 @@ def check_clearance(toolpath: Toolpath, half_angle_deg: float, length: float,
     alpha = math.radians(a)
     reach = L * math.tan(alpha)
     # the cone's top radius, on a plane as steep as the steepest tip, in flat units
+    # (at most the path's own size, or that reach: a chart stretched somewhere along the
+    # path would give a mesh of the margin alone, and the growth below finds what is missing)
     sigma = toolpath.distortion.sigma_min
-    slope = math.cos(math.radians(float(np.max(tilt[rest]))))
-    margin = 1.05 * reach / slope / (sigma if math.isfinite(sigma) and sigma > 0 else 1.0)
+    along = reach / math.cos(math.radians(float(np.max(tilt[rest]))))
+    lo, hi = _box(toolpath, 0.0)
+    margin = 1.05 * min(along / (sigma if math.isfinite(sigma) and sigma > 0 else 1.0),
+                        max(along, float(np.max(hi - lo))))
     tips = bounding_tree(toolpath.points[rest])
     cylinder = [(1.0, 0.0, reach), (0.0, 1.0, L), (0.0, -1.0, L)]
     step = None
