@@ -50,9 +50,8 @@ from meshmap.patch import Patch, surface_patch
 from meshmap.surface import Array
 from meshmap.toolpath import Toolpath
 
-__all__ = ["Clearance", "DEFAULT_CLEARANCE_RESOLUTION", "MAX_CLEARANCE_CELLS",
-           "MAX_CLEARANCE_RESOLUTION", "check_clearance", "check_nozzle", "mesh_tolerance",
-           "tilt_deg"]
+__all__ = ["DEFAULT_CLEARANCE_RESOLUTION", "MAX_CLEARANCE_CELLS", "MAX_CLEARANCE_RESOLUTION",
+           "Clearance", "check_clearance", "check_nozzle", "mesh_tolerance", "tilt_deg"]
 
 #: Cells along the larger side of the first mesh (the grid spacing is kept as it grows).
 DEFAULT_CLEARANCE_RESOLUTION = 300
@@ -203,8 +202,8 @@ def check_clearance(toolpath: Toolpath, half_angle_deg: float, length: float,
     tilt = tilt_deg(toolpath.normals)
     local = tilt > 90.0 - a
     intruded = np.zeros(len(toolpath), dtype=bool)
-    common = dict(half_angle_deg=a, length=L, parameter=toolpath.parameter, tilt_deg=tilt,
-                  local=local, breaks=toolpath.breaks, resolution=res)
+    common = {"half_angle_deg": a, "length": L, "parameter": toolpath.parameter,
+              "tilt_deg": tilt, "local": local, "breaks": toolpath.breaks, "resolution": res}
     rest = np.flatnonzero(~local)
     if not len(rest):
         return Clearance(intruded=intruded, **common)

@@ -226,8 +226,12 @@ def flat_path(surface, uv):
 
 
 def test_a_triangulated_bowl_and_wall():
-    from triangulated import TriangulatedSurface, grid, triangulated_cylinder, \
-        triangulated_plane
+    from triangulated import (
+        TriangulatedSurface,
+        grid,
+        triangulated_cylinder,
+        triangulated_plane,
+    )
 
     # a piecewise-linear paraboloid z = r^2 / 4: the rim enters the cone as on the smooth one
     uv, faces = grid((-6, 6), (-6, 6), 13, 13)
