@@ -50,9 +50,9 @@ def run(args: argparse.Namespace) -> int:
     from meshmap.printing.program import build_program
 
     options = writer_options(args)  # checked before the work
-    experiment = paper_experiment()
     if os.path.exists(args.output_dir) and not os.path.isdir(args.output_dir):
         raise InputError(f"{args.output_dir} is not a directory")
+    experiment = paper_experiment()
     files, paths = [], {}
     report = {"scan": str(experiment.scan), "printer": args.printer,
               "fit": experiment.fit.as_dict()}
