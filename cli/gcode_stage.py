@@ -65,24 +65,11 @@ def add_args(p: argparse.ArgumentParser) -> None:
 
 
 def _read_code(path: str, option: str) -> str:
-    from meshmap.errors import InputError
+    """The text of a start or end code file, at most :data:`MAX_CODE_BYTES`."""
     from meshmap.printing.profiles import MAX_CODE_BYTES
+    from meshmap.tables import _read_text
 
-    try:
-        with open(path, "rb") as fh:
-            data = fh.read(MAX_CODE_BYTES + 1)
-    except FileNotFoundError:
-        raise InputError(f"{option} {path} does not exist") from None
-    except IsADirectoryError:
-        raise InputError(f"{option} {path} is a directory") from None
-    except OSError as err:
-        raise InputError(f"cannot read {option} {path}: {err.strerror}") from None
-    if len(data) > MAX_CODE_BYTES:
-        raise InputError(f"{option} {path} is larger than {MAX_CODE_BYTES:,} bytes")
-    try:
-        return data.decode("utf-8")
-    except UnicodeDecodeError:
-        raise InputError(f"{option} {path} is not a text file (UTF-8)") from None
+    return _read_text(path, f"{option} {path}", max_bytes=MAX_CODE_BYTES)
 
 
 def options(args: argparse.Namespace) -> dict:

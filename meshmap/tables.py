@@ -125,14 +125,18 @@ def _existing_file(path: str | os.PathLike[str], label: str) -> Path:
     return p
 
 
-def _read_text(path: str | os.PathLike[str], label: str, offset: int = 0) -> str:
+def _read_text(path: str | os.PathLike[str], label: str, offset: int = 0,
+               max_bytes: int | None = None) -> str:
     """The file's text from byte ``offset`` on, or :class:`InputError`.
 
     Decoded as UTF-8 (a byte order mark at the start removed), line ends normalised to ``\\n``;
-    UTF-16, undecodable bytes and NUL characters are refused.
+    UTF-16, undecodable bytes and NUL characters are refused, and so is a file of more than
+    ``max_bytes`` bytes when a limit is given (before it is read).
     """
     p = _existing_file(path, label)
     try:
+        if max_bytes is not None and p.stat().st_size > max_bytes:
+            raise InputError(f"{label} is larger than {max_bytes:,} bytes")
         raw = p.read_bytes()
     except OSError as err:
         raise InputError(f"{label} cannot be read ({err.strerror or err})") from None

@@ -244,20 +244,10 @@ def _parse(text: str, label: str) -> dict:
 
 
 def _read_file(path: Path) -> Profile:
+    from meshmap.tables import _read_text
+
     label = str(path)
-    try:
-        if path.stat().st_size > _MAX_PROFILE_BYTES:
-            raise InputError(f"{label}: a printer profile larger than"
-                             f" {_MAX_PROFILE_BYTES:,} bytes")
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InputError(f"printer profile {label} does not exist") from None
-    except IsADirectoryError:
-        raise InputError(f"printer profile {label} is a directory") from None
-    except UnicodeDecodeError:
-        raise InputError(f"{label}: not a text file (UTF-8)") from None
-    except OSError as err:
-        raise InputError(f"cannot read printer profile {label}: {err.strerror}") from None
+    text = _read_text(path, f"printer profile {label}", max_bytes=_MAX_PROFILE_BYTES)
     doc = _parse(text, label)
     base = doc.pop("base", DEFAULT_PRINTER)
     if not isinstance(base, str) or is_profile_file(base) or base not in builtin_names():
