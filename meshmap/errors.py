@@ -24,3 +24,11 @@ class UnknownNameError(MeshmapError, KeyError):
 
 class InputError(MeshmapError, ValueError):
     """A file or value given by the user cannot be used (missing, empty, malformed)."""
+
+
+class OutsideDomainError(ParameterError):
+    """A path or point leaves the domain of a surface's chart.
+
+    On a mesh, the chart covers a region of the mesh: :func:`meshmap.mesh.build.on_region`
+    catches this error and grows the region.
+    """

@@ -14,7 +14,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from meshmap.distortion import distortion
-from meshmap.errors import ParameterError
+from meshmap.errors import OutsideDomainError, ParameterError
 from meshmap.limits import MAX_PATH_SAMPLES, PATH_SAMPLE_BYTES, check_count
 from meshmap.patterns import Pattern
 from meshmap.sampling import Curve, sample_arclength, sample_pieces
@@ -115,7 +115,7 @@ def _check_in_domain(surface: Surface, theta: Array, uv: Array, normals: Array) 
     inside = surface.contains(uv) & np.all(np.isfinite(normals), axis=-1)
     if not np.all(inside):
         first = float(theta[np.argmin(inside)])
-        raise ParameterError(
+        raise OutsideDomainError(
             f"the placed pattern leaves the domain of the {surface.map_name} map"
             f" ({surface.domain().description}) or meets a singular point, first at"
             f" theta = {first:.6g}; shrink the pattern, move --center or choose another map"

@@ -18,7 +18,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.interpolate import CubicSpline
 
 from meshmap.distortion import distortion
-from meshmap.errors import InputError, ParameterError
+from meshmap.errors import InputError, OutsideDomainError, ParameterError
 from meshmap.limits import MAX_PATH_SAMPLES, PATH_SAMPLE_BYTES, check_count, human_bytes
 from meshmap.sampling import Curve, sample_between
 from meshmap.surface import MAP_KINDS, Domain, Surface, as_points
@@ -84,7 +84,7 @@ def choose_chart(
             if map_name != surface.map_name:
                 note += f", since the points cross a seam of the {surface.map_name} map"
             return cand, uv, note
-    raise ParameterError(
+    raise OutsideDomainError(
         "no map of this surface holds all the points clear of its seams and singular points"
         " (for example the apex of a cone); split the points into pieces"
     )

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from meshmap.errors import ParameterError
+from meshmap.errors import OutsideDomainError, ParameterError
 from meshmap.surface import Surface
 from meshmap.tolerances import RIDGE_LINE, RIM, WAYPOINT_OFFSET
 
@@ -109,7 +109,7 @@ def project_waypoints(
                 f" {tol:.3g}); use --project-waypoints to place it at {_xyz(f)}"
             )
         if not (np.all(np.isfinite(w)) and surface.contains(w)):
-            raise ParameterError(
+            raise OutsideDomainError(
                 f"way point {i + 1} ({_xyz(p)}) is outside the {surface.map_name} map's domain"
                 " (a singular point or a seam); move it or choose another map or --center"
             )
