@@ -29,6 +29,8 @@ class Mesh:
         Scale applied to the file's coordinates.
     repairs : tuple of str
         One line per repair made while reading (merged vertices, dropped faces, ...).
+    reconstruct : str or None
+        How a point cloud was meshed (``poisson``, ``ball-pivoting``); None for a mesh file.
     """
 
     vertices: Array
@@ -37,6 +39,7 @@ class Mesh:
     sha256: str | None = None
     unit: float = 1.0
     repairs: tuple[str, ...] = ()
+    reconstruct: str | None = None
 
 
 @dataclass(frozen=True, eq=False)
