@@ -11,7 +11,7 @@ from meshmap.cli.options import (
     output_targets,
     pattern_from_args,
     pattern_inputs,
-    surface_from_args,
+    run_on_surface,
     surface_inputs,
 )
 from meshmap.cli.output import write_and_report
@@ -26,6 +26,7 @@ EPILOG = """examples:
   meshmap map --surface torus --param c=3 --param a=1 --map paper --pattern rose --json
   meshmap map --surface sphere --param R=38.1 --center 20,0,30 --pattern my_polyline.csv
   meshmap map --surface surface.json --pattern spiral -o path.csv
+  meshmap map --surface panel.stl --center 0,0,12 --pattern spiral --map arap --csv path.csv
   meshmap map --surface sphere --param R=38.1 --pattern spiral --printer lulzbot-taz5 \\
               --layers 3 --max-deviation 0.01 --gcode spiral.gcode
   meshmap map --surface sphere --param R=38.1 --pattern data/patterns/leaf.svg \\
@@ -34,7 +35,9 @@ EPILOG = """examples:
 Flat coordinates (u, v) are in the surface's length unit and centred on the chart centre
 (--center, projected onto the surface; each surface has a natural default). `meshmap
 surfaces` lists the surfaces, their parameters and maps. An SVG or G-code pattern is read in
-mm, each stroke a piece of the path (travels between them are breaks, not drawn).
+mm, each stroke a piece of the path (travels between them are breaks, not drawn). On a mesh
+the region around --center is flattened by a discrete map (--map auto: the least length
+distortion of lscm, arap, slim and harmonic) and grown until the path fits.
 """
 
 
@@ -51,9 +54,12 @@ def run(args: argparse.Namespace) -> int:
 
     inputs = surface_inputs(args) + pattern_inputs(args) + stage_inputs(args)
     targets = output_targets(args, inputs)
-    surface = surface_from_args(args)
     pattern, theta = pattern_from_args(args)
-    path = map_pattern(surface, pattern, theta, samples=args.samples)
-    write_and_report(path, targets, args,
+    from meshmap.mesh.build import flat_reach
+
+    path, mesh = run_on_surface(
+        args, lambda surface: map_pattern(surface, pattern, theta, samples=args.samples),
+        reach=flat_reach(pattern, theta))
+    write_and_report(path if mesh is None else path.with_report(mesh=mesh), targets, args,
                      inputs=inputs)
     return 0

@@ -6,6 +6,7 @@ Nothing here imports numpy at parser-build time, so ``meshmap --help`` stays ins
 from __future__ import annotations
 
 import argparse
+import math
 import os
 
 from meshmap.export import WRITERS
@@ -57,18 +58,113 @@ def add_surface_args(
     center_help: str = "chart centre: where flat (0, 0) goes (projected onto the surface)",
 ) -> None:
     """``--surface``, ``--param``, ``--map``, ``--center`` (help texts per command)."""
-    p.add_argument("--surface", required=True, metavar="TYPE|FILE.json",
-                   help="a surface type ('meshmap surfaces' lists them), or a surface file"
-                        " (written by 'meshmap fit -o' or any --json report)")
+    p.add_argument("--surface", required=True, metavar="TYPE|FILE",
+                   help="a surface type ('meshmap surfaces' lists them), a surface file"
+                        " (written by 'meshmap fit -o' or any --json report), or a mesh"
+                        " (.stl, .obj, .ply, .off) or point cloud (with --reconstruct)")
     p.add_argument("--param", action="append", metavar="NAME=VALUE", help=param_help)
-    p.add_argument("--map", metavar="NAME", help=map_help)
+    p.add_argument("--map", metavar="NAME", help=map_help + "; on a mesh: auto, lscm, arap,"
+                   " slim, harmonic or logmap")
     p.add_argument("--center", metavar="X,Y,Z",
                    help=center_help)
+    add_mesh_args(p)
+
+
+def add_mesh_args(p: argparse.ArgumentParser) -> None:
+    """``--unit``, ``--reconstruct`` and ``--radius``: how a mesh or scan becomes a surface."""
+    from meshmap.mesh.formats import RECONSTRUCTIONS
+
+    g = p.add_argument_group("mesh surfaces (--surface FILE.stl, .obj, .ply, .off or a cloud)")
+    g.add_argument("--unit", type=float, metavar="SCALE",
+                   help="scale of the file's coordinates (default 1; 25.4 for inches to mm)")
+    g.add_argument("--reconstruct", choices=RECONSTRUCTIONS,
+                   help="mesh a point cloud first (Open3D), normals oriented consistently,"
+                        " trimmed to the scanned region")
+    g.add_argument("--radius", metavar="R|all",
+                   help="geodesic radius of the region to flatten around --center (default:"
+                        " large enough for the path, grown until it fits; all: the whole"
+                        " mesh, which must be a topological disk)")
 
 
 def is_surface_file(text: str) -> bool:
     """Whether ``--surface`` names a file rather than a surface type."""
-    return text.lower().endswith(".json") or os.sep in text or "/" in text
+    from meshmap.mesh.formats import is_mesh_file
+
+    return (text.lower().endswith(".json") or os.sep in text or "/" in text
+            or is_mesh_file(text))
+
+
+def is_mesh_input(args: argparse.Namespace) -> bool:
+    """Whether ``--surface`` names a mesh or point cloud (not a surface document)."""
+    from meshmap.mesh.formats import is_mesh_file
+
+    return is_mesh_file(args.surface) and not args.surface.lower().endswith(".json")
+
+
+def _check_mesh_args(args: argparse.Namespace) -> float | str | None:
+    """The region radius (a number, ``all`` or None), the mesh options checked against the
+    surface they are given with."""
+    from meshmap.errors import ParameterError
+
+    mesh = is_mesh_input(args)
+    for option in ("unit", "reconstruct", "radius"):
+        if getattr(args, option, None) is not None and not mesh:
+            raise ParameterError(f"--{option} applies to a mesh or point cloud given as"
+                                 f" --surface, not to {args.surface!r}")
+    if args.radius is None or args.radius == "all":
+        return args.radius
+    try:
+        radius = float(args.radius)
+    except ValueError:
+        radius = math.nan
+    if not (math.isfinite(radius) and radius > 0):
+        raise ParameterError(f"--radius must be a length > 0 or 'all', got {args.radius!r}")
+    return radius
+
+
+def run_on_surface(args: argparse.Namespace, job, *, params: dict[str, float] | None = None,
+                   reach=None, center=None):
+    """``job(surface)`` on the surface the options describe; returns ``(result, extra)``.
+
+    On a mesh (``--surface part.stl``) the job runs on a region that holds its path
+    (:func:`meshmap.mesh.build.on_region`): ``reach(surface_center)`` says how far from the
+    centre the path goes, ``center()`` gives the default centre (way points' or points'
+    centroid; the mesh's geodesic centre when None). ``extra`` is the report's ``mesh`` entry
+    (repairs, region, the map's distortion over it), None for other surfaces.
+    """
+    radius = _check_mesh_args(args)
+    if not is_mesh_input(args):
+        return job(surface_from_args(args, params)), None
+    from meshmap.errors import ParameterError
+    from meshmap.mesh.build import load_mesh, on_region
+
+    if params or args.param:
+        raise ParameterError("a mesh carries its own shape; drop --param")
+    mesh = load_mesh(args.surface, unit=1.0 if args.unit is None else args.unit,
+                     reconstruct=args.reconstruct)
+    chart_center = parse_point(args.center, "--center")
+    if chart_center is None and center is not None:
+        chart_center = center()
+    fixed = None if radius == "all" else radius
+    grown = on_region(mesh, job, map=args.map or "auto", center=chart_center, radius=fixed,
+                      reach=None if radius is not None or reach is None else reach)
+    return grown.result, mesh_report(grown)
+
+
+def mesh_report(grown) -> dict:
+    """The report's ``mesh`` entry: what reading, selecting and flattening did."""
+    surface = grown.surface
+    region, param = surface.region, surface.param
+    return {
+        "file": region.mesh.source,
+        "triangles": len(region.mesh.faces),
+        "repairs": list(region.mesh.repairs),
+        "region": {"triangles": len(region.faces), "radius": region.radius,
+                   "center": region.center.tolist(), "radii_tried": list(grown.radii),
+                   "notes": list(region.notes)},
+        "map": {"name": param.method, "kind": param.kind, "notes": list(param.notes),
+                "distortion": param.distortion},
+    }
 
 
 def surface_from_args(args: argparse.Namespace, params: dict[str, float] | None = None):

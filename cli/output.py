@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections.abc import Callable, Iterable
 
@@ -33,8 +34,11 @@ def num(x: float | None, fmt: str = ".6g") -> str:
 
 
 def surface_line(r: dict) -> str:
-    """``the sphere (R=38.1)`` from a report's surface document."""
+    """``the sphere (R=38.1)`` from a report's surface document; ``the mesh panel.stl`` for a
+    mesh."""
     s = r["surface"]
+    if s.get("kind") == "mesh":
+        return f"the mesh {os.path.basename(s['file'])}"
     params = ", ".join(f"{k}={v:g}" for k, v in s.get("params", {}).items())
     return f"the {s['type']} ({params})" if params else f"the {s['type']}"
 
@@ -49,6 +53,26 @@ def distortion_lines(r: dict) -> list[str]:
         else "  angles      unbounded",
         f"  areas       scale {num(d['area_min'])} .. {num(d['area_max'])}",
     ]
+
+
+def mesh_lines(r: dict) -> list[str]:
+    """On a mesh: its repairs, the region flattened and how much the map distorts it."""
+    m = r.get("mesh")
+    if not m:
+        return []
+    reg, mp = m["region"], m["map"]
+    size = (f"geodesic radius {reg['radius']:.6g}" if reg["radius"] is not None
+            else "the whole mesh")
+    lines = [f"  mesh        {m['triangles']:,} triangles"
+             + (f"; {'; '.join(m['repairs'])}" if m["repairs"] else ", no repairs needed"),
+             f"  region      {reg['triangles']:,} triangles, {size} around"
+             f" ({', '.join(f'{c:.6g}' for c in reg['center'])})"]
+    lines += [f"              {note}" for note in reg["notes"]]
+    d = mp["distortion"]
+    figures = ", ".join(f"{k} {v:.3g}" for k, v in d.items() if isinstance(v, (int, float)))
+    lines.append(f"  flat map    {mp['name']} ({mp['kind']}) over the region: {figures}")
+    lines += [f"              {note}" for note in mp["notes"]]
+    return lines
 
 
 def pattern_name(r: dict) -> str:
@@ -113,4 +137,4 @@ def path_summary(r: dict) -> str:
                      f" in the plane ({100 * (r['length_3d'] / r['length_2d'] - 1):+.3g}%)")
     lines += distortion_lines(r)
     lines.append(f"  eq. (24)    E_i {d['E_i']:.3g}, E_c {d['E_c']:.3g} (consecutive samples)")
-    return "\n".join(lines + clearance_lines(r) + outputs_line(r)) + "\n"
+    return "\n".join(lines + mesh_lines(r) + clearance_lines(r) + outputs_line(r)) + "\n"

@@ -10,14 +10,16 @@ from meshmap.cli.options import (
     add_pattern_args,
     add_surface_args,
     output_targets,
+    parse_point,
     pattern_from_args,
     pattern_inputs,
-    surface_from_args,
+    run_on_surface,
     surface_inputs,
 )
 from meshmap.cli.output import (
     clearance_lines,
     distortion_lines,
+    mesh_lines,
     outputs_line,
     pattern_name,
     pieces_line,
@@ -40,6 +42,8 @@ EPILOG = """examples:
                 --transform similarity --csv path.csv
   meshmap place --surface cone --param a=1 --pattern spiral \\
                 --waypoints data/waypoints/paper-fig4-cone.csv --project-waypoints --json
+  meshmap place --surface panel.stl --pattern rose --waypoints picked.csv \
+                --project-waypoints --csv path.csv
 
 K = [[M, T], [0, 1]] (the paper's eq. 9) places the pattern in the map's flat coordinates;
 meshmap chooses it with the least ||K||^2 (--objective paper, eq. 23) or the
@@ -105,17 +109,29 @@ def run(args: argparse.Namespace) -> int:
                                                             else []) + stage_inputs(args)
     targets = output_targets(args, inputs)
     bounds = [parse_bound(text) for text in args.bounds or []]
-    surface = surface_from_args(args)
     pattern, theta = pattern_from_args(args)
     waypoints = read_points(args.waypoints) if args.waypoints else None
-    placement = place(
-        pattern, surface, waypoints=waypoints, bounds=bounds, theta_range=theta,
-        bounds_mode=args.bounds_mode, transform=args.transform, objective=args.objective,
-        ordered=args.ordered, waypoint_tolerance=args.waypoint_tolerance,
-        project_waypoints_=args.project_waypoints, samples=args.samples,
-        solver_samples=args.solver_samples, seed=args.seed, starts=args.starts,
-    )
-    write_and_report(placement.toolpath, targets, args, summarize=summary, inputs=inputs)
+
+    def job(surface):
+        return place(
+            pattern, surface, waypoints=waypoints, bounds=bounds, theta_range=theta,
+            bounds_mode=args.bounds_mode, transform=args.transform, objective=args.objective,
+            ordered=args.ordered, waypoint_tolerance=args.waypoint_tolerance,
+            project_waypoints_=args.project_waypoints, samples=args.samples,
+            solver_samples=args.solver_samples, seed=args.seed, starts=args.starts,
+        )
+
+    from meshmap.mesh.build import flat_reach, points_reach
+
+    centre = None if waypoints is None else waypoints.mean(axis=0)
+    given = parse_point(args.center, "--center")
+    reach = (flat_reach(pattern, theta) if waypoints is None
+             else points_reach(waypoints, centre if given is None else given))
+    placement, mesh = run_on_surface(args, job, reach=reach,
+                                     center=None if centre is None else lambda: centre)
+    path = placement.toolpath
+    write_and_report(path if mesh is None else path.with_report(mesh=mesh), targets, args,
+                     summarize=summary, inputs=inputs)
     return 0
 
 
@@ -146,4 +162,4 @@ def summary(r: dict) -> str:
                  f" {r['theta'][1]:g}, length {r['length_3d']:.6g} on the surface")
     lines += pieces_line(r)
     lines += distortion_lines(r)[:2]
-    return "\n".join(lines + clearance_lines(r) + outputs_line(r)) + "\n"
+    return "\n".join(lines + mesh_lines(r) + clearance_lines(r) + outputs_line(r)) + "\n"

@@ -10,10 +10,17 @@ from meshmap.cli.options import (
     is_surface_file,
     output_targets,
     parse_assignments,
-    surface_from_args,
+    parse_point,
+    run_on_surface,
     surface_inputs,
 )
-from meshmap.cli.output import clearance_lines, outputs_line, surface_line, write_and_report
+from meshmap.cli.output import (
+    clearance_lines,
+    mesh_lines,
+    outputs_line,
+    surface_line,
+    write_and_report,
+)
 from meshmap.cli.stages import stage_inputs
 from meshmap.limits import MAX_PATH_SAMPLES
 
@@ -24,6 +31,7 @@ EPILOG = """examples:
   meshmap spline points.csv --surface cone --param a=1 --csv path.csv --ply path.ply
   meshmap spline loop.csv --surface cylinder --param a=20 --closed --spacing 0.5 --json
   meshmap spline probes.csv --surface surface.json --project --knots centripetal
+  meshmap spline probes.csv --surface blade.stl --project --csv path.csv
 
 The points are projected onto the surface (each offset is reported; offsets above --tolerance
 are refused unless --project), back-projected to flat coordinates in a chart that keeps them
@@ -87,12 +95,21 @@ def run(args: argparse.Namespace) -> int:
 
             estimated = estimate_report(args.surface, points, fixed=params or None)
             params = estimated["params"]
-    surface = surface_from_args(args, params)
-    path = fit_spline(surface, points, knots=args.knots, bc=args.bc or "not-a-knot",
-                      closed=args.closed, samples=args.samples, spacing=args.spacing,
-                      tolerance=args.tolerance, project=args.project,
-                      keep_chart=args.center is not None)
+    from meshmap.mesh.build import points_reach
+
+    def job(surface):
+        return fit_spline(surface, points, knots=args.knots, bc=args.bc or "not-a-knot",
+                          closed=args.closed, samples=args.samples, spacing=args.spacing,
+                          tolerance=args.tolerance, project=args.project,
+                          keep_chart=args.center is not None)
+
+    centre = points.mean(axis=0)
+    given = parse_point(args.center, "--center")
+    path, mesh = run_on_surface(args, job, params=params, center=lambda: centre,
+                                reach=points_reach(points, centre if given is None else given))
     extra: dict = {"params_estimated": estimated is not None}
+    if mesh is not None:
+        extra["mesh"] = mesh
     if estimated is not None:
         extra["estimate"] = {"rms": estimated["rms"], "max_offset": estimated["max_offset"]}
     write_and_report(path.with_report(**extra), targets, args, summarize=summary,
@@ -114,4 +131,4 @@ def summary(r: dict) -> str:
     ]
     if estimated:
         lines.append(f"  estimate    rms distance of the points {estimated['rms']:.3g}")
-    return "\n".join(lines + clearance_lines(r) + outputs_line(r)) + "\n"
+    return "\n".join(lines + mesh_lines(r) + clearance_lines(r) + outputs_line(r)) + "\n"

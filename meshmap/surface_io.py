@@ -43,21 +43,24 @@ SCHEMA_VERSION = 1
 #: way points of a placement a few kilobytes).
 MAX_FILE_BYTES = 64 * 1024 * 1024
 
-Reader = Callable[[dict, str, "str | None", "ArrayLike | None"], Surface]
+Reader = Callable[..., Surface]
+#: Kinds whose reader registers itself when its module is imported (on first use).
+_LAZY_KINDS = {"mesh": "meshmap.mesh.document"}
 
 
 def register_surface_kind(kind: str, reader: Reader) -> None:
     """Let :func:`surface_from_dict` read documents whose ``kind`` is ``kind``.
 
-    ``reader(doc, label, map, chart_center)`` builds the surface; ``label`` names the
-    document in messages, ``map`` and ``chart_center`` override the saved chart (None keeps it).
+    ``reader(doc, label, map, chart_center, where)`` builds the surface; ``label`` names the
+    document in messages, ``map`` and ``chart_center`` override the saved chart (None keeps it),
+    ``where`` is the document's file (None for a document in memory), for files kept beside it.
     """
     _READERS[kind] = reader
 
 
 def surface_from_dict(doc: Any, *, map: str | None = None,
                       chart_center: ArrayLike | None = None,
-                      label: str = "surface document") -> Surface:
+                      label: str = "surface document", where: str | None = None) -> Surface:
     """The surface a document describes (see the module docstring for the schema).
 
     Parameters
@@ -71,6 +74,8 @@ def surface_from_dict(doc: Any, *, map: str | None = None,
         Another chart centre (a world point, projected onto the surface).
     label : str
         What the document is, for messages (a file name).
+    where : str, optional
+        The document's file, where a surface keeps files beside it (a mesh's cached map).
 
     Raises
     ------
@@ -91,10 +96,14 @@ def surface_from_dict(doc: Any, *, map: str | None = None,
     kind = doc.get("kind", "analytic")
     if not isinstance(kind, str):
         raise InputError(f"{label}: 'kind' must be text, got {_show(kind)}")
+    if kind not in _READERS and kind in _LAZY_KINDS:
+        import importlib
+
+        importlib.import_module(_LAZY_KINDS[kind])
     if kind not in _READERS:
-        known = ", ".join(sorted(_READERS))
+        known = ", ".join(sorted({*_READERS, *_LAZY_KINDS}))
         raise InputError(f"{label}: unknown surface kind {kind!r} (kinds: {known})")
-    return _READERS[kind](doc, label, map, chart_center)
+    return _READERS[kind](doc, label, map, chart_center, where)
 
 
 def load_surface(path: str | os.PathLike[str], *, map: str | None = None,
@@ -129,12 +138,13 @@ def load_surface(path: str | os.PathLike[str], *, map: str | None = None,
         raise InputError(f"{label} is not readable JSON: {err}") from None
     except RecursionError:
         raise InputError(f"{label} is nested too deeply to be a surface") from None
-    return surface_from_dict(doc, map=map, chart_center=chart_center, label=label)
+    return surface_from_dict(doc, map=map, chart_center=chart_center, label=label,
+                             where=os.fspath(path))
 
 
 # --- analytic surfaces -------------------------------------------------------------------
-def _analytic(doc: dict, label: str, map: str | None, chart_center: ArrayLike | None
-              ) -> Surface:
+def _analytic(doc: dict, label: str, map: str | None, chart_center: ArrayLike | None,
+              where: str | None = None) -> Surface:
     from meshmap.analytic import AnalyticSurface
     from meshmap.surfaces import shape_class
 

@@ -71,7 +71,7 @@ def test_documents_without_a_version_are_read_with_the_default_map():
     ('{"type": "sphear", "params": {"R": 1}}', "unknown surface 'sphear'"),
     ('{"version": 99, "type": "sphere"}', "version 99 is newer"),
     ('{"version": "1", "type": "sphere"}', "'version' must be a whole number"),
-    ('{"kind": "mesh", "type": "sphere"}', "unknown surface kind 'mesh'"),
+    ('{"kind": "nurbs", "type": "sphere"}', "unknown surface kind 'nurbs'"),
     ('{"version": 1, "type": "sphere", "params": {"R": 2}, "map": "stereographic",'
      ' "chart_origin": [0, 0, 5]}', "'chart_origin' is not on the sphere"),
     ('{"version": 1, "type": "sphere", "params": {"R": 2}, "map": 3}', "'map' must be text"),

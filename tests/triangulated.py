@@ -220,7 +220,8 @@ def triangulated_cylinder(radius: float = 1.0, length: float = 3.0, n_around: in
     return TriangulatedSurface(uv, xyz, faces, "none", "triangulated cylinder")
 
 
-def _read(doc: dict, label: str, map: str | None, chart_center) -> TriangulatedSurface:
+def _read(doc: dict, label: str, map: str | None, chart_center, where=None
+          ) -> TriangulatedSurface:
     try:
         surface = TriangulatedSurface(doc["uv"], doc["xyz"], doc["faces"], doc["map_kind"],
                                       doc["name"])
