@@ -15,11 +15,16 @@ EPILOG = """examples:
   meshmap fit part.stl --type cylinder --json   force a type; one JSON object
   meshmap fit part.stl --type elliptic-cylinder force one family of a type
   meshmap fit cap.xyz --png fit.png             picture: the cloud coloured by residual
+  meshmap fit panel.stl --mesh -o surface.json  no quadric: the mesh itself, flattened
+  meshmap fit blade.stl --mesh --center 0,0,40 --radius 30 --map arap -o surface.json
 
 Formats: PLY (ascii or binary, cloud or mesh), PCD, XYZ/PTS/TXT, CSV, STL, OBJ, OFF. Every
 family is fitted with its own constraints on the orthogonal distance, outliers trimmed, and
 the type is chosen by the Bayesian information criterion (fit against complexity): a noisy
-sphere stays a sphere. The surface file works with every --surface option:
+sphere stays a sphere. When even the best family leaves residuals far above the scan's own
+noise (a free-form part), the report says so: use the mesh itself (--surface panel.stl, or
+fit --mesh, which writes the mesh surface with its flat map cached beside it). The surface file
+works with every --surface option:
   meshmap map --surface surface.json --pattern spiral --csv path.csv
 """
 
@@ -68,6 +73,19 @@ def add_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.add_argument("--seed", type=int, default=0,
                    help="seed of the subsampling, >= 0 (same seed, same result; default 0)")
+    from meshmap.cli.options import add_mesh_args
+
+    p.add_argument("--mesh", action="store_true",
+                       help="no quadric: flatten the mesh itself (a region of it with --radius)"
+                            " and write its surface file; with --map, --center and the mesh"
+                            " options below")
+    p.add_argument("--map", metavar="NAME",
+                   help="with --mesh: auto (least length distortion), lscm, arap, slim,"
+                        " harmonic or logmap")
+    p.add_argument("--center", metavar="X,Y,Z",
+                   help="with --mesh: centre of the region and of the chart (default: the"
+                        " mesh's geodesic centre)")
+    add_mesh_args(p, whole=True)
 
 
 def _targets(args: argparse.Namespace) -> list[tuple[str, str]]:
@@ -89,6 +107,7 @@ def _targets(args: argparse.Namespace) -> list[tuple[str, str]]:
 def check_args(args: argparse.Namespace) -> list[tuple[str, str]]:
     """Every option checked before the scan is read (each error one line): the outputs
     (:func:`_targets`, returned), the seed and the type or family."""
+    from meshmap.errors import ParameterError
     from meshmap.fitting.pipeline import check_options
     from meshmap.fitting.rules import resolve
 
@@ -96,6 +115,13 @@ def check_args(args: argparse.Namespace) -> list[tuple[str, str]]:
     check_options(seed=args.seed)
     if args.type is not None:
         resolve(args.type)
+    if not args.mesh:
+        given = [o for o in ("map", "center", "unit", "reconstruct", "radius")
+                 if getattr(args, o) is not None]
+        if given:
+            raise ParameterError(f"--{given[0]} applies with --mesh only")
+    elif args.type is not None:
+        raise ParameterError("--mesh flattens the mesh itself; drop --type")
     return targets
 
 
@@ -107,6 +133,8 @@ def run(args: argparse.Namespace) -> int:
     from meshmap.fitting import fit, load_points
 
     targets = check_args(args)
+    if args.mesh:
+        return run_mesh(args, targets)
     bar = Progress()
     try:
         points = load_points(args.scan, seed=args.seed,
@@ -114,6 +142,7 @@ def run(args: argparse.Namespace) -> int:
         result = fit(points, type=args.type, seed=args.seed, progress=bar)
         report = result.as_dict()
         report["scan"] = args.scan
+        report["quadric"] = serves_report(result, points, args)
         out = AtomicOutputs(inputs=[args.scan])
         for fmt, path in targets:
             if fmt == "json":
@@ -153,6 +182,66 @@ def summary(r: dict) -> str:
         for c in others:
             lines.append(f"    {c['family']:<36} +{c['delta_score']:<10.1f}"
                          f" rms {num(c['rms'])}")
+    q = r.get("quadric")
+    if q and not q["serves"]:
+        lines.append(f"  no quadric serves this scan: {q['advice']}")
     for path in r.get("outputs", []):
         lines.append(f"  wrote       {path}")
     return "\n".join(lines) + "\n"
+
+
+def serves_report(result, points, args: argparse.Namespace) -> dict:
+    """Whether the fitted quadric serves the scan (:func:`meshmap.fitting.noise.quadric_serves`),
+    with the advice to use the mesh itself when it does not."""
+    import numpy as np
+
+    from meshmap.fitting.noise import local_noise, quadric_serves
+
+    size = float(np.linalg.norm(np.ptp(points, axis=0)))
+    out = quadric_serves(result.rms, local_noise(points, seed=args.seed), size)
+    ratio = f"{out['ratio']:.3g} times" if out["ratio"] is not None else "above"
+    cloud = "" if args.scan.lower().endswith((".stl", ".obj", ".off")) else \
+        " --reconstruct poisson"
+    out["advice"] = (
+        f"the best, a {result.family}, leaves an RMS distance of {result.rms:.3g}, {ratio}"
+        f" the scan's local noise ({out['local_noise']:.3g}); use the mesh itself:"
+        f" meshmap map --surface {args.scan}{cloud} ..., or meshmap fit {args.scan} --mesh"
+        f"{cloud} -o surface.json") if not out["serves"] else ""
+    return out
+
+
+def run_mesh(args: argparse.Namespace, targets: list[tuple[str, str]]) -> int:
+    """``fit --mesh``: read the mesh (or reconstruct the cloud), flatten its region, write the
+    surface file and the cached flat map beside it."""
+    from meshmap.cli.options import mesh_radius, mesh_report, parse_point
+    from meshmap.errors import ParameterError
+    from meshmap.export.atomic import AtomicOutputs
+    from meshmap.export.json import dumps
+    from meshmap.mesh.build import load_mesh, mesh_surface
+    from meshmap.mesh.document import cache_bytes, cache_path
+
+    if any(fmt == "png" for fmt, _ in targets):
+        raise ParameterError("fit --mesh writes the surface file (.json) only")
+    radius = mesh_radius(args.radius)
+    mesh = load_mesh(args.scan, unit=1.0 if args.unit is None else args.unit,
+                     reconstruct=args.reconstruct)
+    surface = mesh_surface(mesh, map=args.map or "auto",
+                           center=parse_point(args.center, "--center"),
+                           radius=None if radius == "all" else radius)
+    report = {"surface": surface.to_dict(), "scan": args.scan,
+              "mesh": mesh_report(surface, (radius,))}
+    out = AtomicOutputs(inputs=[args.scan])
+    for _, path in targets:
+        out.add(path, dumps(report))
+        out.add(cache_path(path), cache_bytes(surface))
+    report["outputs"] = out.commit()
+    if args.json:
+        sys.stdout.write(dumps(report))
+    else:
+        from meshmap.cli.output import mesh_lines
+
+        lines = [f"{args.scan}: flattened by the {surface.map_name} map"
+                 f" ({surface.map_kind})", *mesh_lines(report)]
+        lines += [f"  wrote       {path}" for path in report["outputs"]]
+        sys.stdout.write("\n".join(lines) + "\n")
+    return 0

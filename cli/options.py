@@ -70,8 +70,9 @@ def add_surface_args(
     add_mesh_args(p)
 
 
-def add_mesh_args(p: argparse.ArgumentParser) -> None:
-    """``--unit``, ``--reconstruct`` and ``--radius``: how a mesh or scan becomes a surface."""
+def add_mesh_args(p: argparse.ArgumentParser, whole: bool = False) -> None:
+    """``--unit``, ``--reconstruct`` and ``--radius``: how a mesh or scan becomes a surface
+    (``whole``: the region defaults to the whole mesh, for ``fit --mesh``)."""
     from meshmap.mesh.formats import RECONSTRUCTIONS
 
     g = p.add_argument_group("mesh surfaces (--surface FILE.stl, .obj, .ply, .off or a cloud)")
@@ -81,9 +82,10 @@ def add_mesh_args(p: argparse.ArgumentParser) -> None:
                    help="mesh a point cloud first (Open3D), normals oriented consistently,"
                         " trimmed to the scanned region")
     g.add_argument("--radius", metavar="R|all",
-                   help="geodesic radius of the region to flatten around --center (default:"
-                        " large enough for the path, grown until it fits; all: the whole"
-                        " mesh, which must be a topological disk)")
+                   help="geodesic radius of the region to flatten around --center, or all:"
+                        " the whole mesh, which must then be a topological disk (default: "
+                        + ("all)" if whole else "large enough for the path, grown until it"
+                           " fits)"))
 
 
 def is_surface_file(text: str) -> bool:
@@ -111,14 +113,21 @@ def _check_mesh_args(args: argparse.Namespace) -> float | str | None:
         if getattr(args, option, None) is not None and not mesh:
             raise ParameterError(f"--{option} applies to a mesh or point cloud given as"
                                  f" --surface, not to {args.surface!r}")
-    if args.radius is None or args.radius == "all":
-        return args.radius
+    return mesh_radius(args.radius)
+
+
+def mesh_radius(text: str | None, default: str | None = None) -> float | str | None:
+    """``--radius``: a length > 0, ``all``, or None when not given."""
+    from meshmap.errors import ParameterError
+
+    if text is None or text == "all":
+        return text or default
     try:
-        radius = float(args.radius)
+        radius = float(text)
     except ValueError:
         radius = math.nan
     if not (math.isfinite(radius) and radius > 0):
-        raise ParameterError(f"--radius must be a length > 0 or 'all', got {args.radius!r}")
+        raise ParameterError(f"--radius must be a length > 0 or 'all', got {text!r}")
     return radius
 
 
@@ -148,19 +157,19 @@ def run_on_surface(args: argparse.Namespace, job, *, params: dict[str, float] | 
     fixed = None if radius == "all" else radius
     grown = on_region(mesh, job, map=args.map or "auto", center=chart_center, radius=fixed,
                       reach=None if radius is not None or reach is None else reach)
-    return grown.result, mesh_report(grown)
+    return grown.result, mesh_report(grown.surface, grown.radii)
 
 
-def mesh_report(grown) -> dict:
-    """The report's ``mesh`` entry: what reading, selecting and flattening did."""
-    surface = grown.surface
+def mesh_report(surface, radii) -> dict:
+    """The report's ``mesh`` entry: what reading, selecting and flattening did (``radii``:
+    the region radii tried, the last the one used)."""
     region, param = surface.region, surface.param
     return {
         "file": region.mesh.source,
         "triangles": len(region.mesh.faces),
         "repairs": list(region.mesh.repairs),
         "region": {"triangles": len(region.faces), "radius": region.radius,
-                   "center": region.center.tolist(), "radii_tried": list(grown.radii),
+                   "center": region.center.tolist(), "radii_tried": list(radii),
                    "notes": list(region.notes)},
         "map": {"name": param.method, "kind": param.kind, "notes": list(param.notes),
                 "distortion": param.distortion},
