@@ -45,8 +45,17 @@ def run(capsys, *argv: str) -> dict:
 
 
 def closest_distance(mesh: trimesh.Trimesh, points: np.ndarray) -> np.ndarray:
-    _, distance, _ = trimesh.proximity.closest_point(mesh, points)
-    return distance
+    """Distances to the mesh by libigl's AABB in float64 (meshmap searches with Open3D)."""
+    return np.sqrt(closest(mesh, points)[0])
+
+
+def closest(mesh: trimesh.Trimesh, points: np.ndarray):
+    import igl
+
+    d2, _, foot = igl.point_mesh_squared_distance(
+        np.asarray(points, float), np.asarray(mesh.vertices, float),
+        np.asarray(mesh.faces, np.int64))
+    return d2, foot
 
 
 @pytest.fixture(scope="module")
@@ -103,7 +112,7 @@ def test_place_on_a_mesh_passes_the_way_points(cap_file, capsys, tmp_path):
     path, cap = cap_file
     size = float(np.linalg.norm(np.ptp(cap.vertices, axis=0)))
     picked = np.array([[10.0, 0, R], [0, 10, R], [-8, -6, R]])
-    foot, _, _ = trimesh.proximity.closest_point(cap, picked)
+    foot = closest(cap, picked)[1]
     wps = tmp_path / "wps.csv"
     np.savetxt(wps, foot, delimiter=",", header="x,y,z", comments="")
     csv = tmp_path / "path.csv"
@@ -120,7 +129,7 @@ def test_spline_on_a_mesh(cap_file, capsys, tmp_path):
     path, cap = cap_file
     t = np.linspace(0, 1.5 * math.pi, 7)
     pts = np.column_stack([15 * np.cos(t), 15 * np.sin(t), np.zeros_like(t)])
-    foot, _, _ = trimesh.proximity.closest_point(cap, pts + [0, 0, R])
+    foot = closest(cap, pts + [0, 0, R])[1]
     src = tmp_path / "points.csv"
     np.savetxt(src, foot, delimiter=",")
     csv = tmp_path / "spline.csv"
