@@ -72,7 +72,7 @@ def test_map_on_a_mesh_lies_on_it_and_follows_the_sphere(cap_file, capsys, tmp_p
             "--csv", str(csv))
     assert r["surface"]["kind"] == "mesh" and r["map"] == "lscm"
     rows = np.loadtxt(csv, delimiter=",", skiprows=1)
-    xyz = rows[:, 3:6]
+    xyz = rows[:, 0:3]
     size = float(np.linalg.norm(np.ptp(cap.vertices, axis=0)))
     # written samples lie on the mesh (to 1e-9 of its size; the CSV keeps 17 digits)
     assert closest_distance(cap, xyz).max() <= 1e-9 * size
@@ -96,8 +96,8 @@ def test_the_quadric_and_the_mesh_pipelines_agree(cap_file, capsys, tmp_path):
     run(capsys, "map", "--surface", "sphere", "--param", f"R={R}", "--map", "stereographic",
         "--pattern", "spiral", "--pattern-param", "alpha=0.5", "--theta", "0:4pi",
         "--samples", "300", "--csv", str(sphere_csv))
-    a = np.loadtxt(mesh_csv, delimiter=",", skiprows=1)[:, 3:6]
-    b = np.loadtxt(sphere_csv, delimiter=",", skiprows=1)[:, 3:6]
+    a = np.loadtxt(mesh_csv, delimiter=",", skiprows=1)[:, 0:3]
+    b = np.loadtxt(sphere_csv, delimiter=",", skiprows=1)[:, 0:3]
     # a spiral is the same curve under any rotation about the centre up to a phase: compare
     # the curves' radii from the axis along the arc (rotation-free), and lengths
     ra, rb = np.hypot(a[:, 0], a[:, 1]), np.hypot(b[:, 0], b[:, 1])
@@ -121,7 +121,7 @@ def test_place_on_a_mesh_passes_the_way_points(cap_file, capsys, tmp_path):
     assert r["placement"]["verdict"] == "feasible"
     for w in r["placement"]["waypoints"]:
         assert w["distance"] <= 1e-9 * size
-    xyz = np.loadtxt(csv, delimiter=",", skiprows=1)[:, 3:6]
+    xyz = np.loadtxt(csv, delimiter=",", skiprows=1)[:, 0:3]
     assert closest_distance(cap, xyz).max() <= 1e-9 * size
 
 
@@ -134,7 +134,7 @@ def test_spline_on_a_mesh(cap_file, capsys, tmp_path):
     np.savetxt(src, foot, delimiter=",")
     csv = tmp_path / "spline.csv"
     r = run(capsys, "spline", str(src), "--surface", path, "--csv", str(csv))
-    xyz = np.loadtxt(csv, delimiter=",", skiprows=1)[:, 3:6]
+    xyz = np.loadtxt(csv, delimiter=",", skiprows=1)[:, 0:3]
     size = float(np.linalg.norm(np.ptp(cap.vertices, axis=0)))
     assert closest_distance(cap, xyz).max() <= 1e-9 * size
     assert r["surface"]["kind"] == "mesh"
@@ -159,7 +159,7 @@ def test_reported_distortion_matches_the_written_samples(tmp_path, capsys):
     r = run(capsys, "map", "--surface", str(path), "--map", "arap", "--pattern", "spiral",
             "--theta", "0:6pi", "--samples", "600", "--csv", str(csv))
     rows = np.loadtxt(csv, delimiter=",", skiprows=1)
-    uv, xyz = rows[:, 1:3], rows[:, 3:6]
+    uv, xyz = rows[:, 6:8], rows[:, 0:3]
     l3 = np.linalg.norm(np.diff(xyz, axis=0), axis=1).sum()
     l2 = np.linalg.norm(np.diff(uv, axis=0), axis=1).sum()
     assert math.isclose(r["length_3d"], l3, rel_tol=1e-9)
