@@ -23,7 +23,7 @@ def sphere_cap(path, degrees: float = 70.0, subdivisions: int = 6) -> trimesh.Tr
     cap = trimesh.Trimesh(sphere.vertices, sphere.faces[keep], process=False)
     cap.remove_unreferenced_vertices()
     cap.export(path)
-    return cap
+    return trimesh.load(path, process=False)  # as the file holds it (STL: float32)
 
 
 def bumps(path, n: int = 80, half: float = 30.0) -> trimesh.Trimesh:
@@ -34,9 +34,8 @@ def bumps(path, n: int = 80, half: float = 30.0) -> trimesh.Trimesh:
     i, j = np.meshgrid(np.arange(n - 1), np.arange(n - 1), indexing="ij")
     k = (i * n + j).ravel()
     faces = np.concatenate([np.stack([k, k + n, k + n + 1], 1), np.stack([k, k + n + 1, k + 1], 1)])
-    mesh = trimesh.Trimesh(vertices, faces, process=False)
-    mesh.export(path)
-    return mesh
+    trimesh.Trimesh(vertices, faces, process=False).export(path)
+    return trimesh.load(path, process=False)
 
 
 def run(capsys, *argv: str) -> dict:
