@@ -38,6 +38,14 @@ def bumps(path, n: int = 80, half: float = 30.0) -> trimesh.Trimesh:
     return trimesh.load(path, process=False)
 
 
+def chordal_error(mesh: trimesh.Trimesh) -> float:
+    """Largest distance of a face's points from the sphere of radius R through its corners."""
+    a, b, c = (np.linalg.norm(mesh.vertices[mesh.faces[:, i]] - mesh.vertices[mesh.faces[:, j]],
+                              axis=1) for i, j in ((0, 1), (1, 2), (2, 0)))
+    rho = (a * b * c / (4 * mesh.area_faces)).max()
+    return R - math.sqrt(R * R - rho * rho)
+
+
 def run(capsys, *argv: str) -> dict:
     assert main(list(argv) + ["--json"]) == 0
     return json.loads(capsys.readouterr().out)
@@ -75,10 +83,9 @@ def test_map_on_a_mesh_lies_on_it_and_follows_the_sphere(cap_file, capsys, tmp_p
     size = float(np.linalg.norm(np.ptp(cap.vertices, axis=0)))
     # written samples lie on the mesh (to 1e-9 of its size; the CSV keeps 17 digits)
     assert closest_distance(cap, xyz).max() <= 1e-9 * size
-    # and on the sphere within the mesh's chordal error (its largest edge's sagitta)
-    edge = cap.edges_unique_length.max()
-    sagitta = R - math.sqrt(R * R - (edge / 2) ** 2)
-    assert np.abs(np.linalg.norm(xyz, axis=1) - R).max() <= sagitta * 1.0001
+    # and on the sphere within the mesh's chordal error: a face's points are at most the
+    # sagitta of its circumscribed circle inside the sphere (plus float32's rounding)
+    assert np.abs(np.linalg.norm(xyz, axis=1) - R).max() <= chordal_error(cap) + 1e-5
     # the STL has no shared vertices: merging them is a repair the report names
     assert any("merged" in line for line in r["mesh"]["repairs"])
 
@@ -100,8 +107,7 @@ def test_the_quadric_and_the_mesh_pipelines_agree(cap_file, capsys, tmp_path):
     # a spiral is the same curve under any rotation about the centre up to a phase: compare
     # the curves' radii from the axis along the arc (rotation-free), and lengths
     ra, rb = np.hypot(a[:, 0], a[:, 1]), np.hypot(b[:, 0], b[:, 1])
-    edge = cap.edges_unique_length.max()
-    assert np.abs(ra - rb).max() <= 0.05 * edge * 10  # within a few percent of an edge
+    assert np.abs(ra - rb).max() <= 10 * chordal_error(cap)
     la = np.linalg.norm(np.diff(a, axis=0), axis=1).sum()
     lb = np.linalg.norm(np.diff(b, axis=0), axis=1).sum()
     assert abs(la / lb - 1) < 0.01
