@@ -91,26 +91,27 @@ def test_map_on_a_mesh_lies_on_it_and_follows_the_sphere(cap_file, capsys, tmp_p
 
 
 def test_the_quadric_and_the_mesh_pipelines_agree(cap_file, capsys, tmp_path):
-    """The same pattern on the sphere (stereographic, conformal) and on a fine mesh of it
-    (lscm, conformal) gives paths within the mesh's chordal error, up to the similarity a
-    conformal map of a disk is free to take (matched here by the chart centre and scale)."""
+    """The same pattern placed through the same way points on the sphere (stereographic,
+    conformal) and on a fine mesh of it (lscm, conformal), both charts centred at the top:
+    two conformal maps of a disk differ by a similarity there, which K absorbs (||K||^2 has
+    the same minimiser), so the paths agree within the mesh's chordal error."""
     path, cap = cap_file
+    picked = np.array([[9.0, 2.0, R], [-3.0, 8.0, R], [-6.0, -7.0, R]])
+    wps = tmp_path / "wps.csv"
+    np.savetxt(wps, closest(cap, picked)[1], delimiter=",", header="x,y,z", comments="")
+    common = ["--pattern", "spiral", "--theta", "0:6pi", "--samples", "300",
+              "--waypoints", str(wps), "--project-waypoints"]
     mesh_csv, sphere_csv = tmp_path / "mesh.csv", tmp_path / "sphere.csv"
-    run(capsys, "map", "--surface", path, "--map", "lscm", "--center", f"0,0,{R}",
-        "--pattern", "spiral", "--pattern-param", "alpha=0.5", "--theta", "0:4pi",
-        "--samples", "300", "--csv", str(mesh_csv))
-    run(capsys, "map", "--surface", "sphere", "--param", f"R={R}", "--map", "stereographic",
-        "--pattern", "spiral", "--pattern-param", "alpha=0.5", "--theta", "0:4pi",
-        "--samples", "300", "--csv", str(sphere_csv))
+    run(capsys, "place", "--surface", path, "--map", "lscm", "--center", f"0,0,{R}",
+        *common, "--csv", str(mesh_csv))
+    run(capsys, "place", "--surface", "sphere", "--param", f"R={R}", "--map", "stereographic",
+        *common, "--csv", str(sphere_csv))
     a = np.loadtxt(mesh_csv, delimiter=",", skiprows=1)[:, 0:3]
     b = np.loadtxt(sphere_csv, delimiter=",", skiprows=1)[:, 0:3]
-    # a spiral is the same curve under any rotation about the centre up to a phase: compare
-    # the curves' radii from the axis along the arc (rotation-free), and lengths
-    ra, rb = np.hypot(a[:, 0], a[:, 1]), np.hypot(b[:, 0], b[:, 1])
-    assert np.abs(ra - rb).max() <= 10 * chordal_error(cap)
-    la = np.linalg.norm(np.diff(a, axis=0), axis=1).sum()
-    lb = np.linalg.norm(np.diff(b, axis=0), axis=1).sum()
-    assert abs(la / lb - 1) < 0.01
+    # every sample of each path within the chordal error (a few times: the way points moved
+    # by it too) of the other path
+    gap = np.linalg.norm(a[:, None] - b[None], axis=-1).min(axis=1)
+    assert gap.max() <= 4 * chordal_error(cap)
 
 
 def test_place_on_a_mesh_passes_the_way_points(cap_file, capsys, tmp_path):
