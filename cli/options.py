@@ -143,7 +143,10 @@ def run_on_surface(args: argparse.Namespace, job, *, params: dict[str, float] | 
     """
     radius = _check_mesh_args(args)
     if not is_mesh_input(args):
-        return job(surface_from_args(args, params)), None
+        surface = surface_from_args(args, params)
+        region = getattr(surface, "region", None)  # a mesh surface read from its file
+        extra = None if region is None else mesh_report(surface, (region.radius,))
+        return job(surface), extra
     from meshmap.errors import ParameterError
     from meshmap.mesh.build import load_mesh, on_region
 

@@ -206,8 +206,7 @@ def test_fit_mesh_writes_a_surface_file_and_its_cache_that_map_reuses(tmp_path, 
     assert doc["kind"] == "mesh" and doc["map"] == "arap" and len(doc["sha256"]) == 64
     first = run(capsys, "map", "--surface", str(out), "--pattern", "rose", "--csv",
                 str(tmp_path / "a.csv"))
-    assert any("read from" in n for n in first["mesh"]["map"]["notes"]) if "mesh" in first \
-        else True
+    assert any("read from" in n for n in first["mesh"]["map"]["notes"])
     # the same samples as on the mesh flattened afresh with the same region and map
     again = run(capsys, "map", "--surface", str(path), "--radius", "all", "--map", "arap",
                 "--pattern", "rose", "--csv", str(tmp_path / "b.csv"))
