@@ -10,10 +10,12 @@ from __future__ import annotations
 import math
 import numbers
 
-from meshmap.errors import ParameterError
+from meshmap.errors import InputError, ParameterError
 
-__all__ = ["MAX_DESIGN_POINTS", "MAX_GCODE_MOVES", "MAX_PATCH_RESOLUTION", "MAX_PATH_SAMPLES",
-           "MAX_SOLVER_SAMPLES", "MAX_STARTS", "check_count", "human_bytes"]
+__all__ = ["MAX_DESIGN_POINTS", "MAX_GCODE_MOVES", "MAX_MESH_BYTES", "MAX_MESH_FACES",
+           "MAX_MESH_VERTICES", "MAX_PATCH_RESOLUTION", "MAX_PATH_SAMPLES",
+           "MAX_RECONSTRUCT_POINTS", "MAX_SOLVER_SAMPLES", "MAX_STARTS", "check_count",
+           "check_mesh_size", "human_bytes"]
 
 #: Samples of a written path (map, place, spline): each holds its point, normal, tangent,
 #: flat coordinates, parameter and Jacobian, about :data:`PATH_SAMPLE_BYTES` while it is built.
@@ -34,6 +36,19 @@ MAX_GCODE_MOVES = 10_000_000
 GCODE_MOVE_BYTES = 200
 #: Grid cells along each side of the surface patch under a path (16 million vertices at most).
 MAX_PATCH_RESOLUTION = 4000
+#: A mesh file (``--surface FILE``): its size, checked first, then its vertex and face counts
+#: (from its header, or bounded by its size), before anything is loaded. Reading and
+#: repairing a mesh holds about :data:`MESH_FACE_BYTES` a face at its peak (measured on a
+#: binary STL, whose corners are all separate until merged).
+MAX_MESH_BYTES = 1_000_000_000
+MAX_MESH_VERTICES = 10_000_000
+MAX_MESH_FACES = 10_000_000
+MESH_FACE_BYTES = 1000
+MESH_VERTEX_BYTES = 2000
+#: Points of a scan meshed by ``--reconstruct``: Poisson reconstruction holds about
+#: :data:`RECONSTRUCT_POINT_BYTES` a point (its octree, the mesh it extracts).
+MAX_RECONSTRUCT_POINTS = 5_000_000
+RECONSTRUCT_POINT_BYTES = 3000
 
 
 def human_bytes(n: float) -> str:
@@ -75,3 +90,17 @@ def check_count(value: object, name: str, *, minimum: int, limit: int,
             f" (it would take about {human_bytes(count * bytes_each)} of memory)"
         raise ParameterError(f"{name} {count:,} is over the limit of {limit:,}{cost}")
     return count
+
+
+def check_mesh_size(label: str, vertices: int, faces: int) -> None:
+    """Refuse a mesh file of more than :data:`MAX_MESH_VERTICES` vertices or
+    :data:`MAX_MESH_FACES` faces with :class:`InputError`, saying the memory it would take.
+
+    ``label`` names the file (``mesh 'part.stl'``).
+    """
+    for count, noun, limit, each in ((vertices, "vertices", MAX_MESH_VERTICES, MESH_VERTEX_BYTES),
+                                     (faces, "faces", MAX_MESH_FACES, MESH_FACE_BYTES)):
+        if count > limit:
+            raise InputError(
+                f"{label} has {count:,} {noun}, over the limit of {limit:,} (reading it would"
+                f" take about {human_bytes(count * each)} of memory)")

@@ -125,6 +125,24 @@ def _trimesh_load(
 
 def _stl_mesh(path: str | os.PathLike[str], label: str) -> tuple[Array, NDArray[np.int64]]:
     """The merged vertices and the triangles of an STL file."""
+    _stl_check(path, label)
+    mesh = _trimesh_load(path, label, "stl")
+    corners = np.asarray(mesh.vertices, dtype=np.float64)
+    faces = np.asarray(mesh.faces, dtype=np.int64)
+    if len(faces) == 0:
+        raise InputError(f"{label} has no triangles")
+    uniq, first, inverse = np.unique(corners, axis=0, return_index=True, return_inverse=True)
+    order = np.argsort(first, kind="stable")  # unique vertices in order of first appearance
+    rank = np.empty_like(order)
+    rank[order] = np.arange(len(order))
+    return np.ascontiguousarray(uniq[order]), rank[inverse.reshape(-1)][faces]
+
+
+def _stl_check(path: str | os.PathLike[str], label: str) -> int | None:
+    """Refuse a file that is neither a complete binary STL nor an ASCII STL with its end.
+
+    Returns the triangle count of a binary STL, None for an ASCII one.
+    """
     size = os.path.getsize(path)
     with open(path, "rb") as f:
         head = f.read(84)
@@ -146,24 +164,29 @@ def _stl_mesh(path: str | os.PathLike[str], label: str) -> tuple[Array, NDArray[
             tail = f.read()
         if b"endsolid" not in tail.lower():
             raise InputError(f"{label} is truncated: the ASCII STL has no 'endsolid' line")
-    mesh = _trimesh_load(path, label, "stl")
-    corners = np.asarray(mesh.vertices, dtype=np.float64)
-    faces = np.asarray(mesh.faces, dtype=np.int64)
-    if len(faces) == 0:
-        raise InputError(f"{label} has no triangles")
-    uniq, first, inverse = np.unique(corners, axis=0, return_index=True, return_inverse=True)
-    order = np.argsort(first, kind="stable")  # unique vertices in order of first appearance
-    rank = np.empty_like(order)
-    rank[order] = np.arange(len(order))
-    return np.ascontiguousarray(uniq[order]), rank[inverse.reshape(-1)][faces]
+        return None
+    return tris
 
 
 def _off_mesh(path: str | os.PathLike[str], label: str) -> tuple[Array, NDArray[np.int64]]:
     """The vertices and triangles of an OFF file.
 
-    The header is read here: the magic line, then the vertex and face counts, which the file
-    must hold exactly, one non-blank line (``#`` comments removed) a vertex or a face, before
-    trimesh reads the file (trimesh ignores what follows the counted lines).
+    The header is read here (:func:`_off_counts`) before trimesh reads the file (trimesh
+    ignores what follows the counted lines).
+    """
+    nv, _ = _off_counts(path, label)
+    mesh = _trimesh_load(path, label, "off")
+    vertices = np.asarray(mesh.vertices, dtype=np.float64)
+    if len(vertices) != nv:  # pragma: no cover - the lines were counted
+        raise _truncated(label, nv, "vertices", len(vertices))
+    return vertices, np.asarray(mesh.faces, dtype=np.int64)
+
+
+def _off_counts(path: str | os.PathLike[str], label: str) -> tuple[int, int]:
+    """The vertex and face counts of an OFF file, checked against it.
+
+    The magic line, then the counts, which the file must hold exactly: one non-blank line
+    (``#`` comments removed) a vertex or a face.
     """
     with open(path, "rb") as f:
         head = f.read(4096)
@@ -205,11 +228,7 @@ def _off_mesh(path: str | os.PathLike[str], label: str) -> tuple[Array, NDArray[
     if lines > nv + nf:
         raise _trailing(label, f"{nv} vertices and {nf} faces", nv + nf, lines,
                         "non-blank lines")  # fmt: skip
-    mesh = _trimesh_load(path, label, "off")
-    vertices = np.asarray(mesh.vertices, dtype=np.float64)
-    if len(vertices) != nv:  # pragma: no cover - the lines were counted
-        raise _truncated(label, nv, "vertices", len(vertices))
-    return vertices, np.asarray(mesh.faces, dtype=np.int64)
+    return nv, nf
 
 
 _OBJ_V = re.compile(r"^[ \t]*v[ \t]+(.*)", re.MULTILINE)
@@ -225,6 +244,25 @@ def _obj_points(
     files with texture coordinates.
     """
     text = _read_text(path, label)
+    vertices = _obj_vertices(text, label)
+    n = len(vertices)
+    faces = _obj_faces(text, label, n) if n < min_points else None
+
+    def where(k: int) -> str:
+        return f"line {_obj_vertex_line(text, k)}" if k < n else "a surface sample"
+
+    points, _ = _mesh_points(vertices, faces, min_points, seed)
+    return points, where
+
+
+def _obj_vertex_line(text: str, k: int) -> int:
+    """The line of the ``k``-th vertex of an OBJ text (error paths)."""
+    m = next(itertools.islice(_OBJ_V.finditer(text), k, None))
+    return text.count("\n", 0, m.start()) + 1
+
+
+def _obj_vertices(text: str, label: str) -> Array:
+    """The ``v`` lines of an OBJ text, as ``(n, 3)`` floats (further numbers ignored)."""
     rows = _OBJ_V.findall(text)
     if not rows:
         first = next(_rows(text), (0, ""))[1]
@@ -232,9 +270,8 @@ def _obj_points(
             f"{label} has no vertices ('v x y z' lines); it starts with {_show(first)}"
         )
 
-    def line_of(k: int) -> int:  # the line of the k-th vertex (error paths)
-        m = next(itertools.islice(_OBJ_V.finditer(text), k, None))
-        return text.count("\n", 0, m.start()) + 1
+    def line_of(k: int) -> int:
+        return _obj_vertex_line(text, k)
 
     try:
         vertices = np.loadtxt(rows, dtype=np.float64, comments="#", usecols=(0, 1, 2), ndmin=2)
@@ -254,14 +291,7 @@ def _obj_points(
                         f"{label}: line {line_of(k)}: {_show(cell)} is not a number (column {name})"
                     )
         raise InputError(f"{label}: its vertices cannot be parsed")  # pragma: no cover
-    n = len(vertices)
-    faces = _obj_faces(text, label, n) if n < min_points else None
-
-    def where(k: int) -> str:
-        return f"line {line_of(k)}" if k < n else "a surface sample"
-
-    points, _ = _mesh_points(vertices, faces, min_points, seed)
-    return points, where
+    return vertices
 
 
 def _obj_faces(text: str, label: str, n: int) -> NDArray[np.int64]:
