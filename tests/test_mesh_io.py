@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import hashlib
 import math
+import re
 
 import igl
 import numpy as np
@@ -153,8 +154,8 @@ def test_closed_mesh_turned_outward():
     inside_out = np.asarray(s.faces)[:, ::-1]
     assert trimesh.Trimesh(s.vertices, inside_out, process=False).volume < 0
     mesh = make_mesh(s.vertices, inside_out)
-    assert mesh.repairs == ("reversed the 1,280 faces of a closed part so that its normals"
-                            " point outward",)
+    turned = "reversed the 1,280 faces of a closed part so that its normals point outward"
+    assert mesh.repairs == (turned,)
     assert trimesh.Trimesh(mesh.vertices, mesh.faces, process=False).volume > 0
     # and a few wrong faces in a closed mesh: the few are fixed, the rest kept
     few = np.asarray(s.faces).copy()
@@ -182,8 +183,9 @@ def test_non_manifold_edge_named(tmp_path):
 def test_fans_meeting_at_a_vertex_split():
     v = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [-1, 0, 0], [0, -1, 0.0]])
     mesh = make_mesh(v, [[0, 1, 2], [0, 3, 4]])
-    assert mesh.repairs == ("split 1 non-manifold vertex (separate fans of faces meeting at one"
-                            " point) into one vertex a fan",)
+    split = ("split 1 non-manifold vertex (separate fans of faces meeting at one point) into"
+             " one vertex a fan")
+    assert mesh.repairs == (split,)
     assert mesh.faces.tolist() == [[0, 1, 2], [5, 3, 4]]
     np.testing.assert_array_equal(mesh.vertices[5], [0, 0, 0])
 
@@ -334,8 +336,11 @@ def test_poisson_near_the_sphere_trimmed_outward(hemisphere, poisson):
 def test_ball_pivoting_near_the_sphere_outward(hemisphere):
     cloud, _ = hemisphere
     mesh = reconstruct(cloud.points, "ball-pivoting", source="hemisphere")
-    # its vertices are the points themselves
-    assert cKDTree(cloud.points).query(mesh.vertices)[0].max() == 0
+    # its vertices are the points themselves, and the middles of the holes filled
+    filled = next(line for line in mesh.repairs if line.startswith("filled "))
+    holes = int(re.match(r"filled ([0-9,]+) holes", filled).group(1).replace(",", ""))
+    assert 100 < holes < len(mesh.faces) / 20
+    assert np.count_nonzero(cKDTree(cloud.points).query(mesh.vertices)[0] > 0) == holes
     radial = np.linalg.norm(mesh.vertices, axis=1) - R
     assert np.abs(radial).max() < 6 * cloud.sigma
     assert outward_fraction(mesh) > 0.999

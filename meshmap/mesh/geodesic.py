@@ -38,9 +38,11 @@ def cache(owner: object) -> dict:
 
 def longest_edge(vertices: Array, faces: Index) -> float:
     """The longest edge of the faces."""
-    a, b, c = (vertices[faces[:, k]] for k in range(3))
-    return float(np.sqrt(max(np.max(np.sum((b - a) ** 2, 1)), np.max(np.sum((c - b) ** 2, 1)),
-                             np.max(np.sum((a - c) ** 2, 1)))))
+    longest = 0.0
+    for i, j in ((0, 1), (1, 2), (2, 0)):
+        d = vertices[faces[:, j]] - vertices[faces[:, i]]
+        longest = max(longest, float(np.einsum("ij,ij->i", d, d).max(initial=0.0)))
+    return float(np.sqrt(longest))
 
 
 def closest_point(vertices: Array, faces: Index, point: Array,
@@ -55,9 +57,10 @@ def closest_point(vertices: Array, faces: Index, point: Array,
 
     if longest is None:
         longest = longest_edge(vertices, faces)
-    dv = np.linalg.norm(vertices - point, axis=1)
-    near = dv[faces].min(axis=1)
-    cand = np.flatnonzero(near <= near.min() + longest)
+    d = vertices - point
+    dv2 = np.einsum("ij,ij->i", d, d)
+    near = dv2[faces].min(axis=1)
+    cand = np.flatnonzero(near <= (np.sqrt(near.min()) + longest) ** 2)
     tris = vertices[faces[cand]]
     feet = on_triangles(tris, np.repeat(point[None], len(cand), axis=0))
     dist = np.linalg.norm(feet - point, axis=1)
@@ -74,8 +77,19 @@ class Distances:
     Parameters
     ----------
     vertices, faces : arrays
-        A manifold triangle mesh (non-manifold vertices are split here, unreferenced ones
-        left out); ``faces`` may be any subset of a larger mesh's faces.
+        A manifold, consistently wound triangle mesh; ``faces`` may be any subset of a
+        larger mesh's faces.
+
+    Notes
+    -----
+    Fast marching updates a vertex from a triangle only when the triangle is acute enough;
+    across obtuse triangles it falls back to paths along edges, and on a regular grid cut
+    along its long diagonals that overestimates distances by up to a fifth in some
+    directions (measured: ``benchmarks/bench_mesh_region.py``). The solver therefore runs on
+    a copy of the faces with edges flipped towards a Delaunay triangulation
+    (:func:`meshmap.mesh.topology.delaunay_flips`: only between faces bending by at most 30
+    degrees), on the same vertices. Non-manifold vertices are split and unreferenced ones
+    left out first (potpourri3d refuses both).
     """
 
     def __init__(self, vertices: Array, faces: Index) -> None:
@@ -89,15 +103,39 @@ class Distances:
         e = topology.edges(local, len(used))
         local, origin, _ = topology.split_fans(local, e, len(used))
         self.vertex = used[origin]  # the caller's vertex of each solver vertex
-        self.solver = pp3d.MeshFastMarchingDistanceSolver(vertices[self.vertex], local)
+        self.points = vertices[self.vertex]
+        self.given = local
+        flipped, _ = topology.delaunay_flips(self.points, local)
+        try:
+            self.solver = pp3d.MeshFastMarchingDistanceSolver(self.points, flipped)
+            self.faces = flipped
+        except RuntimeError:  # pragma: no cover - flips that met: march on the faces given
+            self.solver = pp3d.MeshFastMarchingDistanceSolver(self.points, local)
+            self.faces = local
 
     def __call__(self, face: int, bary: Array) -> Array:
         """(n,) distances from the point of face ``face`` (a row of the faces given) with
         barycentrics ``bary``; inf for vertices not reached."""
-        d = np.asarray(self.solver.compute_distance([[(int(face), [float(b) for b in bary])]]))
+        face, bary = self._source(int(face), np.asarray(bary, dtype=np.float64))
+        d = np.asarray(self.solver.compute_distance([[(face, [float(b) for b in bary])]]))
         out = np.full(self.n, np.inf)
         np.minimum.at(out, self.vertex, d)
         return out
+
+    def _source(self, face: int, bary: Array) -> tuple[int, Array]:
+        """The source as a face of the flipped faces and its barycentrics."""
+        corners = self.given[face]
+        if np.array_equal(self.faces[face], corners):
+            return face, bary
+        if np.count_nonzero(bary) == 1:  # a vertex: any face of it
+            v = corners[np.flatnonzero(bary)[0]]
+            row, k = np.argwhere(self.faces == v)[0]
+            one = np.zeros(3)
+            one[k] = 1.0
+            return int(row), one
+        near = np.flatnonzero(np.isin(self.faces, corners).any(axis=1))
+        f, b, _, _ = closest_point(self.points, self.faces[near], bary @ self.points[corners])
+        return int(near[f]), b
 
 
 def part_distances(owner: Mesh | Region, vertices: Array, faces: Index,
@@ -111,7 +149,10 @@ def part_distances(owner: Mesh | Region, vertices: Array, faces: Index,
 
 
 def _as_point(point: ArrayLike, name: str = "point") -> Array:
-    p = np.asarray(point, dtype=np.float64).reshape(-1)
+    try:
+        p = np.asarray(point, dtype=np.float64).reshape(-1)
+    except (TypeError, ValueError):
+        p = np.empty(0)
     if p.shape != (3,) or not np.isfinite(p).all():
         raise ParameterError(f"{name} must be three finite numbers x, y, z, got {point!r}")
     return p

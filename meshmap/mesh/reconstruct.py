@@ -18,7 +18,10 @@
    **Ball pivoting** (Open3D): balls of :data:`BALL_RADII` spacings; its vertices are the
    points themselves, so nothing needs trimming; faces are turned to agree with the point
    normals, and faces folded over a neighbour (an edge that both run through the same way:
-   they overlap) are dropped, the smaller of each pair.
+   they overlap) are dropped, the smaller of each pair; after the repairs, holes of at most
+   :data:`HOLE_EDGES` edges (where no ball found three points) are closed, each by a fan of
+   faces about a new vertex at the mean of its vertices
+   (:func:`meshmap.mesh.cleanup.fill_small_holes`).
 4. Faces on edges of three or more faces are dropped (a reconstruction may leave a few), then
    the repairs of :mod:`meshmap.mesh.repair`. Every choice is a line of ``Mesh.repairs``.
 
@@ -38,7 +41,7 @@ from numpy.typing import ArrayLike
 
 from meshmap.errors import InputError, MeshmapError, ParameterError
 from meshmap.limits import MAX_RECONSTRUCT_POINTS, RECONSTRUCT_POINT_BYTES, human_bytes
-from meshmap.mesh import topology
+from meshmap.mesh import cleanup, topology
 from meshmap.mesh.data import Array, Index, Mesh
 from meshmap.mesh.repair import check_unit, make_mesh, plural
 
@@ -62,8 +65,9 @@ TRIM_SPACINGS = 4.0
 DENSITY_DROP = 1.0
 #: Parts of a trimmed reconstruction below this fraction of its area are dropped.
 MIN_PART = 0.01
-#: Ball pivoting: ball radii, in spacings.
+#: Ball pivoting: ball radii, in spacings; holes of at most HOLE_EDGES edges are filled.
 BALL_RADII = (2.0, 3.0, 5.0)
+HOLE_EDGES = 8
 #: Poisson octree depths allowed.
 DEPTHS = (5, 10)
 #: Poisson's bounding cube over the points' (Open3D's default).
@@ -134,12 +138,21 @@ def reconstruct(points: ArrayLike, method: str, *, source: str) -> Mesh:
     else:
         vertices, faces, more = _ball_pivoting(o3d, cloud, normals, spacing)
     lines += more
-    faces, dropped = _without_non_manifold(faces, len(vertices))
+    faces, dropped = cleanup.without_non_manifold(faces, len(vertices))
     if dropped:
         lines.append(f"dropped {plural(dropped, 'face')} on edges of three or more faces")
     if not len(faces):
         raise InputError(f"{source}: the {method} reconstruction has no faces")
-    return make_mesh(vertices, faces, source=source, label=source, repairs=tuple(lines))
+    mesh = make_mesh(vertices, faces, source=source, label=source, repairs=tuple(lines))
+    if method == "poisson":
+        return mesh
+    vertices, faces, filled = cleanup.fill_small_holes(mesh.vertices, mesh.faces, HOLE_EDGES)
+    if not filled:
+        return mesh
+    line = (f"filled {plural(filled, 'hole')} of at most {HOLE_EDGES} edges (where no ball"
+            " found three points), each by a fan about a new vertex at its middle")
+    return make_mesh(vertices, faces, source=source, label=source,
+                     repairs=(*mesh.repairs, line), merge=False)
 
 
 def read_scan(path: str | os.PathLike[str], method: str, unit: float = 1.0) -> Mesh:
@@ -226,14 +239,14 @@ def _poisson(o3d: object, cloud: object, p: Array, tree: object,
     vertices = np.asarray(mesh.vertices, dtype=np.float64)
     faces = np.asarray(mesh.triangles, dtype=np.int64)
     density = np.asarray(density)
-    lines = [f"Poisson reconstruction, octree depth {depth} (cells of"
-             f" {POISSON_SCALE * extent / 2 ** depth:.3g}), single-threaded"]
+    cell = POISSON_SCALE * extent / 2 ** depth
+    lines = [f"Poisson reconstruction, octree depth {depth} (cells of {cell:.3g}), one thread"]
     gap = tree.query(vertices)[0]  # type: ignore[attr-defined]
     near = gap <= spacing
     floor = (np.median(density[near]) if near.any() else np.median(density)) - DENSITY_DROP
     keep = (gap <= TRIM_SPACINGS * spacing) & (density >= floor)
     faces = faces[keep[faces].all(axis=1)]
-    faces, small = _large_parts(vertices, faces)
+    faces, small = cleanup.large_parts(vertices, faces, MIN_PART)
     used = topology.used_vertices(faces, len(vertices))
     what = f" and {plural(small, 'small part')} left" if small else ""
     lines.append(f"trimmed to the scan: dropped {len(vertices) - len(used):,} of"
@@ -242,18 +255,6 @@ def _poisson(o3d: object, cloud: object, p: Array, tree: object,
     renumber = np.full(len(vertices), -1, dtype=np.int64)
     renumber[used] = np.arange(len(used))
     return vertices[used], renumber[faces], lines
-
-
-def _large_parts(vertices: Array, faces: Index) -> tuple[Index, int]:
-    """The faces of the parts of at least :data:`MIN_PART` of the area; parts dropped."""
-    if not len(faces):
-        return faces, 0
-    e = topology.edges(faces, len(vertices))
-    count, labels = topology.face_components(faces, e)
-    a, b, c = (vertices[faces[:, k]] for k in range(3))
-    area = np.bincount(labels, np.linalg.norm(np.cross(b - a, c - a), axis=1), count)
-    big = area >= MIN_PART * area.sum()
-    return faces[big[labels]], int(np.count_nonzero(~big))
 
 
 def _ball_pivoting(o3d: object, cloud: object, normals: Array,
@@ -269,38 +270,7 @@ def _ball_pivoting(o3d: object, cloud: object, normals: Array,
     a, b, c = (vertices[faces[:, k]] for k in range(3))
     against = np.einsum("ij,ij->i", np.cross(b - a, c - a), normals[faces].sum(axis=1)) < 0
     faces = np.where(against[:, None], faces[:, ::-1], faces)
-    faces, folded = _unfolded(vertices, faces)
+    faces, folded = cleanup.unfolded(vertices, faces)
     if folded:
         lines.append(f"dropped {plural(folded, 'face')} folded over a neighbour")
     return vertices, faces, lines
-
-
-def _unfolded(vertices: Array, faces: Index, rounds: int = 4) -> tuple[Index, int]:
-    """Faces wound along the point normals, less the smaller face of each pair that runs
-    through its shared edge the same way (the two overlap)."""
-    dropped = 0
-    a, b, c = (vertices[faces[:, k]] for k in range(3))
-    area = np.linalg.norm(np.cross(b - a, c - a), axis=1)
-    for _ in range(rounds):
-        e = topology.edges(faces, len(vertices))
-        tail = faces.ravel()
-        same = tail[e.pairs[:, 0]] == tail[e.pairs[:, 1]]
-        if not same.any():
-            break
-        f1, f2 = e.pairs[same, 0] // 3, e.pairs[same, 1] // 3
-        drop = np.unique(np.where(area[f1] < area[f2], f1, f2))
-        keep = np.ones(len(faces), dtype=bool)
-        keep[drop] = False
-        faces, area, dropped = faces[keep], area[keep], dropped + len(drop)
-    return faces, dropped
-
-
-def _without_non_manifold(faces: Index, n: int) -> tuple[Index, int]:
-    """The faces, less those with an edge of three or more faces."""
-    if not len(faces):
-        return faces, 0
-    e = topology.edges(faces, n)
-    if not len(e.non_manifold):
-        return faces, 0
-    bad = (e.count[e.of_half] > 2).reshape(-1, 3).any(axis=1)
-    return faces[~bad], int(np.count_nonzero(bad))

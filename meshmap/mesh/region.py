@@ -17,24 +17,19 @@ them, and a larger one computes them over a ball half as large again.
 from __future__ import annotations
 
 from collections import OrderedDict
-from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from meshmap.errors import InputError, ParameterError
+from meshmap.errors import ParameterError
 from meshmap.mesh import topology
 from meshmap.mesh.data import Array, Index, Mesh, Region
-from meshmap.mesh.geodesic import (
-    Distances,
-    _as_point,
-    cache,
-    closest_point,
-    geodesic_centre,
-    longest_edge,
-    part_distances,
-)
+from meshmap.mesh.geodesic import Distances, _as_point, cache, closest_point, longest_edge
+from meshmap.mesh.parts import CLOSED, TUBE, default_centre, refuse_non_disk
+from meshmap.mesh.parts import parts as mesh_parts
 from meshmap.mesh.repair import plural, point_text
+
+__all__ = ["CLOSED", "TUBE", "select_region"]
 
 #: Distance fields kept per mesh (one per centre).
 KEEP_CENTRES = 4
@@ -46,20 +41,6 @@ BALL_GROWN = 1.5
 TRIM_ROUNDS = 8
 #: Radii tried, as fractions of the one asked for, for the message of a region that is no disk.
 HINT_STEPS = 16
-CLOSED = "a closed surface (no boundary) needs a region: give --radius (and --center)"
-TUBE = ("a tube (two boundary loops) needs a cut or a region: give --radius (and --center)"
-        " for a disk on it")
-
-
-@dataclass(frozen=True)
-class _Parts:
-    """The connected parts of a mesh: a label a face, and per part area, loops, Euler."""
-
-    count: int
-    labels: Index
-    area: Array
-    loops: Index
-    euler: Index
 
 
 def select_region(mesh: Mesh, center: ArrayLike | None = None,
@@ -111,7 +92,7 @@ def select_region(mesh: Mesh, center: ArrayLike | None = None,
                          f" {point_text(foot)}, {gap:.4g} away")
         if radius is not None:
             return _geodesic_disk(mesh, face, bary, foot, radius, notes)
-    parts = _parts(mesh)
+    parts = mesh_parts(mesh)
     if point is None:
         part = int(np.argmax(parts.area))
         if parts.count > 1:
@@ -124,9 +105,9 @@ def select_region(mesh: Mesh, center: ArrayLike | None = None,
             notes.append(f"kept the part holding the centre; left out "
                          f"{plural(parts.count - 1, 'other part')}")
     if radius is None:
-        _refuse_non_disk(parts, part)
+        refuse_non_disk(parts, part)
     if point is None:
-        face, bary, far, exact = _default_centre(mesh, parts, part)
+        face, bary, far, exact = default_centre(mesh, parts, part)
         foot = bary @ mesh.vertices[mesh.faces[face]]
         how = "" if exact else ", approximate: its farthest point may not be the nearest"
         notes.append(f"centre: the mesh's geodesic centre, the vertex at {point_text(foot)} whose"
@@ -138,79 +119,11 @@ def select_region(mesh: Mesh, center: ArrayLike | None = None,
 
 
 def _size(mesh: Mesh) -> float:
-    return float(np.linalg.norm(np.ptp(mesh.vertices, axis=0)))
-
-
-def _parts(mesh: Mesh) -> _Parts:
+    """The diagonal of the mesh's bounding box."""
     store = cache(mesh)
-    if "parts" in store:
-        return store["parts"]
-    faces, n = mesh.faces, len(mesh.vertices)
-    e = topology.edges(faces, n)
-    bad = e.non_manifold
-    if len(bad):
-        a, b = e.ends[bad[0]]
-        raise InputError(f"{mesh.source} has a non-manifold edge between vertices at"
-                         f" {point_text(mesh.vertices[a])} and {point_text(mesh.vertices[b])}")
-    count, labels = topology.face_components(faces, e)
-    a, b, c = (mesh.vertices[faces[:, k]] for k in range(3))
-    area = np.bincount(labels, weights=0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1),
-                       minlength=count)
-    edge_face = np.empty(len(e.count), dtype=np.int64)
-    edge_face[e.of_half] = np.arange(3 * len(faces)) // 3
-    edge_part = labels[edge_face]
-    n_loops, loop, which = topology.boundary_loops(e, n)
-    loops = np.zeros(count, dtype=np.int64)
-    if n_loops:
-        first = np.unique(loop, return_index=True)[1]
-        np.add.at(loops, edge_part[which[first]], 1)
-    vertex_part = np.unique(faces.ravel() * np.int64(count) + np.repeat(labels, 3))
-    euler = (np.bincount(vertex_part % count, minlength=count)
-             - np.bincount(edge_part, minlength=count) + np.bincount(labels, minlength=count))
-    store["parts"] = _Parts(count, labels, area, loops, euler)
-    return store["parts"]
-
-
-def _refuse_non_disk(parts: _Parts, part: int) -> None:
-    loops, euler = int(parts.loops[part]), int(parts.euler[part])
-    if loops == 1 and euler == 1:
-        return
-    if loops == 0:
-        raise ParameterError(CLOSED)
-    if loops == 2 and euler == 0:
-        raise ParameterError(TUBE)
-    genus = (2 - loops - euler) // 2
-    shape = f"{plural(loops, 'boundary loop')}" + (f" and {plural(genus, 'handle')}"
-                                                    if genus else "")
-    raise ParameterError(f"the mesh is not a disk ({shape}): give --radius (and --center) for"
-                         " a disk on it")
-
-
-def _default_centre(mesh: Mesh, parts: _Parts, part: int) -> tuple[int, Array, float, bool]:
-    """The part's geodesic centre: face, barycentrics, eccentricity, whether exact."""
-    faces = mesh.faces
-    solve = part_distances(mesh, mesh.vertices, faces, parts.labels, part)
-    members = cache(mesh)["distances"][part][1]
-    corner_face = np.empty(len(mesh.vertices), dtype=np.int64)
-    corner_k = np.empty(len(mesh.vertices), dtype=np.int64)
-    local = faces[members]
-    corner_face[local.ravel()[::-1]] = np.repeat(np.arange(len(members)), 3)[::-1]
-    corner_k[local.ravel()[::-1]] = np.tile(np.arange(3), len(members))[::-1]
-
-    def from_vertex(v: int) -> Array:
-        bary = np.zeros(3)
-        bary[corner_k[v]] = 1.0
-        return solve(int(corner_face[v]), bary)
-
-    used = np.unique(local)
-    a, b, c = (mesh.vertices[local[:, k]] for k in range(3))
-    w = np.linalg.norm(np.cross(b - a, c - a), axis=1)
-    centroid = ((a + b + c) * w[:, None]).sum(axis=0) / (3 * w.sum())
-    start = int(used[np.argmin(np.linalg.norm(mesh.vertices[used] - centroid, axis=1))])
-    centre, e, exact = geodesic_centre(from_vertex, start, cache(mesh)["longest"])
-    bary = np.zeros(3)
-    bary[corner_k[centre]] = 1.0
-    return int(members[corner_face[centre]]), bary, e, exact
+    if "size" not in store:
+        store["size"] = float(np.linalg.norm(np.ptp(mesh.vertices, axis=0)))
+    return store["size"]
 
 
 def _distances(mesh: Mesh, face: int, bary: Array, foot: Array, radius: float
@@ -224,7 +137,8 @@ def _distances(mesh: Mesh, face: int, bary: Array, foot: Array, radius: float
         store.move_to_end(key)
         return old[1], old[2]
     ball = (BALL_GROWN if old is not None else BALL) * radius + 2 * longest
-    inside = np.linalg.norm(mesh.vertices - foot, axis=1) <= ball
+    gap = mesh.vertices - foot
+    inside = np.einsum("ij,ij->i", gap, gap) <= ball * ball
     faces = np.flatnonzero(inside[mesh.faces].any(axis=1))
     d = Distances(mesh.vertices, mesh.faces[faces])(int(np.searchsorted(faces, face)), bary)
     store[key] = (ball - longest, faces, d)

@@ -58,7 +58,7 @@ def check_unit(unit: object) -> float:
 
 def make_mesh(vertices: ArrayLike, faces: ArrayLike, *, source: str = "a mesh made in memory",
               sha256: str | None = None, unit: float = 1.0, label: str | None = None,
-              repairs: tuple[str, ...] = ()) -> Mesh:
+              repairs: tuple[str, ...] = (), merge: bool = True) -> Mesh:
     """A :class:`Mesh` from vertices and triangles, safely repaired (module doc), scaled.
 
     Parameters
@@ -75,6 +75,9 @@ def make_mesh(vertices: ArrayLike, faces: ArrayLike, *, source: str = "a mesh ma
         How messages name the mesh (default: ``source``).
     repairs : tuple of str
         Lines to put before those of the repairs made here (a reconstruction's choices).
+    merge : bool
+        Merge vertices at one position (step 1); False for faces whose vertices were split
+        on purpose (a repaired mesh's non-manifold vertices, kept apart).
 
     Returns
     -------
@@ -109,22 +112,24 @@ def make_mesh(vertices: ArrayLike, faces: ArrayLike, *, source: str = "a mesh ma
         bad = int(f.max() if f.max() >= len(v) else f.min())
         raise InputError(f"{label} has a face using vertex {bad}, but the vertices are"
                          f" numbered 0 to {len(v) - 1}")
-    v, f, done = repair(v, f, label)
+    v, f, done = repair(v, f, label, merge=merge)
     if unit != 1.0:
         v = v * unit
     return Mesh(np.ascontiguousarray(v), np.ascontiguousarray(f), source, sha256, unit,
                 tuple(repairs) + done)
 
 
-def repair(vertices: Array, faces: Index, label: str) -> tuple[Array, Index, tuple[str, ...]]:
-    """The steps of the module doc on valid arrays: repaired vertices, faces, report lines."""
+def repair(vertices: Array, faces: Index, label: str,
+           merge: bool = True) -> tuple[Array, Index, tuple[str, ...]]:
+    """The steps of the module doc on valid arrays: repaired vertices, faces, report lines
+    (step 1 only with ``merge``)."""
     done: list[str] = []
     used = topology.used_vertices(faces, len(vertices))
     bad = used[~np.isfinite(vertices[used]).all(axis=1)]
     if len(bad):
         raise InputError(f"{label} has {plural(len(bad), 'vertex', 'vertices')} with NaN or"
                          f" infinite coordinates used by faces (the first is vertex {bad[0]})")
-    vertices, faces, merged = _merge_vertices(vertices, faces)
+    vertices, faces, merged = _merge_vertices(vertices, faces) if merge else (vertices, faces, 0)
     if merged:
         done.append(f"merged {plural(merged, 'duplicate vertex', 'duplicate vertices')}")
     keep = ~_degenerate(vertices, faces)

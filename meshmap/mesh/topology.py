@@ -197,3 +197,77 @@ def orientation(faces: Index, e: Edges) -> tuple[Index, NDArray[np.bool_], NDArr
     size = np.bincount(labels, minlength=count)
     flip ^= (2 * flipped > size)[labels]
     return labels, flip, orientable
+
+
+def _cross(x: NDArray[np.float64], y: NDArray[np.float64]) -> NDArray[np.float64]:
+    return np.stack([x[:, 1] * y[:, 2] - x[:, 2] * y[:, 1], x[:, 2] * y[:, 0] - x[:, 0] * y[:, 2],
+                     x[:, 0] * y[:, 1] - x[:, 1] * y[:, 0]], axis=1)
+
+
+def corner_angles(vertices: NDArray[np.float64], faces: Index
+                  ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """(f, 3) angle at each corner, and (f, 3) face normals (twice the area long)."""
+    p = [vertices[faces[:, k]] for k in range(3)]
+    normal = _cross(p[1] - p[0], p[2] - p[0])
+    twice = np.sqrt(np.einsum("ij,ij->i", normal, normal))
+    angles = np.empty((len(faces), 3))
+    for k in range(3):
+        x, y = p[(k + 1) % 3] - p[k], p[(k + 2) % 3] - p[k]
+        angles[:, k] = np.arctan2(twice, np.einsum("ij,ij->i", x, y))
+    return angles, normal
+
+
+def delaunay_flips(vertices: NDArray[np.float64], faces: Index, *, max_bend: float = 30.0,
+                   rounds: int = 3) -> tuple[Index, int]:
+    """Faces with edges flipped towards a Delaunay triangulation, and the flips made.
+
+    An edge of two faces is flipped when the angles facing it sum to more than 180 degrees,
+    the two faces bend by at most ``max_bend`` degrees across it (the flip cuts a corner of
+    at most that angle), their quadrilateral is convex there, and the new edge is not
+    already an edge. Each round flips, of the candidates, each one that is the worst of both
+    its faces' (no face in two flips); a regular grid cut along its long diagonals is done in
+    one round, and ``rounds`` rounds are made at most. The vertices stay; the surface moves
+    by the quadrilaterals' bend, for a smooth fine mesh a fraction of its chordal error.
+    Faces must be consistently wound.
+    """
+    faces = faces.copy()
+    n = len(vertices)
+    cos_bend = np.cos(np.radians(max_bend))
+    flips = 0
+    for _ in range(rounds):
+        e = edges(faces, n)
+        angles, normal = corner_angles(vertices, faces)
+        f1, k1 = np.divmod(e.pairs[:, 0], 3)
+        f2, k2 = np.divmod(e.pairs[:, 1], 3)
+        u, w = faces[f1, k1], faces[f1, (k1 + 1) % 3]
+        a, b = faces[f1, (k1 + 2) % 3], faces[f2, (k2 + 2) % 3]
+        ok = (faces[f2, k2] == w) & (a != b)  # wound consistently: f2 runs w -> u
+        excess = angles[f1, (k1 + 2) % 3] + angles[f2, (k2 + 2) % 3] - np.pi
+        n1, n2 = normal[f1], normal[f2]
+        bend = np.einsum("ij,ij->i", n1, n2) >= cos_bend * np.sqrt(
+            np.einsum("ij,ij->i", n1, n1) * np.einsum("ij,ij->i", n2, n2))
+        # the angles of the quadrilateral at u and at w, each the sum of two faces' corners
+        convex = (angles[f1, k1] + angles[f2, (k2 + 1) % 3] < np.pi) & \
+            (angles[f1, (k1 + 1) % 3] + angles[f2, k2] < np.pi)
+        cand = np.flatnonzero(ok & (excess > 1e-9) & bend & convex)
+        if len(cand):
+            key = np.minimum(a[cand], b[cand]) * np.int64(n) + np.maximum(a[cand], b[cand])
+            have = e.ends[:, 0] * np.int64(n) + e.ends[:, 1]
+            at = np.minimum(np.searchsorted(have, key), len(have) - 1)
+            cand = cand[have[at] != key]
+        if not len(cand):
+            break
+        # a candidate flips when it is the worst (ties: the later) of both its faces' ones
+        order = cand[np.lexsort((cand, excess[cand]))]
+        rank = np.empty(len(e.pairs), dtype=np.int64)
+        rank[order] = np.arange(len(order))
+        score = np.full(len(faces), -1, dtype=np.int64)
+        np.maximum.at(score, f1[order], rank[order])
+        np.maximum.at(score, f2[order], rank[order])
+        go = order[(score[f1[order]] == rank[order]) & (score[f2[order]] == rank[order])]
+        faces[f1[go]] = np.stack([a[go], u[go], b[go]], axis=1)
+        faces[f2[go]] = np.stack([b[go], w[go], a[go]], axis=1)
+        flips += len(go)
+        if len(go) == len(cand):  # no candidate waited for a neighbour
+            break
+    return faces, flips
