@@ -387,3 +387,7 @@ def test_reconstruct_refuses():
         reconstruct(np.eye(3), "poisson", source="tiny")
     with pytest.raises(InputError, match="NaN"):
         reconstruct(np.full((30, 3), np.nan), "poisson", source="nan")
+    with pytest.raises(InputError, match="has 1 different point; a reconstruction needs"):
+        reconstruct(np.ones((30, 3)), "poisson", source="one")
+    with pytest.raises(ParameterError, match="unknown reconstruction 'rbf'"):
+        reconstruct(np.eye(3), "rbf", source="x")

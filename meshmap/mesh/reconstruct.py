@@ -116,18 +116,28 @@ def reconstruct(points: ArrayLike, method: str, *, source: str) -> Mesh:
             f"{source} has {len(p):,} points, over the limit of {MAX_RECONSTRUCT_POINTS:,} for"
             f" a reconstruction (it would take about"
             f" {human_bytes(len(p) * RECONSTRUCT_POINT_BYTES)} of memory)")
-    from scipy.spatial import cKDTree
-
     from meshmap._open3d import open3d
 
     o3d = open3d()
     o3d.utility.random.seed(0)
-    o3d.utility.set_verbosity_level(o3d.utility.VerbosityLevel.Error)
+    with o3d.utility.VerbosityContextManager(o3d.utility.VerbosityLevel.Error):
+        return _reconstruct(o3d, p, method, source)
+
+
+def _reconstruct(o3d: object, p: Array, method: str, source: str) -> Mesh:
+    from scipy.spatial import cKDTree
+
+    lines = []
+    unique = np.sort(np.unique(p, axis=0, return_index=True)[1])
+    if len(unique) < len(p):
+        lines.append(f"dropped {plural(len(p) - len(unique), 'repeated point')}")
+        p = p[unique]
+    if len(p) < MIN_POINTS:
+        raise InputError(f"{source} has {plural(len(p), 'different point')}; a reconstruction"
+                         f" needs at least {MIN_POINTS}")
     tree = cKDTree(p)
     spacing = float(tree.query(p, k=2)[0][:, 1].mean())
-    if not spacing > 0:
-        raise InputError(f"{source}: its points are all at one place")
-    lines = [f"{len(p):,} points, {spacing:.4g} apart on average"]
+    lines.append(f"{len(p):,} points, {spacing:.4g} apart on average")
     cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(p))
     cloud.estimate_normals(o3d.geometry.KDTreeSearchParamKNN(KNN))
     normals, how = _oriented_normals(cloud, p, tree)
