@@ -14,6 +14,7 @@ import math
 import numpy as np
 
 from meshmap.errors import InputError, ParameterError
+from meshmap.mesh.closest import closest_on_triangles
 from meshmap.surface import Array, Domain, MapOption, Surface, as_points
 from meshmap.surface_io import SCHEMA_VERSION, register_surface_kind
 
@@ -119,7 +120,7 @@ class TriangulatedSurface(Surface):
         best_f = np.zeros(len(flat), np.int64)
         best_b = np.zeros((len(flat), 3))
         for f in range(len(self.faces)):  # a loop over faces, vectorised over the points
-            q, bary = _closest_on_triangle(flat, A[f], B[f], C[f])
+            q, bary = closest_on_triangles(flat, A[f], B[f], C[f])
             d = np.linalg.norm(flat - q, axis=1)
             better = d < best_d
             best_d[better], best_q[better], best_f[better] = d[better], q[better], f
@@ -150,44 +151,6 @@ class TriangulatedSurface(Surface):
         return {"version": SCHEMA_VERSION, "kind": KIND, "name": self._name,
                 "map_kind": self._kind, "uv": self.uv.tolist(), "xyz": self.xyz.tolist(),
                 "faces": self.faces.tolist()}
-
-
-def _closest_on_triangle(p: Array, a: Array, b: Array, c: Array) -> tuple[Array, Array]:
-    """Closest points on triangle abc to points p (n, 3), and their barycentric coordinates
-    (Ericson, Real-Time Collision Detection, 5.1.5), vectorised over p."""
-    ab, ac = b - a, c - a
-    ap = p - a
-    d1, d2 = ap @ ab, ap @ ac
-    bp = p - b
-    d3, d4 = bp @ ab, bp @ ac
-    cp = p - c
-    d5, d6 = cp @ ab, cp @ ac
-    va = d3 * d6 - d5 * d4
-    vb = d5 * d2 - d1 * d6
-    vc = d1 * d4 - d3 * d2
-    with np.errstate(divide="ignore", invalid="ignore"):
-        denom = 1.0 / (va + vb + vc)
-        v, w = vb * denom, vc * denom  # inside the face
-        bary = np.stack([1 - v - w, v, w], axis=1)
-        regions = [
-            ((d1 <= 0) & (d2 <= 0), np.stack([np.ones_like(d1), 0 * d1, 0 * d1], 1)),
-            ((d3 >= 0) & (d4 <= d3), np.stack([0 * d1, np.ones_like(d1), 0 * d1], 1)),
-            ((d6 >= 0) & (d5 <= d6), np.stack([0 * d1, 0 * d1, np.ones_like(d1)], 1)),
-        ]
-        t_ab = d1 / (d1 - d3)
-        t_ac = d2 / (d2 - d6)
-        t_bc = (d4 - d3) / ((d4 - d3) + (d5 - d6))
-        regions += [
-            ((vc <= 0) & (d1 >= 0) & (d3 <= 0), np.stack([1 - t_ab, t_ab, 0 * d1], 1)),
-            ((vb <= 0) & (d2 >= 0) & (d6 <= 0), np.stack([1 - t_ac, 0 * d1, t_ac], 1)),
-            ((va <= 0) & (d4 - d3 >= 0) & (d5 - d6 >= 0), np.stack([0 * d1, 1 - t_bc, t_bc], 1)),
-        ]
-    done = np.zeros(len(p), bool)
-    for mask, value in regions:
-        take = mask & ~done
-        bary[take] = value[take]
-        done |= take
-    return bary @ np.stack([a, b, c]), bary
 
 
 def grid(u: tuple[float, float], v: tuple[float, float], nu: int, nv: int
