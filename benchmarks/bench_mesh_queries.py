@@ -7,14 +7,15 @@ jittered (so that no cell line of the flat index falls on an edge), mapped by it
 * ``locate``: :meth:`meshmap.mesh.locate.FlatLocator.locate` of random flat points;
 * ``evaluate``: :meth:`meshmap.mesh.surface.MeshSurface.evaluate` of the same points (location,
   points, interpolated normals, Jacobians);
-* ``closest open3d`` and ``closest igl``: :class:`meshmap.mesh.closest.ClosestPoints` with each
-  backend, on points near the mesh (on it, moved along the normal by up to 1% of the size):
-  the BVH search and the float64 answer;
 * ``open3d search`` and ``igl search``: the two libraries' own calls alone
-  (``RaycastingScene.compute_closest_points``, float32; ``igl.AABB.squared_distance``), the
-  BVH built beforehand;
-* ``inverse``: :meth:`MeshSurface.inverse <meshmap.mesh.surface.MeshSurface.inverse>` (closest
-  point, then flat coordinates).
+  (``RaycastingScene.compute_closest_points``, float32, every core;
+  ``igl.AABB.squared_distance``, float64), the BVH built beforehand, on points of the mesh;
+* ``closest open3d`` and ``closest igl``: :class:`meshmap.mesh.closest.ClosestPoints` with each
+  backend (the search and the float64 answer) on the same points;
+* ``inverse``: :meth:`MeshSurface.inverse <meshmap.mesh.surface.MeshSurface.inverse>` of them
+  (closest point, then flat coordinates);
+* ``closest open3d 1%`` and ``closest igl 1%``: points off the mesh, moved along the normal by
+  up to 1% of the size (the search has more triangles to rule out).
 
 Goal: 1M queries/s or better for location and for closest point. Each case is checked on a
 sample of its queries against brute force over every triangle (``--no-check`` skips it).
@@ -100,8 +101,8 @@ def run(faces: int = 100_000, queries: int = 1_000_000, repeat: int = 3, check: 
     rng = np.random.default_rng(seed)
     (u0, u1), (v0, v1) = surface.domain().u, surface.domain().v
     uv = np.column_stack([rng.uniform(u0, u1, queries), rng.uniform(v0, v1, queries)])
-    p, n, _ = surface.evaluate(uv)
-    near = p + rng.uniform(-0.01, 0.01, (queries, 1)) * surface.size * n
+    on, n, _ = surface.evaluate(uv)
+    near = on + rng.uniform(-0.01, 0.01, (queries, 1)) * surface.size * n
     backends = {name: ClosestPoints(surface.xyz, surface.faces, name) for name in ("open3d", "igl")}
     for closest in backends.values():  # the BVHs are built before the timing
         closest.query(near[:10])
@@ -109,11 +110,13 @@ def run(faces: int = 100_000, queries: int = 1_000_000, repeat: int = 3, check: 
     cases = {
         "locate": lambda: surface._locator.locate(uv),
         "evaluate": lambda: surface.evaluate(uv),
-        "open3d search": lambda: backends["open3d"]._search(near),
-        "igl search": lambda: backends["igl"]._search(near),
-        "closest open3d": lambda: backends["open3d"].query(near),
-        "closest igl": lambda: backends["igl"].query(near),
-        "inverse": lambda: surface.inverse(near),
+        "open3d search": lambda: backends["open3d"]._search(on),
+        "igl search": lambda: backends["igl"]._search(on),
+        "closest open3d": lambda: backends["open3d"].query(on),
+        "closest igl": lambda: backends["igl"].query(on),
+        "inverse": lambda: surface.inverse(on),
+        "closest open3d 1%": lambda: backends["open3d"].query(near),
+        "closest igl 1%": lambda: backends["igl"].query(near),
     }
     wall: dict[str, list[float]] = {name: [] for name in cases}
     cpu: dict[str, list[float]] = {name: [] for name in cases}
@@ -128,21 +131,20 @@ def run(faces: int = 100_000, queries: int = 1_000_000, repeat: int = 3, check: 
     checked = {name: True for name in cases}
     if check:
         pick = rng.choice(queries, size=min(CHECKED, queries), replace=False)
-        truth = brute_closest(surface, near[pick])
         tol = 1e-9 * surface.size
-        for name in ("closest open3d", "closest igl"):
-            got = results[name]
-            checked[name] = bool(np.max(np.abs(got.distance[pick] - truth)) <= tol)
+        truth = {"on": brute_closest(surface, on[pick]), "near": brute_closest(surface, near[pick])}
+        for name in ("closest open3d", "closest igl", "closest open3d 1%", "closest igl 1%"):
+            expected = truth["near" if name.endswith("1%") else "on"]
+            checked[name] = bool(np.max(np.abs(results[name].distance[pick] - expected)) <= tol)
         for name in ("open3d search", "igl search"):
             face = results[name][pick]
             a, b, c = (surface.xyz[surface.faces[face, k]] for k in range(3))
-            q, _ = closest_on_triangles(near[pick], a, b, c)
+            q, _ = closest_on_triangles(on[pick], a, b, c)
             # the search alone (float32 for Open3D): its triangle is nearest to 1e-6
-            checked[name] = bool(np.max(np.linalg.norm(q - near[pick], axis=1) - truth)
+            checked[name] = bool(np.max(np.linalg.norm(q - on[pick], axis=1) - truth["on"])
                                  <= 1e-6 * surface.size)
-        inverse = results["inverse"][pick]
-        checked["inverse"] = bool(np.max(np.abs(
-            np.linalg.norm(surface.point(inverse) - near[pick], axis=1) - truth)) <= tol)
+        back = surface.point(results["inverse"][pick])
+        checked["inverse"] = bool(np.max(np.linalg.norm(back - on[pick], axis=1)) <= tol)
         where = results["locate"]
         inside = brute_inside(surface, uv[pick])
         corners = surface.uv[surface.faces[where.face[pick]]]
@@ -150,10 +152,9 @@ def run(faces: int = 100_000, queries: int = 1_000_000, repeat: int = 3, check: 
         checked["locate"] = bool(np.array_equal(where.inside[pick], inside)
                                  and np.max(np.abs(again - uv[pick])) <= 1e-12 * surface.size
                                  and np.all(where.bary[pick] >= -1e-9))
-        points = results["evaluate"][0][pick]
-        checked["evaluate"] = bool(np.max(brute_closest(surface, points)) <= tol
-                                   and np.allclose(np.linalg.norm(results["evaluate"][1][pick],
-                                                                  axis=1), 1.0))
+        points, normals, _ = results["evaluate"]
+        checked["evaluate"] = bool(np.max(brute_closest(surface, points[pick])) <= tol
+                                   and np.allclose(np.linalg.norm(normals[pick], axis=1), 1.0))
     rows = []
     for name in cases:
         seconds = statistics.median(wall[name])
@@ -174,20 +175,20 @@ def main(argv: list[str] | None = None) -> int:
     faces = len(height_field(args.faces).faces)
     print(f"mesh: {faces:,} triangles; {args.queries:,} queries; median of {args.repeat}")
     rows = run(args.faces, args.queries, args.repeat, check=not args.no_check)
-    print(f"{'case':16s} {'wall s':>8s} {'CPU s':>8s} {'queries/s':>12s}  goal 1M/s  check")
+    print(f"{'case':18s} {'wall s':>8s} {'CPU s':>8s} {'queries/s':>12s}  goal 1M/s  check")
     for r in rows:
         goal = "met" if r["per_second"] >= 1e6 else "not met"
         ok = "ok" if r["checked"] else "FAILED"
         if args.no_check:
             ok = "-"
-        print(f"{r['what']:16s} {r['seconds']:8.3f} {r['cpu_seconds']:8.3f}"
+        print(f"{r['what']:18s} {r['seconds']:8.3f} {r['cpu_seconds']:8.3f}"
               f" {r['per_second']:12,.0f}  {goal:9s}  {ok}")
     by = {r["what"]: r for r in rows}
-    for what in ("search", "closest"):
-        o3d = by[f"open3d {what}" if what == "search" else "closest open3d"]
-        igl = by[f"igl {what}" if what == "search" else "closest igl"]
-        print(f"{what}: igl / open3d time {igl['seconds'] / o3d['seconds']:.2f}x"
-              f" (CPU {igl['cpu_seconds'] / o3d['cpu_seconds']:.2f}x)")
+    for o3d, igl in (("open3d search", "igl search"), ("closest open3d", "closest igl"),
+                     ("closest open3d 1%", "closest igl 1%")):
+        a, b = by[o3d], by[igl]
+        print(f"{igl} / {o3d}: time {b['seconds'] / a['seconds']:.2f}x,"
+              f" CPU time {b['cpu_seconds'] / a['cpu_seconds']:.2f}x")
     return 0 if all(r["checked"] for r in rows) else 1
 
 

@@ -317,6 +317,8 @@ def test_round_trip_far_from_the_origin():
 
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_closest_points_agree_with_brute_force(surface, backend):
+    if backend == "igl":
+        pytest.importorskip("igl")
     rng = np.random.default_rng(11)
     lo, hi = surface.xyz.min(axis=0), surface.xyz.max(axis=0)
     pad = 0.2 * (hi - lo) + 0.05 * surface.size
@@ -522,6 +524,26 @@ def test_locator_handles_degenerate_inputs():
     assert loc.locate(np.zeros((0, 2))).face.shape == (0,)
 
 
+def test_a_vertex_on_no_triangle_and_a_collapsed_flat_triangle():
+    """A vertex no triangle uses is not on the surface (support, size ignore it); a flat
+    triangle collapsed to a segment holds no point (its Jacobian is infinite, never used)."""
+    base = height_field(n=5)
+    xyz = np.vstack([base.xyz, [[0.0, 0.0, 100.0]]])
+    uv = np.vstack([base.uv, [[0.0, 0.0]]])
+    s = mesh_surface(xyz, base.faces, uv, int(np.argmin(np.linalg.norm(base.uv, axis=1))))
+    assert s.support([0.0, 0.0, 1.0])[0] == base.support([0.0, 0.0, 1.0])[0] < 10
+    assert s.size == base.size
+    flat = base.uv.copy()
+    tri = base.faces[0]
+    flat[tri[2]] = 0.5 * (flat[tri[0]] + flat[tri[1]])  # one flat triangle collapses
+    folded = mesh_surface(base.xyz, base.faces, flat, 12)
+    assert not np.all(np.isfinite(folded._jac[0]))
+    uv, _, _ = inside_faces(folded, 200, 20)
+    where = folded._locator.locate(uv)
+    assert where.inside.all() and not np.any(where.face == 0)
+    assert np.all(np.isfinite(folded.point(uv)))
+
+
 def test_closest_point_refuses_an_unknown_backend():
     with pytest.raises(ValueError, match="backends: open3d, igl"):
         ClosestPoints(np.eye(3), [[0, 1, 2]], backend="bvh")
@@ -529,6 +551,8 @@ def test_closest_point_refuses_an_unknown_backend():
 
 def test_the_benchmark_cases_are_correct():
     import bench_mesh_queries as bench
+
+    pytest.importorskip("igl")
 
     results = bench.run(faces=2000, queries=3000, repeat=1, check=True)
     assert {r["what"] for r in results} >= {"locate", "evaluate", "closest open3d",

@@ -52,9 +52,11 @@ def _face_jacobians(xyz: Array, uv: Array, faces: NDArray[np.int64]) -> Array:
     """
     a, b, c = (uv[faces[:, k]] for k in range(3))
     A, B, C = (xyz[faces[:, k]] for k in range(3))
-    flat = np.stack([b - a, c - a], axis=-1)  # (k, 2, 2)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        return np.stack([B - A, C - A], axis=-1) @ np.linalg.inv(flat)
+    (p, q), (r, s) = (b - a).T, (c - a).T  # flat edges [[p, r], [q, s]]
+    with np.errstate(divide="ignore", invalid="ignore"):  # a collapsed flat triangle: inf
+        det = p * s - q * r
+        inv = np.stack([np.stack([s, -r], -1), np.stack([-q, p], -1)], 1) / det[:, None, None]
+        return np.stack([B - A, C - A], axis=-1) @ inv
 
 
 def _vertex_normals(xyz: Array, faces: NDArray[np.int64]) -> tuple[Array, Array]:
@@ -165,7 +167,9 @@ class MeshSurface(Surface):
             u=(float(lo[0]), float(hi[0])), v=(float(lo[1]), float(hi[1])),
             description=(f"the flattened region: {len(faces):,} triangles within u"
                          f" {lo[0]:.6g} .. {hi[0]:.6g}, v {lo[1]:.6g} .. {hi[1]:.6g}"))
-        self._size = float(np.linalg.norm(np.ptp(xyz, axis=0)))
+        # the vertices on a triangle (a vertex on none is not on the surface)
+        self._corners = xyz[np.unique(faces)]
+        self._size = float(np.linalg.norm(np.ptp(self._corners, axis=0)))
 
     # the chart ---------------------------------------------------------------------------
     @property
@@ -178,39 +182,65 @@ class MeshSurface(Surface):
         """What the parametrization aims for (its measured distortion is in ``to_dict``)."""
         return self.param.kind
 
-    def evaluate(self, uv: ArrayLike) -> tuple[Array, Array, Array]:
-        """Points, unit normals (interpolated vertex normals) and Jacobians (per triangle)."""
+    def _located(self, uv: ArrayLike):
+        """Flat points (n, 2), their location, triangles (0 where not finite), the triangles'
+        corners (n, 3), the points (n, 3), which are not finite, and the leading shape."""
         uv = as_points(uv, "uv", 2)
-        shape = uv.shape[:-1]
         flat = uv.reshape(-1, 2)
         where = self._locator.locate(flat)
-        face, bary = where.face, where.bary
-        bad = face < 0  # not finite
-        face = np.where(bad, 0, face)
+        bad = where.face < 0  # not finite
+        face = np.where(bad, 0, where.face)
         # np.take: several times faster than fancy indexing of rows
-        corners = np.take(self.faces, face, axis=0)  # (n, 3)
+        corners = np.take(self.faces, face, axis=0)
+        bary = where.bary
         points = bary[:, :1] * np.take(self.xyz, corners[:, 0], axis=0)
         points += bary[:, 1:2] * np.take(self.xyz, corners[:, 1], axis=0)
         points += bary[:, 2:] * np.take(self.xyz, corners[:, 2], axis=0)
-        weights = bary
+        if np.any(bad):
+            points[bad] = np.nan
+        return flat, where, face, corners, points, bad, uv.shape[:-1]
+
+    def _jacobians(self, face, bad):
+        jac = np.take(self._jac, face, axis=0)
+        if np.any(bad):
+            jac[bad] = np.nan
+        return jac
+
+    def evaluate(self, uv: ArrayLike) -> tuple[Array, Array, Array]:
+        """Points, unit normals (interpolated vertex normals) and Jacobians (per triangle)."""
+        flat, where, face, corners, points, bad, shape = self._located(uv)
+        weights = where.bary
         out = np.flatnonzero(~where.inside & ~bad)
         if len(out):  # the normal of the triangle's nearest point
-            weights = bary.copy()
+            weights = weights.copy()
             weights[out] = self._locator.clamped(flat[out], face[out])
         vn = self._vertex_normals
         normals = weights[:, :1] * np.take(vn, corners[:, 0], axis=0)
         normals += weights[:, 1:2] * np.take(vn, corners[:, 1], axis=0)
         normals += weights[:, 2:] * np.take(vn, corners[:, 2], axis=0)
         length = np.sqrt(np.einsum("ij,ij->i", normals, normals))
-        short = length <= _SHORT_NORMAL
+        short = ~(length > _SHORT_NORMAL)
         if np.any(short):
             normals[short], length[short] = self._face_normals[face[short]], 1.0
         normals /= length[:, None]
-        jac = np.take(self._jac, face, axis=0)
         if np.any(bad):
-            points[bad], normals[bad], jac[bad] = np.nan, np.nan, np.nan
+            normals[bad] = np.nan
         return (points.reshape(shape + (3,)), normals.reshape(shape + (3,)),
-                jac.reshape(shape + (3, 2)))
+                self._jacobians(face, bad).reshape(shape + (3, 2)))
+
+    def point(self, uv: ArrayLike) -> Array:
+        """(..., 2) flat coordinates -> (..., 3) points of the mesh (no normals worked out)."""
+        *_, points, _, shape = self._located(uv)
+        return points.reshape(shape + (3,))
+
+    def point_and_jacobian(self, uv: ArrayLike) -> tuple[Array, Array]:
+        """Points and Jacobians without the normals (what a solver needs)."""
+        _, _, face, _, points, bad, shape = self._located(uv)
+        return points.reshape(shape + (3,)), self._jacobians(face, bad).reshape(shape + (3, 2))
+
+    def jacobian(self, uv: ArrayLike) -> Array:
+        """(..., 2) -> (..., 3, 2) ``d xyz / d uv`` of each point's triangle."""
+        return self.point_and_jacobian(uv)[1]
 
     def normal(self, uv: ArrayLike) -> Array:
         """(..., 2) -> (..., 3) unit normals."""
@@ -280,13 +310,13 @@ class MeshSurface(Surface):
         d = np.asarray(direction, dtype=np.float64)
         if d.shape != (3,) or not np.all(np.isfinite(d)):
             raise ValueError(f"expected a finite direction of shape (3,), got {d!r}")
-        values = self.xyz @ d
+        values = self._corners @ d
         k = int(np.argmax(values))
-        return float(values[k]), self.xyz[k].copy()
+        return float(values[k]), self._corners[k].copy()
 
     @property
     def size(self) -> float:
-        """The diagonal of the region's bounding box."""
+        """The diagonal of the bounding box of the region's triangles."""
         return self._size
 
     @property
