@@ -458,8 +458,8 @@ def test_map_pattern_agrees_with_the_analytic_sphere(cap):
 
     assert np.max(to_dense_curve(on_mesh.points, densify(exact.points))) <= 1.1 * chordal
     assert np.max(to_dense_curve(exact.points, densify(on_mesh.points))) <= 1.1 * chordal
-    assert on_mesh.length_3d == pytest.approx(exact.length_3d, rel=1e-3)
-    assert np.max(np.linalg.norm(on_mesh.normals - sphere.normal(on_mesh.uv), axis=1)) < 0.02
+    assert on_mesh.length_3d == pytest.approx(exact.length_3d, rel=3e-4)
+    assert np.max(np.linalg.norm(on_mesh.normals - sphere.normal(on_mesh.uv), axis=1)) < 3e-3
     assert np.max(brute_distance(mesh, on_mesh.points)) <= 1e-9 * mesh.size
     with pytest.raises(ParameterError, match="leaves the domain of the stereographic-mesh"):
         map_pattern(mesh, pattern, (0, 40 * math.pi), samples=100)

@@ -1,7 +1,7 @@
 """Point location in a flat triangulation: which triangle holds each flat point.
 
-:class:`FlatLocator` puts a uniform grid over the triangulation's bounding box (about two cells
-a triangle) and lists, per cell, the triangles whose bounding box meets it (CSR arrays). A
+:class:`FlatLocator` puts a uniform grid over the triangulation's bounding box (about four
+cells a triangle) and lists, per cell, the triangles whose bounding box meets it (CSR arrays). A
 query point is tested against its cell's triangles by barycentric coordinates, one candidate
 slot at a time for all the points still unresolved, so the work is a few numpy passes over the
 points whatever their number.
@@ -85,9 +85,8 @@ class FlatLocator:
         self.faces = np.ascontiguousarray(faces, dtype=np.int64)
         a, b, c = (self.uv[self.faces[:, k]] for k in range(3))
         lo, hi = self.uv.min(axis=0), self.uv.max(axis=0)
-        self.lo = lo
         self.tolerance = INSIDE * float(np.linalg.norm(hi - lo))
-        # per triangle, one row: its first corner, inv([b - a, c - a]) (flat -> l1, l2) and the
+        # per triangle: its first corner, inv([b - a, c - a]) (flat -> l1, l2) and the
         # barycentric slack of each side (a point `tolerance` outside side k has l_k = -slack_k)
         edges = np.stack([b - a, c - a], axis=-1)  # (k, 2, 2)
         det = edges[:, 0, 0] * edges[:, 1, 1] - edges[:, 0, 1] * edges[:, 1, 0]
@@ -97,7 +96,7 @@ class FlatLocator:
                                    -edges[:, 1, 0], edges[:, 0, 0]]) / det[:, None]
             slack = np.where(det[:, None] != 0, self.tolerance * sides / np.abs(det)[:, None],
                              -np.inf)
-        # nine contiguous columns: np.take of each is ~6x faster than indexing (k, 9) rows
+        # as nine contiguous columns: np.take of each is ~6x faster than indexing (k, 9) rows
         self._table = [np.ascontiguousarray(col)
                        for col in np.column_stack([a, inv, -slack]).T]
         self._grid(a, b, c, lo, hi)
@@ -129,7 +128,7 @@ class FlatLocator:
         # points stop at the first
         centroid = (a + b + c) / 3.0
         middle = self.lo + (np.column_stack([col, row]) + 0.5) * step
-        outside = -np.min(self.bary(middle, face), axis=1)  # the triangle holding the middle first
+        outside = -np.min(self.bary(middle, face), axis=1)
         order = np.lexsort((np.sum((centroid[face] - middle) ** 2, axis=1),
                             np.maximum(outside, 0.0), cell))
         self._cell_faces = face[order]
@@ -138,10 +137,9 @@ class FlatLocator:
 
     def _cell(self, p: Array) -> Index:
         """(n, 2) -> (n, 2) column and row of each point's cell (clipped to the grid)."""
-        with np.errstate(invalid="ignore"):
-            ij = np.floor((p - self.lo) / self.step)
-        ij = np.nan_to_num(ij, nan=0.0, posinf=0.0, neginf=0.0)
-        return np.clip(ij, 0, self.shape - 1).astype(np.int64)
+        with np.errstate(invalid="ignore", over="ignore"):
+            ij = np.clip(np.floor((p - self.lo) / self.step), 0, self.shape - 1)
+        return np.nan_to_num(ij, nan=0.0).astype(np.int64)
 
     # queries -----------------------------------------------------------------------------
     def bary(self, p: Array, face: Index) -> Array:
@@ -247,7 +245,7 @@ class FlatLocator:
         k = min(_NEAREST_PIECES, tree.n)
         dist, idx = tree.query(p, k=k)
         dist, idx = dist.reshape(len(p), k), idx.reshape(len(p), k)
-        edges = which[idx]  # (n, k)
+        edges = which[np.minimum(idx, tree.n - 1)]  # (n, k); tree.n: none found (overflow)
         d = _segment_distance(p[:, None, :], p0[edges], p1[edges])
         best = np.argmin(d, axis=1)
         rows = np.arange(len(p))
@@ -266,7 +264,7 @@ class FlatLocator:
 def _segment_distance(p: Array, a: Array, b: Array) -> Array:
     """Distances from points ``p`` to segments ``ab`` (broadcast over leading axes)."""
     ab = b - a
-    with np.errstate(invalid="ignore", divide="ignore"):
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
         t = np.einsum("...i,...i->...", p - a, ab) / np.einsum("...i,...i->...", ab, ab)
-    t = np.clip(np.nan_to_num(t), 0.0, 1.0)
-    return np.linalg.norm(p - (a + t[..., None] * ab), axis=-1)
+        t = np.clip(np.nan_to_num(t), 0.0, 1.0)
+        return np.nan_to_num(np.linalg.norm(p - (a + t[..., None] * ab), axis=-1), nan=np.inf)

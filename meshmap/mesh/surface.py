@@ -131,8 +131,8 @@ class MeshSurface(Surface):
     smooth = False
 
     def __init__(self, region: Region, param: Parametrization,
-                 maps: tuple[str, ...] | None = None, *, center: ArrayLike | None = None
-                 ) -> None:
+                 maps: tuple[str, ...] | None = None, *, center: ArrayLike | None = None,
+                 _like: MeshSurface | None = None) -> None:
         xyz = np.asarray(region.points, dtype=np.float64)
         faces = np.asarray(region.faces, dtype=np.int64)
         uv = np.asarray(param.uv, dtype=np.float64)
@@ -144,7 +144,8 @@ class MeshSurface(Surface):
         self.region, self.param = region, param
         self._maps = None if maps is None else tuple(maps)
         self.xyz, self.faces = xyz, faces
-        self._closest = ClosestPoints(xyz, faces)
+        same = _like is not None and _like.region is region  # its BVH and normals serve
+        self._closest = _like._closest if same else ClosestPoints(xyz, faces)
         if center is None:
             face, bary = int(region.center_face), np.asarray(region.center_bary, float)
             world = np.asarray(region.center, dtype=np.float64).copy()
@@ -161,7 +162,8 @@ class MeshSurface(Surface):
         self._center = world
         self._locator = FlatLocator(self.uv, faces)
         self._jac = _face_jacobians(xyz, self.uv, faces)
-        self._face_normals, self._vertex_normals = _vertex_normals(xyz, faces)
+        self._face_normals, self._vertex_normals = (
+            (_like._face_normals, _like._vertex_normals) if same else _vertex_normals(xyz, faces))
         lo, hi = self.uv.min(axis=0), self.uv.max(axis=0)
         self._domain = Domain(
             u=(float(lo[0]), float(hi[0])), v=(float(lo[1]), float(hi[1])),
@@ -296,7 +298,7 @@ class MeshSurface(Surface):
             from meshmap.mesh.parametrize import parametrize
 
             param = parametrize(self.region, map)
-        return MeshSurface(self.region, param, self._maps, center=center)
+        return MeshSurface(self.region, param, self._maps, center=center, _like=self)
 
     # the surface -------------------------------------------------------------------------
     def project(self, xyz: ArrayLike) -> tuple[Array, Array]:
