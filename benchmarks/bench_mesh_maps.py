@@ -1,0 +1,108 @@
+"""Flat maps of a 100k-face mesh: each method of ``meshmap.mesh.parametrize`` beside libigl's
+LSCM alone, in the same run.
+
+The mesh is the height field ``z = 0.05 sin(2 x) cos(3 y)`` over ``[-1, 1]^2`` on an
+``n x n`` grid (``n = 225``: 100352 faces), the whole grid as the region, centred inside the
+face nearest the middle. "igl.lscm alone" is the bare call ``igl.lscm(V, F, pins, values)``
+with the pins ``parametrize`` uses (two vertices of the centre face); ``parametrize`` adds the
+disk checks, the normalisation (scale, orientation, rotation, centre) and the distortion
+measurement. The runs are interleaved (each round times every case once); medians over the
+rounds and their ratios to igl.lscm alone are printed, with each map's figures.
+Goal: the default pipeline of one method (``lscm``) within 1.5x of igl.lscm alone.
+
+    python benchmarks/bench_mesh_maps.py [--n 225] [--repeat 3] [--methods lscm,arap,...]
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+
+import numpy as np
+
+from meshmap.mesh.data import Mesh, Region
+
+METHODS = ("lscm", "harmonic", "arap", "slim", "logmap", "auto")
+
+
+def height_field_region(n: int) -> Region:
+    """The benchmark's region: the ``n x n`` height field, centred near its middle."""
+    x = np.linspace(-1.0, 1.0, n)
+    xx, yy = np.meshgrid(x, x, indexing="ij")
+    vertices = np.stack([xx.ravel(), yy.ravel(), (0.05 * np.sin(2 * xx) * np.cos(3 * yy)).ravel()],
+                        1)
+    i, j = np.meshgrid(np.arange(n - 1), np.arange(n - 1), indexing="ij")
+    k = (i * n + j).ravel()
+    faces = np.concatenate([np.stack([k, k + n, k + n + 1], 1),
+                            np.stack([k, k + n + 1, k + 1], 1)]).astype(np.int64)
+    centroids = vertices[faces].mean(axis=1)
+    face = int(np.argmin(np.linalg.norm(centroids[:, :2], axis=1)))
+    bary = np.array([0.2, 0.3, 0.5])
+    return Region(Mesh(vertices, faces), np.arange(len(vertices)), faces,
+                  bary @ vertices[faces[face]], face, bary)
+
+
+def igl_lscm_alone(region: Region) -> np.ndarray:
+    """The bare libigl call, with parametrize's pins."""
+    import igl
+
+    order = np.argsort(-region.center_bary, kind="stable")
+    pins = region.faces[region.center_face][order][:2]
+    points = region.points
+    gap = float(np.linalg.norm(points[pins[0]] - points[pins[1]]))
+    uv, _ = igl.lscm(points, region.faces, pins, np.array([[0.0, 0.0], [gap, 0.0]]))
+    return uv
+
+
+def run(n: int, repeat: int, methods: tuple[str, ...]) -> dict:
+    """Times (s) of each case over the rounds, and the last result of each."""
+    from meshmap.mesh.parametrize import parametrize
+
+    region = height_field_region(n)
+    import igl  # noqa: F401  (imported once, outside the timings)
+    import potpourri3d  # noqa: F401
+
+    cases = {"igl.lscm alone": lambda: igl_lscm_alone(region)}
+    cases.update({m: (lambda m=m: parametrize(region, m)) for m in methods})
+    times: dict[str, list[float]] = {name: [] for name in cases}
+    results: dict = {}
+    for _ in range(repeat):
+        for name, case in cases.items():
+            start = time.perf_counter()
+            results[name] = case()
+            times[name].append(time.perf_counter() - start)
+    return {"region": region, "times": times, "results": results}
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--n", type=int, default=225, help="grid side (225: 100352 faces)")
+    parser.add_argument("--repeat", type=int, default=3, help="rounds (medians are printed)")
+    parser.add_argument("--methods", default=",".join(METHODS),
+                        help=f"comma-separated, from {', '.join(METHODS)}")
+    args = parser.parse_args(argv)
+    methods = tuple(m for m in args.methods.split(",") if m)
+    out = run(args.n, args.repeat, methods)
+    region, times, results = out["region"], out["times"], out["results"]
+    print(f"height field {args.n} x {args.n}: {len(region.faces)} faces, "
+          f"{len(region.vertices)} vertices; medians of {args.repeat} rounds")
+    base = statistics.median(times["igl.lscm alone"])
+    print(f"{'case':16s} {'median':>9s} {'ratio':>7s}  runs (s)  | method chosen, length_mean, "
+          "length_max, flipped, scale check - 1")
+    for name, ts in times.items():
+        med = statistics.median(ts)
+        line = f"{name:16s} {med:8.3f}s {med / base:6.2f}x  " + " ".join(f"{t:.2f}" for t in ts)
+        if name != "igl.lscm alone":
+            p = results[name]
+            d = p.distortion
+            line += (f" | {p.method}, {d['length_mean']:.3g}, {d['length_max']:.3g}, "
+                     f"{d['flipped']}, {d['scale_check'] - 1:.1e}")
+        print(line)
+    for name in methods:
+        for note in results[name].notes:
+            print(f"  {name}: {note}")
+
+
+if __name__ == "__main__":
+    main()
