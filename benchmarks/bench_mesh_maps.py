@@ -11,6 +11,10 @@ rounds and their ratios to igl.lscm alone are printed, with each map's figures.
 Goal: the default pipeline of one method (``lscm``) within 1.5x of igl.lscm alone.
 
     python benchmarks/bench_mesh_maps.py [--n 225] [--repeat 3] [--methods lscm,arap,...]
+    python benchmarks/bench_mesh_maps.py --helpers [--n 225] [--repeat 5]
+
+``--helpers`` times meshmap's own per-face code (the disk checks, the count of flipped faces,
+the per-face Jacobians) beside the libigl functions that do part of the same job.
 """
 
 from __future__ import annotations
@@ -75,13 +79,53 @@ def run(n: int, repeat: int, methods: tuple[str, ...]) -> dict:
     return {"region": region, "times": times, "results": results}
 
 
+def helpers(n: int, repeat: int) -> dict:
+    """meshmap's own per-face code beside the libigl functions that do part of the job, on
+    the LSCM map of the benchmark's region: median times (s) and results."""
+    import igl
+
+    from meshmap.mesh.distortion import face_jacobians, signed_areas
+    from meshmap.mesh.parametrize import _check_disk
+
+    region = height_field_region(n)
+    points, faces = region.points, region.faces
+    uv = igl_lscm_alone(region)
+    cases = {
+        "disk checks: meshmap (_check_disk)": lambda: _check_disk(region).boundary.size,
+        "disk checks: igl.is_edge_manifold + euler_characteristic + boundary_loop_all":
+            lambda: (igl.is_edge_manifold(faces)[0], igl.euler_characteristic(faces),
+                     len(igl.boundary_loop_all(faces))),
+        "flipped faces: meshmap (signed_areas)":
+            lambda: int(np.count_nonzero(signed_areas(faces, uv) <= 0)),
+        "flipped faces: igl.flipped_triangles": lambda: len(igl.flipped_triangles(uv, faces)),
+        "per-face d xyz / d uv: meshmap (face_jacobians)":
+            lambda: face_jacobians(points, faces, uv).shape,
+        "per-face d uv / d xyz only: igl.grad @ uv": lambda: (igl.grad(points, faces) @ uv).shape,
+    }
+    times: dict[str, list[float]] = {name: [] for name in cases}
+    results: dict = {}
+    for _ in range(repeat):
+        for name, case in cases.items():
+            start = time.perf_counter()
+            results[name] = case()
+            times[name].append(time.perf_counter() - start)
+    return {"times": times, "results": results}
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--n", type=int, default=225, help="grid side (225: 100352 faces)")
     parser.add_argument("--repeat", type=int, default=3, help="rounds (medians are printed)")
     parser.add_argument("--methods", default=",".join(METHODS),
                         help=f"comma-separated, from {', '.join(METHODS)}")
+    parser.add_argument("--helpers", action="store_true",
+                        help="time meshmap's own per-face code beside libigl's instead")
     args = parser.parse_args(argv)
+    if args.helpers:
+        out = helpers(args.n, args.repeat)
+        for name, ts in out["times"].items():
+            print(f"{name:80s} {statistics.median(ts) * 1e3:8.1f} ms  {out['results'][name]}")
+        return
     methods = tuple(m for m in args.methods.split(",") if m)
     out = run(args.n, args.repeat, methods)
     region, times, results = out["region"], out["times"], out["results"]

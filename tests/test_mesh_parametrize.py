@@ -146,7 +146,7 @@ def test_developable_mesh_is_unrolled_isometrically(shape, method):
 def test_arap_and_slim_converge_from_tutte(shape, solver):
     """Started from Tutte's embedding (far from isometric: boundary on a circle), the
     iterations reach the exact unrolling to 1e-5 of the patch's size (measured: ARAP 4e-7
-    to 9e-7, SLIM 4e-6 to 7e-6; the stopping rule is a step below 1e-6 of the size)."""
+    to 9e-7, SLIM 4e-6 to 6e-6; the stopping rule is a step below 1e-6 of the size)."""
     v, f, exact, _ = getattr(M, shape)()
     disk = P._check_disk(M.region_of(v, f))
     start = P._oriented(disk, P._tutte(disk))
@@ -441,6 +441,18 @@ def test_auto_keeps_the_least_length_mean_and_records_every_candidate(bumpy):
     for name in P.AUTO:
         assert any(n.startswith(f"auto: {name} length_mean") for n in p.notes)
     assert f"auto: {p.method} chosen, the least length_mean" in p.notes
+
+
+def test_auto_falls_back_on_the_least_bad_collapsed_map(bumpy, monkeypatch):
+    """When every one-to-one map counts as collapsed (here by a threshold of 1, which any
+    curved region exceeds), auto keeps the least length_mean of them and says so."""
+    monkeypatch.setattr(P, "COLLAPSE", 1.0)
+    p = P.parametrize(bumpy[2], "auto")
+    assert "auto: every one-to-one map collapses part of the region" in p.notes
+    table = p.distortion["candidates"]
+    assert all(row.get("dropped") == "collapses" for row in table.values())
+    assert p.distortion["length_mean"] <= min(r["length_mean"] for r in table.values()) * (
+        1 + 1e-6)
 
 
 def test_harmonic_is_fixed_on_a_circle_of_the_boundary_length(bumpy):

@@ -29,9 +29,11 @@ The methods (``METHODS``: name -> kind):
   size in :data:`ARAP_CHUNK` iterations.
 * ``slim`` (isometric): libigl's SLIM minimising the symmetric Dirichlet energy, started from
   the one-to-one map (no flipped face, boundary not crossing itself) of least symmetric
-  Dirichlet energy among ARAP's (when already computed, as under ``auto``), LSCM's and the
-  harmonic map, else from Tutte's embedding, which is one-to-one for a disk. SLIM's line
-  search never flips a face, so it is what repairs a folded map; same stopping rule.
+  Dirichlet energy among ARAP's, LSCM's and the harmonic map, else from Tutte's embedding,
+  which is one-to-one for a disk. SLIM's line search never flips a face, so it is what
+  repairs a folded map; same stopping rule. Measured on 100k faces: from ARAP's map SLIM
+  stops after 1-2 iterations, from LSCM's after 31 (3-4 s each), so ARAP's start, though it
+  costs the ARAP map first, makes ``slim`` several times faster.
 * ``logmap`` (none): potpourri3d's log map (geodesic polar coordinates; the affine heat
   method, :data:`LOGMAP_STRATEGY`) from the region's centre. The centre is made a vertex by splitting its face in three (on a copy)
   when it is not already one, so the map is the log map of the centre itself.
@@ -363,14 +365,15 @@ def _arap_from(disk: _Disk, start: Array) -> tuple[Array, str]:
 
 
 def _slim(disk: _Disk) -> Array:
-    """SLIM from the one-to-one start with the least symmetric Dirichlet energy: ARAP's map
-    if it was computed, LSCM's or the harmonic map when they are one-to-one, else Tutte's."""
+    """SLIM from the one-to-one start with the least symmetric Dirichlet energy among ARAP's,
+    LSCM's and the harmonic map, else from Tutte's embedding."""
     if "slim" not in disk.cache:
-        starts = {name: _oriented(disk, disk.cache[name]) for name in ("arap", "lscm")
-                  if name in disk.cache}
-        if "lscm" not in starts:
-            starts["lscm"] = _oriented(disk, _lscm(disk))
-        starts["harmonic"] = _oriented(disk, _harmonic(disk))
+        starts = {"lscm": _oriented(disk, _lscm(disk)),
+                  "harmonic": _oriented(disk, _harmonic(disk))}
+        try:
+            starts["arap"] = _oriented(disk, _arap(disk))
+        except RuntimeError:  # a start less: SLIM does without it
+            pass
         starts = {k: uv for k, uv in starts.items() if _one_to_one(disk, uv)}
         if not starts:  # Tutte's embedding is one-to-one for a disk
             starts = {"tutte": _oriented(disk, _tutte(disk))}
@@ -541,10 +544,12 @@ def _auto(disk: _Disk) -> Parametrization:
         row = {k: d[k] for k in ("length_mean", "length_max", "conformal_max", "area_min",
                                  "area_max", "flipped", "boundary_crossings")}
         folded = _folded(result)
-        if folded or _collapsed(result):
-            row["dropped"] = f"folds ({folded})" if folded else "collapses"
+        if folded:
+            row["dropped"] = f"folds ({folded})"
         else:
             results[name] = result
+            if _collapsed(result):
+                row["dropped"] = "collapses"
         table[name] = row
         lines.append(f"auto: {name} length_mean {d['length_mean']:.3g}, length_max "
                      f"{d['length_max']:.3g}, flipped {d['flipped']}"
@@ -552,6 +557,11 @@ def _auto(disk: _Disk) -> Parametrization:
     if not results:
         raise ParameterError("no flat map of the region is one-to-one (every method folds "
                              "it): give a smaller --radius")
+    whole = {k: r for k, r in results.items() if "dropped" not in table[k]}
+    if whole:
+        results = whole
+    else:  # every one-to-one map collapses: the least bad of them, said so
+        lines.append("auto: every one-to-one map collapses part of the region")
     least = min(r.distortion["length_mean"] for r in results.values())
     # ties (equal to rounding) go to the earlier candidate
     best = next(k for k in AUTO if k in results
