@@ -23,9 +23,9 @@ The methods (``METHODS``: name -> kind):
 * ``harmonic`` (none): ``igl.harmonic`` (cotangent weights) with the boundary fixed on a circle
   whose circumference is the boundary's length, vertices spaced by boundary edge length.
 * ``arap`` (isometric): libigl's ARAP (``igl.arap_precomputation``/``igl.arap_solve``, one
-  vertex of the centre face pinned) started from the LSCM map or from Tutte's embedding
-  (uniform weights, boundary on the circle), whichever has the smaller ARAP energy at its
-  best scale; iterated until no vertex moves by more than :data:`STEP_TOL` of the region's
+  vertex of the centre face pinned) started from the LSCM map, the harmonic map or Tutte's
+  embedding (uniform weights, boundary on the circle), whichever has the least ARAP energy
+  at its best scale (ARAP is sensitive to its start); iterated until no vertex moves by more than :data:`STEP_TOL` of the region's
   size in :data:`ARAP_CHUNK` iterations.
 * ``slim`` (isometric): libigl's SLIM minimising the symmetric Dirichlet energy, started from
   the one-to-one map (no flipped face, boundary not crossing itself) of least symmetric
@@ -330,16 +330,18 @@ def _one_to_one(disk: _Disk, uv: Array) -> bool:
 
 
 def _arap(disk: _Disk) -> Array:
-    """ARAP from the start (LSCM or Tutte) with the least ARAP energy."""
+    """ARAP from the start (LSCM, harmonic or Tutte) with the least ARAP energy."""
     if "arap" not in disk.cache:
-        starts = {"lscm": _oriented(disk, _lscm(disk)), "tutte": _oriented(disk, _tutte(disk))}
+        starts = {"lscm": _oriented(disk, _lscm(disk)),
+                  "harmonic": _oriented(disk, _harmonic(disk)),
+                  "tutte": _oriented(disk, _tutte(disk))}
         energies = {name: _arap_energy(disk, uv) for name, uv in starts.items()}
         name = min(energies, key=lambda k: energies[k][0])
         uv, line = _arap_from(disk, starts[name] * energies[name][1])
-        other = "tutte" if name == "lscm" else "lscm"
+        others = ", ".join(f"{energies[k][0]:.3g} from {k}" for k in energies if k != name)
         disk.notes["arap"] = [(
             f"arap: started from {name} (ARAP energy {energies[name][0]:.3g} against "
-            f"{energies[other][0]:.3g} from {other}); {line}")]
+            f"{others}); {line}")]
         disk.cache["arap"] = uv
     return disk.cache["arap"]
 
