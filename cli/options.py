@@ -144,8 +144,10 @@ def run_on_surface(args: argparse.Namespace, job, *, params: dict[str, float] | 
     radius = _check_mesh_args(args)
     if not is_mesh_input(args):
         surface = surface_from_args(args, params)
-        region = getattr(surface, "region", None)  # a mesh surface read from its file
-        extra = None if region is None else mesh_report(surface, (region.radius,))
+        from meshmap.mesh.surface import MeshSurface
+
+        extra = (mesh_report(surface, (surface.region.radius,))
+                 if isinstance(surface, MeshSurface) else None)  # read from its surface file
         return job(surface), extra
     from meshmap.errors import ParameterError
     from meshmap.mesh.build import load_mesh, on_region

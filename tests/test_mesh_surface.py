@@ -25,8 +25,9 @@ from meshmap.errors import ParameterError
 from meshmap.export import WRITERS, write_toolpath
 from meshmap.mesh.closest import BACKENDS, ClosestPoints, closest_on_triangles
 from meshmap.mesh.data import Mesh, Parametrization, Region
+from meshmap.mesh.distortion import face_jacobians
 from meshmap.mesh.locate import FlatLocator
-from meshmap.mesh.surface import MeshSurface, _face_jacobians
+from meshmap.mesh.surface import MeshSurface
 from meshmap.patch import surface_patch
 from meshmap.printing.settings import gcode_settings
 
@@ -272,7 +273,7 @@ def test_jacobian_equals_finite_differences_inside_triangles(surface):
     scale = np.max(np.linalg.norm(jac, axis=(1, 2)))
     assert np.max(np.abs(jac - fd)) <= 1e-7 * scale
     # and the shared helper agrees with the brute-force surface's own
-    np.testing.assert_allclose(_face_jacobians(surface.xyz, surface.uv, surface.faces),
+    np.testing.assert_allclose(face_jacobians(surface.xyz, surface.faces, surface.uv),
                                brute(surface)._jac, rtol=0, atol=1e-12 * scale)
 
 

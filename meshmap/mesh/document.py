@@ -141,6 +141,10 @@ def read_mesh_document(doc: dict, label: str, map: str | None, chart_center: Arr
                 notes=(f"flat map read from {cache_path(where)}",)))
     if surface is None:
         surface = mesh_surface(mesh, map=name, center=center, radius=radius)
+    if chart_center is None:  # the saved chart's centre, where the chart was moved
+        saved_center = doc.get("chart_center")
+        if saved_center is not None and not np.array_equal(saved_center, surface.chart_center):
+            chart_center = saved_center
     if chart_center is not None:
         surface = surface.with_chart(surface.map_name, chart_center)
     return surface

@@ -33,6 +33,7 @@ from numpy.typing import ArrayLike, NDArray
 from meshmap.errors import ParameterError
 from meshmap.mesh.closest import ClosestPoints
 from meshmap.mesh.data import Parametrization, Region
+from meshmap.mesh.distortion import face_jacobians
 from meshmap.mesh.locate import FlatLocator
 from meshmap.surface import Array, Domain, MapOption, Surface, as_points
 
@@ -43,20 +44,6 @@ KIND = "mesh"
 #: An interpolated normal shorter than this (vertex normals nearly cancelling: a fold) is
 #: replaced by its triangle's normal.
 _SHORT_NORMAL = 1e-6
-
-
-def _face_jacobians(xyz: Array, uv: Array, faces: NDArray[np.int64]) -> Array:
-    """(k, 3, 2) ``d xyz / d uv`` on each triangle: ``[B - A, C - A] inv([b - a, c - a])``.
-
-    Kept private here until :mod:`meshmap.mesh.distortion` offers one to share.
-    """
-    a, b, c = (uv[faces[:, k]] for k in range(3))
-    A, B, C = (xyz[faces[:, k]] for k in range(3))
-    (p, q), (r, s) = (b - a).T, (c - a).T  # flat edges [[p, r], [q, s]]
-    with np.errstate(divide="ignore", invalid="ignore"):  # a collapsed flat triangle: inf
-        det = p * s - q * r
-        inv = np.stack([np.stack([s, -r], -1), np.stack([-q, p], -1)], 1) / det[:, None, None]
-        return np.stack([B - A, C - A], axis=-1) @ inv
 
 
 def _vertex_normals(xyz: Array, faces: NDArray[np.int64]) -> tuple[Array, Array]:
@@ -161,7 +148,7 @@ class MeshSurface(Surface):
         world.flags.writeable = False
         self._center = world
         self._locator = FlatLocator(self.uv, faces)
-        self._jac = _face_jacobians(xyz, self.uv, faces)
+        self._jac = face_jacobians(xyz, faces, self.uv)
         self._face_normals, self._vertex_normals = (
             (_like._face_normals, _like._vertex_normals) if same else _vertex_normals(xyz, faces))
         lo, hi = self.uv.min(axis=0), self.uv.max(axis=0)
