@@ -200,14 +200,27 @@ def serves_report(result, points, args: argparse.Namespace) -> dict:
     size = float(np.linalg.norm(np.ptp(points, axis=0)))
     out = quadric_serves(result.rms, local_noise(points, seed=args.seed), size)
     ratio = f"{out['ratio']:.3g} times" if out["ratio"] is not None else "above"
-    cloud = "" if args.scan.lower().endswith((".stl", ".obj", ".off")) else \
-        " --reconstruct poisson"
+    cloud = "" if _has_faces(args.scan) else " --reconstruct poisson"
     out["advice"] = (
-        f"the best, a {result.family}, leaves an RMS distance of {result.rms:.3g}, {ratio}"
+        f"the best family ({result.family}) leaves an RMS distance of {result.rms:.3g}, {ratio}"
         f" the scan's local noise ({out['local_noise']:.3g}); use the mesh itself:"
         f" meshmap map --surface {args.scan}{cloud} ..., or meshmap fit {args.scan} --mesh"
         f"{cloud} -o surface.json") if not out["serves"] else ""
     return out
+
+
+def _has_faces(path: str) -> bool:
+    """Whether a scan file is a mesh (STL, OBJ, OFF, or a PLY declaring faces)."""
+    import re
+
+    lower = path.lower()
+    if lower.endswith((".stl", ".obj", ".off")):
+        return True
+    if not lower.endswith(".ply"):
+        return False
+    with open(path, "rb") as fh:
+        head = fh.read(4096)
+    return re.search(rb"element face [1-9]", head) is not None
 
 
 def run_mesh(args: argparse.Namespace, targets: list[tuple[str, str]]) -> int:

@@ -55,6 +55,11 @@ def distortion_lines(r: dict) -> list[str]:
     ]
 
 
+#: The figures of a mesh's flat map in the summary (the JSON report has them all).
+SUMMARY_FIGURES = ("length_max", "length_mean", "conformal_max", "area_min", "area_max",
+                   "flipped")
+
+
 def mesh_lines(r: dict) -> list[str]:
     """On a mesh: its repairs, the region flattened and how much the map distorts it."""
     m = r.get("mesh")
@@ -69,7 +74,7 @@ def mesh_lines(r: dict) -> list[str]:
              f" ({', '.join(f'{c:.6g}' for c in reg['center'])})"]
     lines += [f"              {note}" for note in reg["notes"]]
     d = mp["distortion"]
-    figures = ", ".join(f"{k} {v:.3g}" for k, v in d.items() if isinstance(v, (int, float)))
+    figures = ", ".join(f"{k} {d[k]:.3g}" for k in SUMMARY_FIGURES if k in d)
     lines.append(f"  flat map    {mp['name']} ({mp['kind']}) over the region: {figures}")
     lines += [f"              {note}" for note in mp["notes"]]
     return lines
