@@ -25,8 +25,8 @@ The methods (``METHODS``: name -> kind):
 * ``arap`` (isometric): libigl's ARAP (``igl.arap_precomputation``/``igl.arap_solve``, one
   vertex of the centre face pinned) started from the LSCM map, the harmonic map or Tutte's
   embedding (uniform weights, boundary on the circle), whichever has the least ARAP energy
-  at its best scale (ARAP is sensitive to its start); iterated until no vertex moves by more than :data:`STEP_TOL` of the region's
-  size in :data:`ARAP_CHUNK` iterations.
+  at its best scale (ARAP is sensitive to its start); iterated until no vertex moves by
+  more than :data:`STEP_TOL` of the region's size in :data:`ARAP_CHUNK` iterations.
 * ``slim`` (isometric): libigl's SLIM minimising the symmetric Dirichlet energy, started from
   the one-to-one map (no flipped face, boundary not crossing itself) of least symmetric
   Dirichlet energy among ARAP's, LSCM's and the harmonic map, else from Tutte's embedding,
@@ -35,8 +35,9 @@ The methods (``METHODS``: name -> kind):
   stops after 1-2 iterations, from LSCM's after 31 (3-4 s each), so ARAP's start, though it
   costs the ARAP map first, makes ``slim`` several times faster.
 * ``logmap`` (none): potpourri3d's log map (geodesic polar coordinates; the affine heat
-  method, :data:`LOGMAP_STRATEGY`) from the region's centre. The centre is made a vertex by splitting its face in three (on a copy)
-  when it is not already one, so the map is the log map of the centre itself.
+  method, :data:`LOGMAP_STRATEGY`) from the region's centre. The centre is made a vertex by
+  splitting its face in three (on a copy) when it is not already one, so the map is the log
+  map of the centre itself.
 
 ``auto`` runs every method, drops the maps that fold (a flipped face or a boundary that
 crosses itself) or collapse (area factors spread over more than :data:`COLLAPSE` times), and
