@@ -8,7 +8,9 @@ user's file would be. Timed, each the median of ``--repeat`` runs in the same pr
   choose a geodesic disk around the centre just large enough for the 50 mm spiral (grown until
   it fits), flatten it with ``--map`` (default ``arap``), map the pattern;
 - ``whole``: flattening the whole mesh with the same map (the baseline: what the job would
-  cost without the region), after the same read.
+  cost without the region), after the same read;
+- ``region, auto``: the region job with ``--map auto`` (the command's default: every method
+  runs on the region and the least length distortion is kept), once.
 
 The first is checked: every sample of the path lies on the mesh (to 1e-9 of its size) and the
 path's flat length equals its length on the surface within 2%. Goal: ``region`` under 2 s.
@@ -90,6 +92,11 @@ def main() -> None:
         print(f"region + map        {reg:8.3f} s  (read included; goal < 2 s)")
         print(f"whole mesh {args.map:<8} {whole:8.3f} s  (baseline, after the read)")
         print(f"ratio region / whole {reg / whole:.3f}")
+        t0 = time.perf_counter()
+        auto = on_region(load_mesh(path), lambda s: map_pattern(s, pattern, theta, samples=2000),
+                         map="auto", center=(0.0, 0.0, 0.0), reach=flat_reach(pattern, theta))
+        print(f"region + map, auto  {time.perf_counter() - t0:8.3f} s  (read included; one run;"
+              f" kept {auto.surface.map_name})")
 
 
 if __name__ == "__main__":
