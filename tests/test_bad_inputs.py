@@ -314,6 +314,38 @@ FILES.update({
 })
 
 
+# --- meshes as surfaces ------------------------------------------------------------------
+_TETRA = b"v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\n"
+SCANS.update({
+    "empty.stl": b"",
+    "nonmanifold.obj": _TETRA + b"v 1 1 0\nf 1 2 3\nf 1 2 4\nf 1 2 5\n",
+    "closed.obj": _TETRA + b"f 1 3 2\nf 1 2 4\nf 2 3 4\nf 1 4 3\n",
+    "flat.obj": _TETRA[:-8] + b"v 1 1 0\nf 1 2 3\nf 2 4 3\n",
+})
+_MESH_SPIRAL = ["--pattern", "spiral", "--theta", "0:6pi"]
+CASES.update({
+    "map on an empty STL": ["map", "--surface", "empty.stl", *_MESH_SPIRAL, "--csv", "o.csv"],
+    "map on a non-manifold mesh": ["map", "--surface", "nonmanifold.obj", *_MESH_SPIRAL],
+    "map on a closed mesh, whole": ["map", "--surface", "closed.obj", "--radius", "all",
+                                    *_MESH_SPIRAL],
+    "map on a cloud without --reconstruct": ["map", "--surface", "scan.xyz", *_MESH_SPIRAL],
+    "map --reconstruct on a mesh file's cloud of 3": ["map", "--surface", "trailing.ply",
+                                                      "--reconstruct", "poisson",
+                                                      *_MESH_SPIRAL],
+    "map --radius nan": ["map", "--surface", "flat.obj", "--radius", "nan", *_MESH_SPIRAL],
+    "map --unit -1": ["map", "--surface", "flat.obj", "--unit", "-1", *_MESH_SPIRAL],
+    "map --map tutte on a mesh": ["map", "--surface", "flat.obj", "--map", "tutte",
+                                  *_MESH_SPIRAL],
+    "map --param on a mesh": ["map", "--surface", "flat.obj", "--param", "R=1", *_MESH_SPIRAL],
+    "map --radius on a quadric": ["map", *SPHERE, "--radius", "2", *_MESH_SPIRAL],
+    "map: pattern runs off the mesh": ["map", "--surface", "flat.obj", *_MESH_SPIRAL,
+                                       "--pattern-param", "alpha=50", "--csv", "o.csv"],
+    "fit --mesh with --type": ["fit", "flat.obj", "--mesh", "--type", "plane"],
+    "fit --map without --mesh": ["fit", "flat.obj", "--map", "lscm"],
+    "fit --mesh on a closed mesh": ["fit", "closed.obj", "--mesh", "-o", "s.json"],
+})
+
+
 def _snapshot(folder: Path) -> dict[str, str]:
     return {p.name: hashlib.sha256(p.read_bytes()).hexdigest()
             for p in sorted(folder.iterdir()) if p.is_file()}
@@ -336,3 +368,4 @@ def test_bad_input_is_one_line_and_touches_nothing(argv, tmp_path, capsys, monke
     assert _snapshot(tmp_path) == before
     # no file, not even a temporary one
     assert sorted(os.listdir(tmp_path)) == sorted([*FILES, *SCANS])
+
