@@ -25,8 +25,10 @@ from meshmap.mesh.formats import MESH_SUFFIXES, RECONSTRUCTIONS
 
 __all__ = ["Grown", "flat_reach", "load_mesh", "mesh_surface", "on_region", "points_reach"]
 
-#: The region's radius is the job's reach times (1 + MARGIN), plus EDGES mean edge lengths.
-MARGIN = 0.25
+#: The region's radius is the job's reach times (1 + MARGIN), plus EDGES mean edge lengths:
+#: an isometric map's flat distances are geodesic ones to its length distortion (a percent or
+#: two), and a path that still leaves the region grows it (each round is a job run again).
+MARGIN = 0.1
 EDGES = 3.0
 #: Each growth multiplies the radius by GROWTH, at most ROUNDS times.
 GROWTH = 1.5
