@@ -356,15 +356,8 @@ def _arap_from(disk: _Disk, start: Array) -> tuple[Array, str]:
     data = igl.ARAPData()
     data.max_iter = ARAP_CHUNK
     igl.arap_precomputation(disk.points, disk.faces, 2, pin, data)
-    uv, done = np.ascontiguousarray(start, dtype=np.float64), 0
-    while done < ARAP_MAX:
-        new = igl.arap_solve(uv[pin], data, uv)
-        done += ARAP_CHUNK
-        step = float(np.max(np.abs(new - uv)))
-        uv = new
-        if step <= STEP_TOL * disk.size:
-            return uv, f"{done} iterations"
-    return uv, f"{done} iterations, stopped at the limit with steps of {step:.3g}"
+    return _until_still(lambda uv: igl.arap_solve(uv[pin], data, uv), start, ARAP_CHUNK,
+                        ARAP_MAX, STEP_TOL * disk.size)
 
 
 def _slim(disk: _Disk) -> Array:
@@ -400,13 +393,21 @@ def _slim_from(disk: _Disk, start: Array) -> tuple[Array, str]:
         np.asfortranarray(disk.points), np.asfortranarray(disk.faces, dtype=np.int32),
         np.asfortranarray(start), igl.MappingEnergyType.SYMMETRIC_DIRICHLET,
         np.zeros(0, dtype=np.int32), np.zeros((0, 2), order="F"), 0.0)
+    return _until_still(lambda uv: np.ascontiguousarray(igl.slim_solve(data, SLIM_CHUNK)),
+                        start, SLIM_CHUNK, SLIM_MAX, STEP_TOL * disk.size)
+
+
+def _until_still(solve, start: Array, chunk: int, limit: int, tol: float
+                 ) -> tuple[Array, str]:
+    """Run ``solve(uv) -> uv`` (``chunk`` iterations a call) from ``start`` until no vertex
+    moves by more than ``tol`` in a call, or ``limit`` iterations; and a note."""
     uv, done = np.ascontiguousarray(start, dtype=np.float64), 0
-    while done < SLIM_MAX:
-        new = np.ascontiguousarray(igl.slim_solve(data, SLIM_CHUNK))
-        done += SLIM_CHUNK
+    while done < limit:
+        new = solve(uv)
+        done += chunk
         step = float(np.max(np.abs(new - uv)))
         uv = new
-        if step <= STEP_TOL * disk.size:
+        if step <= tol:
             return uv, f"{done} iterations"
     return uv, f"{done} iterations, stopped at the limit with steps of {step:.3g}"
 
