@@ -116,12 +116,12 @@ def _check_mesh_args(args: argparse.Namespace) -> float | str | None:
     return mesh_radius(args.radius)
 
 
-def mesh_radius(text: str | None, default: str | None = None) -> float | str | None:
+def mesh_radius(text: str | None) -> float | str | None:
     """``--radius``: a length > 0, ``all``, or None when not given."""
     from meshmap.errors import ParameterError
 
     if text is None or text == "all":
-        return text or default
+        return text
     try:
         radius = float(text)
     except ValueError:
@@ -136,10 +136,11 @@ def run_on_surface(args: argparse.Namespace, job, *, params: dict[str, float] | 
     """``job(surface)`` on the surface the options describe; returns ``(result, extra)``.
 
     On a mesh (``--surface part.stl``) the job runs on a region that holds its path
-    (:func:`meshmap.mesh.build.on_region`): ``reach(surface_center)`` says how far from the
-    centre the path goes, ``center()`` gives the default centre (way points' or points'
-    centroid; the mesh's geodesic centre when None). ``extra`` is the report's ``mesh`` entry
-    (repairs, region, the map's distortion over it), None for other surfaces.
+    (:func:`meshmap.mesh.build.on_region`): ``reach`` says how far from the centre the path
+    goes (a length; None: the whole mesh), ``center()`` gives the default centre (the way
+    points' or points' centroid; the mesh's geodesic centre when None). ``extra`` is the
+    report's ``mesh`` entry (repairs, region, the map's distortion over it) for a mesh
+    surface, None for others.
     """
     radius = _check_mesh_args(args)
     if not is_mesh_input(args):
