@@ -77,6 +77,25 @@ AT_CORNER = 1e-9
 #: ``1 + |theta_max|``.
 TRACK_STEP = 1e-12
 
+# --- placement: piecewise-linear charts -----------------------------------------------------
+
+#: Two samples of the path lie on one plane of a piecewise-linear chart when their Jacobians
+#: agree to this fraction of the larger entry (and one's affine map predicts the other's
+#: point to ``FACET_MEET``).
+FACET_SAME = 1e-12
+#: Two samples lie on faces that share an edge when their Jacobians differ by a rank-one
+#: matrix ``d n^T``: the rest at most this fraction of its largest row ...
+FACET_RANK_ONE = 1e-9
+#: ... and the two faces' affine maps meet on the flat line ``n . uv = c`` to this fraction
+#: of the size.
+FACET_MEET = 1e-11
+#: Probing a piecewise-linear surface's extreme along an axis: the support is asked in
+#: directions tilted by this fraction, which picks out the vertices at the extreme (to ``RIM``)
+#: farthest along each tilt.
+RIM_PROBE = 1e-7
+#: Points along a flat ridge segment where a piecewise-linear surface's extreme is checked.
+RIDGE_CHECKS = 33
+
 # --- placement: screening and choosing starts -----------------------------------------------
 
 #: A screened start is nearly feasible, and takes minimum-||K|| steps, below this miss (of the

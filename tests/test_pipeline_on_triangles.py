@@ -1,6 +1,6 @@
 """The whole pipeline on a piecewise-linear surface (a triangulated grid built in the tests):
-map, place with way points, spline and every writer run on the Surface contract alone; bounds,
-which need curvature, are refused with a clear error."""
+map, place with way points and with bounds, spline and every writer run on the Surface contract
+alone (tests/test_place_piecewise_linear.py checks bounds on such surfaces in depth)."""
 
 from __future__ import annotations
 
@@ -14,7 +14,6 @@ from triangulated import TriangulatedSurface, triangulated_cylinder, triangulate
 
 from meshmap import Bound, fit_spline, make_pattern, map_pattern, surface_from_dict
 from meshmap.cli.main import main
-from meshmap.errors import ParameterError
 from meshmap.export import WRITERS, write_toolpath
 from meshmap.printing.settings import gcode_settings
 
@@ -54,11 +53,14 @@ def test_place_through_way_points(cylinder):
     assert placed.toolpath.as_dict()["placement"]["verdict"] == "feasible"
 
 
-def test_place_with_bounds_is_refused_clearly(cylinder):
+def test_place_with_bounds(cylinder):
     spiral = make_pattern("spiral", {"alpha": 0.04})
-    with pytest.raises(ParameterError, match="bounds need a smooth chart") as err:
-        place_quietly(spiral, cylinder, bounds=[Bound("z", -0.5, 0.5)])
-    assert "piecewise" in str(err.value) and "\n" not in str(err.value)
+    placed = place_quietly(spiral, cylinder, bounds=[Bound("z", -0.5, 0.5)],
+                           theta_range=(0, 6 * math.pi))
+    assert placed.verdict == "feasible"
+    z = placed.path.points[:, 2]
+    assert np.max(z) <= 0.5 + 1e-9 * cylinder.size and np.min(z) >= -0.5 - 1e-9 * cylinder.size
+    assert [b["achieved"] for b in placed.bounds] == pytest.approx([-0.5, 0.5], abs=1e-12)
 
 
 def test_spline_through_points_on_the_triangles(cylinder):
@@ -96,6 +98,7 @@ def test_the_command_line_maps_onto_a_saved_triangulated_surface(cylinder, tmp_p
                  "alpha=0.03", "--samples", "40", "-o", str(out), "--json"]) == 0
     report = json.loads(capsys.readouterr().out)
     assert report["surface"]["kind"] == "test-triangulated" and report["samples"] >= 40
-    assert main(["place", "--surface", str(doc), "--pattern", "spiral",
-                 "--bounds", "z=-0.5:0.5"]) == 2
-    assert "bounds need a smooth chart" in capsys.readouterr().err
+    assert main(["place", "--surface", str(doc), "--pattern", "spiral", "--theta", "0:6pi",
+                 "--pattern-param", "alpha=0.04", "--bounds", "z=-0.5:0.5", "--json"]) == 0
+    placed = json.loads(capsys.readouterr().out)["placement"]
+    assert placed["verdict"] == "feasible" and placed["max_error"] <= 1e-9 * cylinder.size

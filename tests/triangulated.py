@@ -4,7 +4,7 @@ It implements the whole :class:`meshmap.surface.Surface` contract the way a mesh
 flat coordinates are those of the grid's vertices, a point is the barycentric interpolation of
 its triangle's corners, the Jacobian is constant on each triangle and jumps across edges, so
 ``smooth`` is False. The tests run the pipeline on it (map, place, spline, every writer) to
-show the contract is all the pipeline needs, and that methods needing curvature refuse.
+show the contract is all the pipeline needs.
 """
 
 from __future__ import annotations
@@ -40,10 +40,13 @@ class TriangulatedSurface(Surface):
 
     smooth = False
 
-    def __init__(self, uv: Array, xyz: Array, faces: np.ndarray, kind: str, name: str) -> None:
+    def __init__(self, uv: Array, xyz: Array, faces: np.ndarray, kind: str, name: str,
+                 cells: tuple[int, int] | None = None) -> None:
         self.uv, self.xyz, self.faces = (np.asarray(uv, float), np.asarray(xyz, float),
                                          np.asarray(faces, np.int64))
         self._kind, self._name = kind, name
+        #: (nu, nv) when the faces are :func:`grid`'s: points are located by their cell
+        self._cells = cells
         lo, hi = self.uv.min(axis=0), self.uv.max(axis=0)
         self._domain = Domain(u=(lo[0], hi[0]), v=(lo[1], hi[1]),
                               description=f"the grid's rectangle {lo} .. {hi}")
@@ -66,12 +69,32 @@ class TriangulatedSurface(Surface):
 
     def _face(self, uv: Array) -> tuple[Array, Array]:
         """Each flat point's face and barycentric coordinates (l0, l1, l2)."""
+        if self._cells is not None:
+            return self._grid_face(uv)
         flat = uv.reshape(-1, 2)
         a = self.uv[self.faces[:, 0]]
         lam = np.einsum("fij,nfj->nfi", self._flat_inv, flat[:, None, :] - a[None])
         full = np.concatenate([1 - lam.sum(-1, keepdims=True), lam], axis=-1)  # (n, f, 3)
         face = np.argmax(np.min(full, axis=-1), axis=1)  # the face containing it (or nearest)
         bary = full[np.arange(len(flat)), face]
+        return face.reshape(uv.shape[:-1]), bary.reshape(uv.shape[:-1] + (3,))
+
+    def _grid_face(self, uv: Array) -> tuple[Array, Array]:
+        """:meth:`_face` on :func:`grid`'s faces: the cell holding each point (the nearest
+        outside the grid), then the better of its two triangles."""
+        nu, nv = self._cells
+        flat = uv.reshape(-1, 2)
+        (u0, v0), (u1, v1) = self.uv[0], self.uv[-1]
+        i = np.clip(np.floor((flat[:, 0] - u0) / (u1 - u0) * (nu - 1)), 0, nu - 2).astype(int)
+        j = np.clip(np.floor((flat[:, 1] - v0) / (v1 - v0) * (nv - 1)), 0, nv - 2).astype(int)
+        cell = i * (nv - 1) + j
+        both = np.stack([cell, cell + (nu - 1) * (nv - 1)], axis=1)  # (n, 2) faces
+        a = self.uv[self.faces[both, 0]]
+        lam = np.einsum("nfij,nfj->nfi", self._flat_inv[both], flat[:, None, :] - a)
+        full = np.concatenate([1 - lam.sum(-1, keepdims=True), lam], axis=-1)
+        pick = np.argmax(np.min(full, axis=-1), axis=1)
+        rows = np.arange(len(flat))
+        face, bary = both[rows, pick], full[rows, pick]
         return face.reshape(uv.shape[:-1]), bary.reshape(uv.shape[:-1] + (3,))
 
     def evaluate(self, uv):
@@ -149,7 +172,8 @@ class TriangulatedSurface(Surface):
     def to_dict(self) -> dict:
         return {"version": SCHEMA_VERSION, "kind": KIND, "name": self._name,
                 "map_kind": self._kind, "uv": self.uv.tolist(), "xyz": self.xyz.tolist(),
-                "faces": self.faces.tolist()}
+                "faces": self.faces.tolist(),
+                **({"cells": list(self._cells)} if self._cells is not None else {})}
 
 
 def _closest_on_triangle(p: Array, a: Array, b: Array, c: Array) -> tuple[Array, Array]:
@@ -206,7 +230,7 @@ def triangulated_plane(half: float = 2.0, n: int = 9) -> TriangulatedSurface:
     """The plane z = 0.5, tilted by nothing, as a grid over [-half, half]^2: isometric."""
     uv, faces = grid((-half, half), (-half, half), n, n)
     xyz = np.column_stack([uv, np.full(len(uv), 0.5)])
-    return TriangulatedSurface(uv, xyz, faces, "isometric", "triangulated plane")
+    return TriangulatedSurface(uv, xyz, faces, "isometric", "triangulated plane", cells=(n, n))
 
 
 def triangulated_cylinder(radius: float = 1.0, length: float = 3.0, n_around: int = 24,
@@ -217,13 +241,57 @@ def triangulated_cylinder(radius: float = 1.0, length: float = 3.0, n_around: in
     uv, faces = grid((-0.5 * length, 0.5 * length), (-half_arc, half_arc), n_along, n_around)
     phi = uv[:, 1] / radius
     xyz = np.column_stack([radius * np.cos(phi), radius * np.sin(phi), uv[:, 0]])
-    return TriangulatedSurface(uv, xyz, faces, "none", "triangulated cylinder")
+    return TriangulatedSurface(uv, xyz, faces, "none", "triangulated cylinder",
+                               cells=(n_along, n_around))
+
+
+def grid_surface(u: tuple[float, float], v: tuple[float, float], nu: int, nv: int, world,
+                 kind: str, name: str) -> TriangulatedSurface:
+    """:func:`grid`'s triangles with vertices ``world(uv) -> xyz``, points located by cell
+    (fast enough for fine grids)."""
+    uv, faces = grid(u, v, nu, nv)
+    return TriangulatedSurface(uv, world(uv), faces, kind, name, cells=(nu, nv))
+
+
+def triangulated_height_field(half: float = 2.0, n: int = 17) -> TriangulatedSurface:
+    """A bumpy height field z = h(x, y) over [-half, half]^2, flat coordinates (x, y): two
+    bumps and a dip, every vertex at its own height (no two alike)."""
+
+    def world(uv: Array) -> Array:
+        x, y = uv[:, 0], uv[:, 1]
+        z = (0.6 * np.exp(-((x - 0.6) ** 2 + (y - 0.3) ** 2) / 0.5)
+             + 0.35 * np.exp(-((x + 0.8) ** 2 + (y + 0.7) ** 2) / 0.3)
+             - 0.25 * np.exp(-((x + 0.5) ** 2 + (y - 1.0) ** 2) / 0.4) + 0.05 * x + 0.02 * y)
+        return np.column_stack([x, y, z])
+
+    return grid_surface((-half, half), (-half, half), n, n, world, "none",
+                        "triangulated height field")
+
+
+def triangulated_roof(half: float = 2.0, n: int = 9, slope: float = 0.3
+                      ) -> TriangulatedSurface:
+    """The roof z = slope * x - |y| over [-half, half]^2 (n odd: y = 0 is a grid line, so the
+    grid is exactly the roof): its ridge y = 0 is a line of edges, where z along a path that
+    crosses it has a kink."""
+
+    def world(uv: Array) -> Array:
+        return np.column_stack([uv, slope * uv[:, 0] - np.abs(uv[:, 1])])
+
+    return grid_surface((-half, half), (-half, half), n, n, world, "none", "triangulated roof")
+
+
+def triangulated_sphere_cap(sphere, half: float, n: int) -> TriangulatedSurface:
+    """The analytic ``sphere``'s chart over [-half, half]^2 sampled on an n x n grid: the
+    chordal (piecewise-linear) version of the same map."""
+    return grid_surface((-half, half), (-half, half), n, n, sphere.point, "none",
+                        "triangulated sphere cap")
 
 
 def _read(doc: dict, label: str, map: str | None, chart_center) -> TriangulatedSurface:
     try:
+        cells = doc.get("cells")
         surface = TriangulatedSurface(doc["uv"], doc["xyz"], doc["faces"], doc["map_kind"],
-                                      doc["name"])
+                                      doc["name"], cells=None if cells is None else tuple(cells))
     except (KeyError, TypeError, ValueError) as err:
         raise InputError(f"{label}: not a triangulated surface ({err})") from None
     return surface.with_chart(map or "auto", chart_center)

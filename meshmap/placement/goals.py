@@ -20,7 +20,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from meshmap.errors import ParameterError
 from meshmap.surface import Surface
-from meshmap.tolerances import RIDGE_LINE, RIM, WAYPOINT_OFFSET
+from meshmap.tolerances import RIDGE_CHECKS, RIDGE_LINE, RIM, RIM_PROBE, WAYPOINT_OFFSET
 
 Array = NDArray[np.float64]
 
@@ -174,7 +174,7 @@ def bound_sides(surface: Surface, bounds: list[Bound], mode: str) -> list[BoundS
             if mode == "inside":
                 out.append(BoundSide(axis, side, value, kind="always" if beyond else "level"))
             elif beyond:
-                out.append(_rim(surface, axis, side, extreme, at, name, span))
+                out.append(_rim(surface, axis, side, extreme, at, name, span, opposite))
             else:
                 if abs(value - opposite) <= tol:
                     raise ParameterError(
@@ -186,8 +186,9 @@ def bound_sides(surface: Surface, bounds: list[Bound], mode: str) -> list[BoundS
 
 
 def _rim(surface: Surface, axis: int, side: float, extreme: float, at: Array | None,
-         name: str, span: str) -> BoundSide:
-    """A bound at the surface's own extreme: classify its ridge from the flat Hessian."""
+         name: str, span: str, opposite: float) -> BoundSide:
+    """A bound at the surface's own extreme: classify its ridge from the flat Hessian (on a
+    piecewise-linear chart, from the vertices at the extreme: :func:`_rim_piecewise`)."""
     if at is None:
         return BoundSide(axis, side, extreme, kind="always")
     uv = np.asarray(surface.inverse(at), dtype=np.float64)
@@ -196,6 +197,8 @@ def _rim(surface: Surface, axis: int, side: float, extreme: float, at: Array | N
             f"bound {name} is the surface's extreme ({span}), reached only where the"
             f" {surface.map_name} map does not go; choose another map or --center"
         )
+    if not surface.smooth:
+        return _rim_piecewise(surface, axis, side, extreme, at, uv, name, span, opposite)
     hessian = flat_hessian(surface, uv, axis)
     values, vectors = np.linalg.eigh(hessian)
     big = np.max(np.abs(values))
@@ -205,6 +208,59 @@ def _rim(surface: Surface, axis: int, side: float, extreme: float, at: Array | N
         across = vectors[:, np.argmax(np.abs(values))]
         return BoundSide(axis, side, extreme, kind="rim-line", ridge_uv=uv, across=across)
     return BoundSide(axis, side, extreme, kind="rim-point", ridge_uv=uv)
+
+
+def _rim_piecewise(surface: Surface, axis: int, side: float, extreme: float, at: Array,
+                   uv: Array, name: str, span: str, opposite: float) -> BoundSide:
+    """A bound at a piecewise-linear surface's own extreme, which is reached at vertices.
+
+    The support in directions tilted a little off the axis (by ``RIM_PROBE``, to every side)
+    returns the vertices at the extreme farthest along each tilt: one vertex is a point rim;
+    vertices on a line whose flat segment stays at the extreme (checked at ``RIDGE_CHECKS``
+    points) are a line rim; a coordinate constant on the surface is always met. Anything else
+    (separate peaks of one height, a level plateau) is refused.
+    """
+    tol = RIM * surface.size
+    if abs(extreme - opposite) <= tol:  # the coordinate is constant on the surface
+        return BoundSide(axis, side, extreme, kind="always")
+    e = np.zeros(3)
+    e[axis] = side
+    others = np.eye(3)[[i for i in range(3) if i != axis]]
+    tilts = np.array([[1, 0], [-1, 0], [0, 1], [0, -1], [1, 1], [-1, -1], [1, -1], [-1, 1]],
+                     dtype=np.float64) @ others
+    found = [np.asarray(at, dtype=np.float64)]
+    for t in tilts:
+        _, point = surface.support(e + RIM_PROBE * t / np.linalg.norm(t))
+        if point is not None and side * (point[axis] - extreme) >= -tol:
+            found.append(np.asarray(point, dtype=np.float64))
+    pts = np.array(found)
+    across = (pts - pts[0]) @ others.T  # (k, 2): spread on the plane of the extreme
+    if np.max(np.linalg.norm(across, axis=1)) <= tol:
+        return BoundSide(axis, side, extreme, kind="rim-point", ridge_uv=uv)
+    centred = across - across.mean(axis=0)
+    _, sv, vt = np.linalg.svd(centred, full_matrices=False)
+    where = f"bound {name} is the surface's extreme ({span})"
+    if sv[-1] > tol:
+        raise ParameterError(
+            f"{where}, reached on a level part of the surface, not at a point or along a"
+            " line; give a bound below it"
+        )
+    along = centred @ vt[0]
+    ends = pts[[int(np.argmin(along)), int(np.argmax(along))]]
+    flat = np.asarray(surface.inverse(ends), dtype=np.float64)
+    s = np.linspace(0.0, 1.0, RIDGE_CHECKS)[:, None]
+    line = flat[0] + s * (flat[1] - flat[0])
+    on = np.asarray(surface.point(line), dtype=np.float64)[:, axis]
+    if not (np.all(np.isfinite(flat)) and np.all(surface.contains(line))
+            and np.max(np.abs(on - extreme)) <= tol):
+        raise ParameterError(
+            f"{where}, reached at separate places that no straight ridge of the flat map"
+            " joins; give a bound below it"
+        )
+    direction = flat[1] - flat[0]
+    normal = np.array([-direction[1], direction[0]]) / np.linalg.norm(direction)
+    return BoundSide(axis, side, extreme, kind="rim-line", ridge_uv=0.5 * (flat[0] + flat[1]),
+                     across=normal)
 
 
 def flat_hessian(surface: Surface, uv: Array, axis: int) -> Array:

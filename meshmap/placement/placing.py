@@ -21,7 +21,6 @@ from meshmap.limits import (
 from meshmap.mapping import MappedPath, map_pattern
 from meshmap.patterns import Pattern
 from meshmap.placement.combination import CONSTRAINED, LEAST_SQUARES
-from meshmap.placement.extremes import locate_extremes
 from meshmap.placement.goals import AXES, Bound, BoundSide, Waypoint, bound_sides, project_waypoints
 from meshmap.placement.problem import ExtremeGoal, FlatTarget, Problem, Solution
 from meshmap.placement.solver import solve
@@ -161,8 +160,9 @@ def place(
     Raises
     ------
     ParameterError
-        Way points off the surface, bounds outside it or on a surface without a smooth chart,
-        no goals, or a placement that would collapse the pattern.
+        Way points off the surface, bounds outside it, on a pattern of several pieces or at
+        a piecewise-linear surface's extreme reached on no point or straight ridge, no goals,
+        or a placement that would collapse the pattern.
     UnknownNameError
         An unknown transform or objective.
     """
@@ -174,8 +174,6 @@ def place(
                 bytes_each=SOLVER_SAMPLE_BYTES)
     check_count(starts, "starts", minimum=1, limit=MAX_STARTS, bytes_each=START_BYTES)
     check_count(seed, "seed", minimum=0, limit=2**63 - 1)
-    if bounds:
-        _require_smooth(surface)
     if theta_range is None:
         theta_range = pattern.default_theta
     theta_range = (float(theta_range[0]), float(theta_range[1]))
@@ -217,16 +215,6 @@ def place(
     path = map_pattern(surface, pattern, theta_range, samples=samples, K=K,
                        include_theta=np.concatenate(extra), allow_flat=flat)
     return _report(problem, sol, K, path, wps, sides, bounds_mode, objective, equations, over)
-
-
-def _require_smooth(surface: Surface) -> None:
-    """Refuse bounds on a piecewise-linear chart: rims are classified by the flat Hessian and
-    extremes tracked by Newton steps, and such a chart's Hessian is zero inside each face."""
-    if not surface.smooth:
-        raise ParameterError(
-            f"bounds need a smooth chart: this surface's {surface.map_name} chart is piecewise"
-            " linear (no curvature to find the path's extremes); way points work on it"
-        )
 
 
 def _side_goals(sides: list[BoundSide], mode: str, periods: tuple[float | None, float | None]
@@ -286,7 +274,7 @@ def _report(problem: Problem, sol: Solution, K: Array, path: MappedPath, wps: li
                         "offset": w.offset, "theta": float(th[i]), "distance": d})
     # every bound checked on the continuous path, independently of how it was solved
     world = [(s.axis, s.side) for s in sides]
-    found = locate_extremes(problem.columns(sol.p), problem.theta, world) if world else []
+    found = problem.extremes(sol.p, world) if world else []
     for s, e in zip(sides, found):
         achieved, theta = float(e.value[e.best]), float(e.theta[e.best])
         if mode == "exact" and s.kind != "always":

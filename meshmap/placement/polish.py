@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from meshmap.placement.extremes import Extremes
+from meshmap.placement.piecewise import window_maxima
 from meshmap.placement.problem import (
     Array,
     ExtremeGoal,
@@ -38,6 +39,8 @@ from meshmap.tolerances import (
 LEAST_SQUARES_WEIGHT = 1e-9
 #: The windows' spacing shrinks to no less than this fraction of the theta range.
 WINDOW_FLOOR = 1e-9
+#: Samples of the window in which a tracked extreme is relocated on a piecewise-linear chart.
+TRACK_WINDOW = 9
 
 
 class _Cached:
@@ -317,13 +320,38 @@ class _Tracked(_Cached):
             t_val, t_jac = target_residuals(pr, z, self.shifts)
         e_val = e_jac = None
         if len(self.theta0):
-            theta = self._track(p)
+            if pr.surface.smooth:
+                theta = self._track(p)
+            else:
+                theta, moving = self._track_piecewise(p)
             basis = pr.transform.basis(pr.pattern(theta))
             vals, grad, _ = pr.path(p, theta)
             rows = np.arange(len(theta))
             e_val = vals[rows, self.column]
-            e_jac = np.einsum("nj,njd->nd", grad[rows, self.column, :], basis)
+            g = grad[rows, self.column, :]
+            if not pr.surface.smooth:
+                g[~self.fixed] = moving
+            e_jac = np.einsum("nj,njd->nd", g, basis)
         return t_val, t_jac, e_val, e_jac
+
+    def _track_piecewise(self, p: Array) -> tuple[Array, Array]:
+        """The tracked extremes at ``p`` on a piecewise-linear chart, which has no curvature
+        for Newton steps: each is relocated exactly (inside a face or at an edge crossing,
+        :func:`~meshmap.placement.piecewise.window_maxima`) as the largest in a window of
+        ``max_move`` either side of where it was. Returns the thetas and, for the free ones,
+        the flat gradients of their values as the path moves."""
+        theta = self.last.copy()
+        free = ~self.fixed
+        if not np.any(free):
+            return theta, np.zeros((0, 2))
+        lo, hi = self.pr.theta_range
+        offsets = self.max_move * np.linspace(-1.0, 1.0, TRACK_WINDOW)
+        windows = np.clip(theta[free][:, None] + offsets, lo, hi)
+        flat, at = self.pr.flat_path(p)
+        theta[free], moving = window_maxima(flat, at, windows, self.column[free],
+                                            self.sign[free], self.pr.scale)
+        self.last = theta
+        return theta, moving
 
     def _track(self, p: Array) -> Array:
         """The tracked extremes at ``p``: Newton steps on the derivative along the path

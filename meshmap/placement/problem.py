@@ -23,6 +23,7 @@ from numpy.typing import NDArray
 
 from meshmap.patterns import Pattern
 from meshmap.placement.combination import CONSTRAINED, GoalCombination
+from meshmap.placement import piecewise
 from meshmap.placement.extremes import Extremes, locate_extremes
 from meshmap.placement.goals import BoundSide, Waypoint
 from meshmap.placement.transforms import Transform
@@ -131,6 +132,24 @@ class Problem:
             return vals, np.einsum("...cj,...j->...c", grad, duv)
 
         return f
+
+    def flat_path(self, p: Array) -> tuple[piecewise.Flat, piecewise.At]:
+        """``theta -> (uv, d uv / d theta)`` for one parameter vector, and :meth:`at`."""
+        mt = np.swapaxes(self.transform.linear_part(p), -1, -2)
+
+        def flat(theta: Array) -> tuple[Array, Array]:
+            return self.flat(p, theta, mt), self.pattern.derivative(theta) @ mt
+
+        return flat, self.at
+
+    def extremes(self, p: Array, sides: list[tuple[int, float]]) -> list[Extremes]:
+        """Every local maximum of ``side * column`` along the path for parameters ``p``, by
+        root-finding on the samples' brackets; on a piecewise-linear chart also at the
+        path's edge crossings (:mod:`.piecewise`)."""
+        if self.surface.smooth:
+            return locate_extremes(self.columns(p), self.theta, sides)
+        flat, at = self.flat_path(p)
+        return piecewise.locate_extremes(flat, at, self.theta, sides, self.scale)
 
     def met(self, sol: Solution) -> bool:
         """Whether ``sol`` meets every goal (to ``GOAL_MET`` of the surface's size)."""
@@ -272,7 +291,7 @@ def evaluate(problem: Problem, p: Array, th: Array, iterations: int = 0) -> Solu
     values = np.zeros(0)
     if problem.goals:
         sides = [(g.column, g.side) for g in problem.goals]
-        extremes = locate_extremes(problem.columns(p), problem.theta, sides)
+        extremes = problem.extremes(p, sides)
         values = paired_values(problem, extremes)
         for g, e, v in zip(problem.goals, extremes, values):
             miss = e.value[e.best] - v
