@@ -133,20 +133,26 @@ class TriangulatedSurface(Surface):
 
     # the surface -------------------------------------------------------------------------
     def _closest(self, p: Array) -> tuple[Array, Array, Array]:
-        """Nearest point on the triangles, its face and barycentric coordinates (brute force:
-        the test grids have a few hundred triangles)."""
+        """Nearest point on the triangles, its face and barycentric coordinates (brute force,
+        looping over the faces or over the points, whichever are fewer)."""
         flat = p.reshape(-1, 3)
         A, B, C = (self.xyz[self.faces[:, k]] for k in range(3))
         best_d = np.full(len(flat), np.inf)
         best_q = np.zeros_like(flat)
         best_f = np.zeros(len(flat), np.int64)
         best_b = np.zeros((len(flat), 3))
-        for f in range(len(self.faces)):  # a loop over faces, vectorised over the points
-            q, bary = _closest_on_triangle(flat, A[f], B[f], C[f])
-            d = np.linalg.norm(flat - q, axis=1)
-            better = d < best_d
-            best_d[better], best_q[better], best_f[better] = d[better], q[better], f
-            best_b[better] = bary[better]
+        if len(flat) < len(self.faces):
+            for i, x in enumerate(flat):  # a loop over the points, vectorised over the faces
+                q, bary = _closest_on_triangle(x, A, B, C)
+                f = int(np.argmin(np.linalg.norm(x - q, axis=1)))
+                best_q[i], best_f[i], best_b[i] = q[f], f, bary[f]
+        else:
+            for f in range(len(self.faces)):  # a loop over the faces, vectorised over the points
+                q, bary = _closest_on_triangle(flat, A[f], B[f], C[f])
+                d = np.linalg.norm(flat - q, axis=1)
+                better = d < best_d
+                best_d[better], best_q[better], best_f[better] = d[better], q[better], f
+                best_b[better] = bary[better]
         shape = p.shape[:-1]
         return best_q.reshape(p.shape), best_f.reshape(shape), best_b.reshape(shape + (3,))
 
@@ -177,41 +183,47 @@ class TriangulatedSurface(Surface):
 
 
 def _closest_on_triangle(p: Array, a: Array, b: Array, c: Array) -> tuple[Array, Array]:
-    """Closest points on triangle abc to points p (n, 3), and their barycentric coordinates
-    (Ericson, Real-Time Collision Detection, 5.1.5), vectorised over p."""
+    """Closest points on triangles abc to points p, and their barycentric coordinates
+    (Ericson, Real-Time Collision Detection, 5.1.5), broadcast over p (n, 3) or over the
+    triangles a, b, c (f, 3)."""
+    def dot(x: Array, y: Array) -> Array:
+        return np.sum(x * y, axis=-1)
+
     ab, ac = b - a, c - a
     ap = p - a
-    d1, d2 = ap @ ab, ap @ ac
+    d1, d2 = dot(ap, ab), dot(ap, ac)
     bp = p - b
-    d3, d4 = bp @ ab, bp @ ac
+    d3, d4 = dot(bp, ab), dot(bp, ac)
     cp = p - c
-    d5, d6 = cp @ ab, cp @ ac
+    d5, d6 = dot(cp, ab), dot(cp, ac)
     va = d3 * d6 - d5 * d4
     vb = d5 * d2 - d1 * d6
     vc = d1 * d4 - d3 * d2
+    one, zero = np.ones_like(d1), np.zeros_like(d1)
     with np.errstate(divide="ignore", invalid="ignore"):
         denom = 1.0 / (va + vb + vc)
         v, w = vb * denom, vc * denom  # inside the face
-        bary = np.stack([1 - v - w, v, w], axis=1)
+        bary = np.stack([1 - v - w, v, w], axis=-1)
         regions = [
-            ((d1 <= 0) & (d2 <= 0), np.stack([np.ones_like(d1), 0 * d1, 0 * d1], 1)),
-            ((d3 >= 0) & (d4 <= d3), np.stack([0 * d1, np.ones_like(d1), 0 * d1], 1)),
-            ((d6 >= 0) & (d5 <= d6), np.stack([0 * d1, 0 * d1, np.ones_like(d1)], 1)),
+            ((d1 <= 0) & (d2 <= 0), np.stack([one, zero, zero], -1)),
+            ((d3 >= 0) & (d4 <= d3), np.stack([zero, one, zero], -1)),
+            ((d6 >= 0) & (d5 <= d6), np.stack([zero, zero, one], -1)),
         ]
         t_ab = d1 / (d1 - d3)
         t_ac = d2 / (d2 - d6)
         t_bc = (d4 - d3) / ((d4 - d3) + (d5 - d6))
         regions += [
-            ((vc <= 0) & (d1 >= 0) & (d3 <= 0), np.stack([1 - t_ab, t_ab, 0 * d1], 1)),
-            ((vb <= 0) & (d2 >= 0) & (d6 <= 0), np.stack([1 - t_ac, 0 * d1, t_ac], 1)),
-            ((va <= 0) & (d4 - d3 >= 0) & (d5 - d6 >= 0), np.stack([0 * d1, 1 - t_bc, t_bc], 1)),
+            ((vc <= 0) & (d1 >= 0) & (d3 <= 0), np.stack([1 - t_ab, t_ab, zero], -1)),
+            ((vb <= 0) & (d2 >= 0) & (d6 <= 0), np.stack([1 - t_ac, zero, t_ac], -1)),
+            ((va <= 0) & (d4 - d3 >= 0) & (d5 - d6 >= 0), np.stack([zero, 1 - t_bc, t_bc], -1)),
         ]
-    done = np.zeros(len(p), bool)
+    done = np.zeros(d1.shape, bool)
     for mask, value in regions:
         take = mask & ~done
         bary[take] = value[take]
         done |= take
-    return bary @ np.stack([a, b, c]), bary
+    corners = np.stack(np.broadcast_arrays(a, b, c), axis=-2)  # (..., 3, 3)
+    return np.einsum("...k,...kj->...j", bary, corners), bary
 
 
 def grid(u: tuple[float, float], v: tuple[float, float], nu: int, nv: int

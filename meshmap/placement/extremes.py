@@ -31,6 +31,9 @@ class Extremes:
     theta: Array
     value: Array
     side: float
+    #: On a piecewise-linear chart: pairs of samples whose stretch of path crosses more edges
+    #: than were resolved (extremes inside them approximate; see :mod:`.piecewise`).
+    unresolved: int = 0
 
     @property
     def best(self) -> int:

@@ -46,6 +46,11 @@ At = Callable[[Array], tuple[Array, Array]]
 INSIDE, KINK, START, END = 0, 1, 2, 3
 #: Splits of a pair of samples at most (enough to reach rounding from any spacing).
 MAX_SPLITS = 64
+#: Samples the splitting may make: this many per sample given, and at least ``MIN_BUDGET``
+#: (a path that crosses more edges, one far outside a mesh's region, is cut at the middles of
+#: the pairs left, and its extremes there are approximate: see ``Stretches.unresolved``).
+SPLIT_BUDGET = 64
+MIN_BUDGET = 4096
 
 
 @dataclass
@@ -71,6 +76,9 @@ class Stretches:
     value: Array
     grad: Array
     normal: Array
+    #: Pairs of samples left across more than one edge when the splitting's budget ran out
+    #: (each cut at its middle, as a kink there).
+    unresolved: int = 0
 
     def values(self, j: NDArray[np.int64], theta: Array, column: int, flat: Flat) -> Array:
         """Column ``column`` at ``theta`` on stretches ``j`` (their faces' affine maps)."""
@@ -99,10 +107,11 @@ def stretches(flat: Flat, at: At, theta: Array, segment: NDArray[np.int64] | Non
     seg = np.zeros(len(theta), np.int64) if segment is None else np.asarray(segment, np.int64)
     uv, _ = flat(theta)
     vals, grads = at(uv)
-    for _ in range(MAX_SPLITS):
-        kind, _, _ = _pairs(theta, seg, uv, vals, grads, scale)
+    budget = max(SPLIT_BUDGET * len(theta), MIN_BUDGET)
+    for _ in range(MAX_SPLITS + 1):
+        kind, normal, offset = _pairs(theta, seg, uv, vals, grads, scale)
         split = np.nonzero(kind == _UNRESOLVED)[0]
-        if split.size == 0:
+        if split.size == 0 or len(theta) + split.size > budget:
             break
         mid = 0.5 * (theta[split] + theta[split + 1])
         m_uv, _ = flat(mid)
@@ -113,8 +122,9 @@ def stretches(flat: Flat, at: At, theta: Array, segment: NDArray[np.int64] | Non
         uv = np.insert(uv, at_idx, m_uv, axis=0)
         vals = np.insert(vals, at_idx, m_vals, axis=0)
         grads = np.insert(grads, at_idx, m_grads, axis=0)
-    kind, normal, offset = _pairs(theta, seg, uv, vals, grads, scale)
-    return _cut(flat, theta, seg, uv, vals, grads, kind, normal, offset)
+    out = _cut(flat, theta, seg, uv, vals, grads, kind, normal, offset)
+    out.unresolved = int(np.sum(kind == _UNRESOLVED))
+    return out
 
 
 _NONE, _SAME, _EDGE, _UNRESOLVED, _VERTEX = -1, 0, 1, 2, 3
@@ -138,7 +148,10 @@ def _pairs(theta: Array, seg: Array, uv: Array, vals: Array, grads: Array, scale
     gap = p0 - p1 - np.einsum("nij,nj->ni", J1, uv[:-1] - uv[1:])
     D = J0 - J1
     big = np.maximum(np.max(np.abs(J0), axis=(1, 2)), np.max(np.abs(J1), axis=(1, 2)))
-    meet = FACET_MEET * scale
+    # rounding grows with the coordinates (a path far outside a mesh's region: extrapolated)
+    meet = FACET_MEET * (scale + np.maximum(np.max(np.abs(p0), axis=1),
+                                            np.max(np.abs(p1), axis=1))
+                         + big * np.max(np.abs(uv), axis=1)[:-1])
     same = (np.max(np.abs(D), axis=(1, 2)) <= FACET_SAME * big) & (
         np.max(np.abs(gap), axis=1) <= meet)
     # rank one: D = d n^T, n along its largest row
@@ -174,7 +187,7 @@ def _cut(flat: Flat, theta: Array, seg: Array, uv: Array, vals: Array, grads: Ar
     pairs = np.nonzero(kind != _NONE)[0]
     k = kind[pairs]
     a, b = theta[pairs], theta[pairs + 1]
-    cut = np.where(k == _VERTEX, 0.5 * (a + b), b)
+    cut = np.where((k == _VERTEX) | (k == _UNRESOLVED), 0.5 * (a + b), b)
     edge = k == _EDGE
     if np.any(edge):
         cut[edge] = _crossings(flat, a[edge], b[edge], uv[pairs[edge]], normal[pairs[edge]],
@@ -286,38 +299,51 @@ class Candidates:
     gradient: Array
 
 
-def candidates(st: Stretches, flat: Flat, column: int, side: float) -> Candidates:
-    """Every local maximum of ``side * column`` on the stretches (and their segments'
-    ends)."""
-    g = st.grad[:, column]  # (m, 2)
+def candidates(st: Stretches, flat: Flat, goals: list[tuple[int, float]],
+               keep: list[NDArray[np.bool_]] | None = None) -> list[Candidates]:
+    """Every local maximum of ``side * column`` on the stretches (and their segments' ends),
+    for each goal ``(column, side)``; ``keep``: each goal's stretches (whole segments)."""
+    m = len(st.lo)
     _, d_lo = flat(np.nextafter(st.lo, st.hi))
     _, d_hi = flat(np.nextafter(st.hi, st.lo))
-    s0 = side * np.einsum("ij,ij->i", g, d_lo)
-    s1 = side * np.einsum("ij,ij->i", g, d_hi)
-    m = len(st.lo)
     first = np.r_[True, st.segment[1:] != st.segment[:-1]] if m else np.zeros(0, bool)
     last = np.r_[st.segment[1:] != st.segment[:-1], True] if m else np.zeros(0, bool)
-    # inside a stretch: the derivative changes sign, found with the face's gradient fixed
-    inside = np.nonzero((s0 > 0) & (s1 <= 0))[0]
+    joined = ~last[:-1] if m else np.zeros(0, bool)
+    found = []
+    for k, (column, side) in enumerate(goals):
+        mask = np.ones(m, bool) if keep is None else keep[k]
+        g = side * st.grad[:, column]  # (m, 2)
+        s0 = np.einsum("ij,ij->i", g, d_lo)
+        s1 = np.einsum("ij,ij->i", g, d_hi)
+        found.append((
+            np.nonzero(mask & (s0 > 0) & (s1 <= 0))[0],  # inside: the derivative's sign change
+            np.nonzero(mask[:-1] & joined & (s1[:-1] > 0) & (s0[1:] <= 0))[0],  # at a kink
+            np.nonzero(mask & first & (s0 <= 0))[0],
+            np.nonzero(mask & last & (s1 >= 0))[0], g, s0, s1))
+    # every goal's brackets inside stretches in one Illinois, each face's gradient fixed
+    inside = [f[0] for f in found]
+    grad = np.concatenate([f[4][i] for f, i in zip(found, inside)]) if found else np.zeros((0, 2))
 
     def slope(x: Array, rows: NDArray[np.int64]) -> Array:
         _, d = flat(x)
-        j = inside[rows]
-        return side * np.einsum("ij,ij->i", g[j], d)
+        return np.einsum("ij,ij->i", grad[rows], d)
 
-    roots = illinois(slope, st.lo[inside], st.hi[inside], s0[inside], s1[inside])
-    # at a kink: + on the stretch ending there, <= 0 on the next one
-    joined = ~last[:-1] if m else np.zeros(0, bool)
-    kink = np.nonzero(joined & (s1[:-1] > 0) & (s0[1:] <= 0))[0]
-    start = np.nonzero(first & (s0 <= 0))[0]
-    end = np.nonzero(last & (s1 >= 0))[0]
-    stretch = np.concatenate([inside, kink, start, end]).astype(np.int64)
-    theta = np.concatenate([roots, st.hi[kink], st.lo[start], st.hi[end]])
-    where = np.concatenate([np.full(len(inside), INSIDE), np.full(len(kink), KINK),
-                            np.full(len(start), START), np.full(len(end), END)]).astype(np.int64)
-    value = st.values(stretch, theta, column, flat) if len(stretch) else np.zeros(0)
-    gradient = moving_gradient(st, flat, column, stretch, theta, where)
-    return Candidates(theta=theta, value=value, stretch=stretch, where=where, gradient=gradient)
+    cat = (lambda parts: np.concatenate(parts) if parts else np.zeros(0))
+    roots = illinois(slope, cat([st.lo[i] for i in inside]), cat([st.hi[i] for i in inside]),
+                     cat([f[5][i] for f, i in zip(found, inside)]),
+                     cat([f[6][i] for f, i in zip(found, inside)]))
+    cuts = np.cumsum([0] + [len(i) for i in inside])
+    out = []
+    for k, ((column, side), (ins, kink, start, end, *_)) in enumerate(zip(goals, found)):
+        stretch = np.concatenate([ins, kink, start, end]).astype(np.int64)
+        theta = np.concatenate([roots[cuts[k]: cuts[k + 1]], st.hi[kink], st.lo[start],
+                                st.hi[end]])
+        where = np.repeat(np.array([INSIDE, KINK, START, END], np.int64),
+                          [len(ins), len(kink), len(start), len(end)])
+        value = st.values(stretch, theta, column, flat) if len(stretch) else np.zeros(0)
+        out.append(Candidates(theta=theta, value=value, stretch=stretch, where=where,
+                              gradient=moving_gradient(st, flat, column, stretch, theta, where)))
+    return out
 
 
 def moving_gradient(st: Stretches, flat: Flat, column: int, stretch: NDArray[np.int64],
@@ -352,11 +378,8 @@ def locate_extremes(flat: Flat, at: At, theta: Array, sides: list[tuple[int, flo
     piecewise-linear chart: the counterpart of
     :func:`meshmap.placement.extremes.locate_extremes`."""
     st = stretches(flat, at, theta, None, scale)
-    out = []
-    for column, side in sides:
-        c = candidates(st, flat, column, side)
-        out.append(Extremes(c.theta, c.value, side))
-    return out
+    return [Extremes(c.theta, c.value, side, unresolved=st.unresolved)
+            for c, (_, side) in zip(candidates(st, flat, sides), sides)]
 
 
 def window_maxima(flat: Flat, at: At, windows: Array, columns: NDArray[np.int64],
@@ -382,15 +405,13 @@ def window_maxima(flat: Flat, at: At, windows: Array, columns: NDArray[np.int64]
     theta = windows[:, k // 2].copy()
     _, grads = at(flat(theta)[0])
     gradient = grads[np.arange(w), columns].copy()
-    for column, side in {(int(c), float(s)) for c, s in zip(columns, sides)}:
-        c = candidates(st, flat, column, side)
-        mine = (columns == column) & (sides == side)
-        seg = st.segment[c.stretch]
-        pick = np.isin(seg, np.nonzero(mine)[0])
-        seg, score = seg[pick], side * c.value[pick]
+    goals = sorted({(int(c), float(s)) for c, s in zip(columns, sides)})
+    keep = [((columns == column) & (sides == side))[st.segment] for column, side in goals]
+    for (_, side), c in zip(goals, candidates(st, flat, goals, keep)):
+        seg, score = st.segment[c.stretch], side * c.value
         order = np.lexsort((-score, seg))
         segs, first = np.unique(seg[order], return_index=True)
-        best = np.nonzero(pick)[0][order[first]]
+        best = order[first]
         theta[segs] = c.theta[best]
         gradient[segs] = c.gradient[best]
     return theta, gradient

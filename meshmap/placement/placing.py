@@ -275,6 +275,12 @@ def _report(problem: Problem, sol: Solution, K: Array, path: MappedPath, wps: li
     # every bound checked on the continuous path, independently of how it was solved
     world = [(s.axis, s.side) for s in sides]
     found = problem.extremes(sol.p, world) if world else []
+    unresolved = max((e.unresolved for e in found), default=0)
+    if unresolved:
+        warnings.warn(
+            f"the placed path crosses edges of the {surface.map_name} chart too densely for its"
+            f" {problem.samples} solver samples: between {unresolved} pairs of them its"
+            " extremes are approximate; raise --solver-samples", UserWarning, stacklevel=3)
     for s, e in zip(sides, found):
         achieved, theta = float(e.value[e.best]), float(e.theta[e.best])
         if mode == "exact" and s.kind != "always":
