@@ -97,7 +97,8 @@ class Surface(ABC):
     #: True when the chart is twice continuously differentiable (analytic maps); False for a
     #: piecewise-linear chart, whose Jacobian is constant on each triangle and jumps across
     #: edges. Methods that rely on curvature (classifying a bound at the surface's own
-    #: extreme, tracking extremes by Newton steps) check it.
+    #: extreme, tracking extremes by Newton steps) check it and use exact piecewise-linear
+    #: counterparts instead (:mod:`meshmap.placement.piecewise`).
     smooth: ClassVar[bool] = True
 
     # the chart ---------------------------------------------------------------------------

@@ -17,6 +17,8 @@ import struct
 import numpy as np
 import pytest
 
+from triangulated import triangulated_cylinder  # (registers the tests' triangulated kind)
+
 from meshmap.cli.main import main
 
 DATA = Path(__file__).resolve().parent.parent / "data"
@@ -311,6 +313,16 @@ FILES.update({
     "garbled.gcode": "G1 X10 Y0 E1\nG1 X20 Y=5 E2\n",
     "arc.gcode": "G2 X0 Y0 I1000000 J0 E1\n",
     "binary.gco": "GCDE\x00\x01\x00\x00",
+})
+
+# bounds on a piecewise-linear chart: x's maximum on a cylinder triangulated with an even number
+# of rows round it is the level strip between the two middle rows, neither a point nor a line
+_STRIP = triangulated_cylinder(n_around=24)
+FILES.update({"strip.json": json.dumps(_STRIP.to_dict())})
+CASES.update({
+    "place at a triangulated surface's level extreme": [
+        "place", "--surface", "strip.json", "--pattern", "spiral", "--bounds",
+        f"x=0.2:{_STRIP.coordinate_range(0)[1]!r}"],
 })
 
 

@@ -207,9 +207,10 @@ def test_far_waypoints_and_no_goals_are_refused():
         place(make_pattern("spiral", {}), sphere)
 
 
-def test_bounds_need_a_smooth_chart_and_way_points_do_not():
-    """A piecewise-linear chart (a triangulated mesh's) has no curvature for classifying rims
-    and tracking extremes: bounds are refused, way points still placed."""
+def test_bounds_on_a_faceted_chart_match_the_smooth_one():
+    """A chart that says it is piecewise linear (as a triangulated mesh's) has its extremes
+    found at edge crossings and inside faces instead of by curvature: on a plane, where both
+    apply, the placements agree."""
     plane = make_surface("plane", {})
 
     class Faceted(type(plane)):
@@ -217,14 +218,12 @@ def test_bounds_need_a_smooth_chart_and_way_points_do_not():
 
     faceted = Faceted(plane.shape, plane.chart, plane.rotation, plane.center)
     pattern = make_pattern("spiral", {"alpha": 0.02, "omega": 2.0})
-    message = (f"bounds need a smooth chart: this surface's {faceted.map_name} chart is"
-               " piecewise linear")
-    with pytest.raises(ParameterError, match=message):
-        place(pattern, faceted, [[0.5, 0.0, 0.0]], [Bound("x", -1, 1)])
-    placed = _place(pattern, faceted, [[0.5, 0.0, 0.0], [0.0, 0.3, 0.0]],
-                    theta_range=(0, 6 * math.pi))
-    assert placed.verdict == "feasible"
-    assert max(w["distance"] for w in placed.waypoints) < 1e-9
+    kw = {"theta_range": (0, 6 * math.pi)}
+    smooth = _place(pattern, plane, [[0.5, 0.0, 0.0]], [Bound("x", -1, 1)], **kw)
+    placed = _place(pattern, faceted, [[0.5, 0.0, 0.0]], [Bound("x", -1, 1)], **kw)
+    assert placed.verdict == smooth.verdict == "feasible"
+    np.testing.assert_allclose(placed.K, smooth.K, atol=1e-9)
+    assert [b["achieved"] for b in placed.bounds] == pytest.approx([-1, 1], abs=1e-12)
 
 
 def test_transforms_by_name_or_family():

@@ -271,8 +271,9 @@ class _Tracked(_Cached):
 
     Each goal's local extremes, located once per round, are *tracked* as ``p`` moves: Newton
     steps on the analytic derivative along the path (its own derivative by central
-    differences) keep each at its stationary point. Extremes at corners of the pattern and at
-    the ends of the range stay where they are.
+    differences) keep each at its stationary point; on a piecewise-linear chart each is
+    relocated exactly instead (:meth:`_track_piecewise`). Extremes at corners of the pattern and
+    at the ends of the range stay where they are.
     """
 
     def __init__(self, problem: Problem, extremes: list[Extremes], values: Array,

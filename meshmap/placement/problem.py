@@ -22,8 +22,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from meshmap.patterns import Pattern
-from meshmap.placement.combination import CONSTRAINED, GoalCombination
 from meshmap.placement import piecewise
+from meshmap.placement.combination import CONSTRAINED, GoalCombination
 from meshmap.placement.extremes import Extremes, locate_extremes
 from meshmap.placement.goals import BoundSide, Waypoint
 from meshmap.placement.transforms import Transform
