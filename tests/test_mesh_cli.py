@@ -244,3 +244,19 @@ def test_bad_mesh_options_are_one_line_errors(tmp_path, capsys, argv, message):
     err = capsys.readouterr().err
     assert err.startswith("meshmap: error:") and message in err and err.count("\n") == 1
     assert not out.exists()
+
+
+def test_bounds_on_a_mesh_are_met_on_the_written_path(capsys, tmp_path):
+    """Bounds on a piecewise-linear chart: the path's extremes, inside triangles or at edge
+    crossings, equal the bounds on the samples written (the extremes are among them)."""
+    panel = os.path.join(os.path.dirname(__file__), "..", "data", "meshes", "panel.ply")
+    csv = tmp_path / "path.csv"
+    r = run(capsys, "place", "--surface", panel, "--center", "0,0,12", "--radius", "45",
+            "--map", "arap", "--pattern", "spiral", "--theta", "0:6pi", "--bounds",
+            "x=-20:25", "--bounds", "y=-15:", "--starts", "8", "--csv", str(csv))
+    assert r["placement"]["verdict"] == "feasible"
+    xyz = np.loadtxt(csv, delimiter=",", skiprows=1)[:, 0:3]
+    size = math.hypot(120.0, 80.0)  # the panel's diagonal (data/README.md)
+    assert abs(xyz[:, 0].min() + 20) <= 1e-9 * size
+    assert abs(xyz[:, 0].max() - 25) <= 1e-9 * size
+    assert abs(xyz[:, 1].min() + 15) <= 1e-9 * size
