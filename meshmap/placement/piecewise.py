@@ -108,7 +108,7 @@ def stretches(flat: Flat, at: At, theta: Array, segment: NDArray[np.int64] | Non
     uv, _ = flat(theta)
     vals, grads = at(uv)
     budget = max(SPLIT_BUDGET * len(theta), MIN_BUDGET)
-    for _ in range(MAX_SPLITS + 1):
+    for _ in range(MAX_SPLITS):
         kind, normal, offset = _pairs(theta, seg, uv, vals, grads, scale)
         split = np.nonzero(kind == _UNRESOLVED)[0]
         if split.size == 0 or len(theta) + split.size > budget:
@@ -122,6 +122,8 @@ def stretches(flat: Flat, at: At, theta: Array, segment: NDArray[np.int64] | Non
         uv = np.insert(uv, at_idx, m_uv, axis=0)
         vals = np.insert(vals, at_idx, m_vals, axis=0)
         grads = np.insert(grads, at_idx, m_grads, axis=0)
+    else:  # (splits used up: classify the last ones made)
+        kind, normal, offset = _pairs(theta, seg, uv, vals, grads, scale)
     out = _cut(flat, theta, seg, uv, vals, grads, kind, normal, offset)
     out.unresolved = int(np.sum(kind == _UNRESOLVED))
     return out
