@@ -100,9 +100,9 @@ def read_mesh_document(doc: dict, label: str, map: str | None, chart_center: Arr
     ``where`` is the document's own path, if it is a file: a mesh file moved beside it is
     found, and the cached flat map beside it is used.
     """
-    from meshmap.mesh.build import load_mesh, mesh_surface
+    from meshmap.mesh.build import load_mesh
     from meshmap.mesh.data import Parametrization
-    from meshmap.mesh.parametrize import METHODS
+    from meshmap.mesh.parametrize import METHODS, parametrize
     from meshmap.mesh.region import select_region
     from meshmap.mesh.surface import MeshSurface
 
@@ -130,17 +130,16 @@ def read_mesh_document(doc: dict, label: str, map: str | None, chart_center: Arr
         raise InputError(f"{label}: the mesh {path!r} has changed since the surface was"
                          " written (its SHA-256 differs); fit or flatten it again")
     name = saved if map is None else map
-    surface = None
-    if name == saved and where is not None:
-        region = select_region(mesh, center=center, radius=radius)
-        uv = _read_cache(cache_path(where), doc, len(region.vertices), len(region.faces))
-        if uv is not None:
-            distortion = doc.get("distortion") if isinstance(doc.get("distortion"), dict) else {}
-            surface = MeshSurface(region, Parametrization(
-                uv, saved, METHODS[saved], distortion=distortion,
-                notes=(f"flat map read from {cache_path(where)}",)))
-    if surface is None:
-        surface = mesh_surface(mesh, map=name, center=center, radius=radius)
+    region = select_region(mesh, center=center, radius=radius)
+    uv = (_read_cache(cache_path(where), doc, len(region.vertices), len(region.faces))
+          if name == saved and where is not None else None)
+    if uv is None:
+        param = parametrize(region, name)
+    else:
+        distortion = doc.get("distortion") if isinstance(doc.get("distortion"), dict) else {}
+        param = Parametrization(uv, saved, METHODS[saved], distortion=distortion,
+                                notes=(f"flat map read from {cache_path(where)}",))
+    surface = MeshSurface(region, param)
     if chart_center is None:  # the saved chart's centre, where the chart was moved
         saved_center = doc.get("chart_center")
         if saved_center is not None and not np.array_equal(saved_center, surface.chart_center):
