@@ -114,10 +114,6 @@ class Grown:
     result: object
     radii: tuple[float | None, ...]
 
-    def as_dict(self) -> dict:
-        """JSON-ready summary for a report."""
-        return {"radius": self.radii[-1], "rounds": len(self.radii)}
-
 
 def on_region(mesh: Mesh, job: Callable[[object], T], *, map: str = "auto",
               center: ArrayLike | None = None, radius: float | None = None,
