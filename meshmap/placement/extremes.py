@@ -80,7 +80,20 @@ def locate_extremes(coords: Coords, theta: Array, sides: list[tuple[int, float]]
 def _illinois(coords: Coords, axes: Array, signs: Array, lo: Array, hi: Array,
               glo: Array, ghi: Array, iterations: int = 100) -> Array:
     """Roots of ``g = side * d column / d theta`` in brackets with ``g(lo) > 0 >= g(hi)``."""
-    lo, hi, glo, ghi = (np.array(x, dtype=np.float64) for x in (lo, hi, glo, ghi))
+
+    def g(x: Array, idx: NDArray[np.int64]) -> Array:
+        _, tangent = coords(x)
+        return tangent[np.arange(idx.size), axes[idx]] * signs[idx]
+
+    return illinois(g, lo, hi, glo, ghi, iterations)
+
+
+def illinois(fun: Callable[[Array, NDArray[np.int64]], Array], lo: Array, hi: Array,
+             flo: Array, fhi: Array, iterations: int = 100) -> Array:
+    """Roots of ``fun`` in brackets with ``fun(lo) > 0 >= fun(hi)``, by Illinois (regula
+    falsi), vectorised over the brackets; ``fun(x, rows)`` is evaluated at ``x`` for the
+    brackets ``rows``. Returns the end where ``fun <= 0``."""
+    lo, hi, flo, fhi = (np.array(x, dtype=np.float64) for x in (lo, hi, flo, fhi))
     if lo.size == 0:
         return lo
     last = np.zeros(lo.shape, dtype=np.int8)  # which end moved last: +1 hi, -1 lo
@@ -91,10 +104,10 @@ def _illinois(coords: Coords, axes: Array, signs: Array, lo: Array, hi: Array,
         idx = rows[active]
         if idx.size == 0:
             break
-        a, b, fa, fb = lo[idx], hi[idx], glo[idx], ghi[idx]
+        a, b, fa, fb = lo[idx], hi[idx], flo[idx], fhi[idx]
         with np.errstate(invalid="ignore", divide="ignore"):
             x = b - fb * (b - a) / (fb - fa)
-        # a secant landing on an end: that end's derivative is zero to rounding, the root
+        # a secant landing on an end: that end's value is zero to rounding, the root
         on_end = (x == a) | (x == b)
         if np.any(on_end):
             hi[idx[on_end]] = x[on_end]
@@ -105,20 +118,18 @@ def _illinois(coords: Coords, axes: Array, signs: Array, lo: Array, hi: Array,
                 break
         bad = ~((x > a) & (x < b))  # outside the bracket, or not a number: bisect
         x[bad] = 0.5 * (a[bad] + b[bad])
-        _, tangent = coords(x)
-        gx = tangent[np.arange(idx.size), axes[idx]] * signs[idx]
+        gx = fun(x, idx)
         move_hi = gx <= 0
         # Illinois: an end that stays put twice running has its value halved
-        glo[idx] = np.where(move_hi & (last[idx] == 1), 0.5 * fa, fa)
-        ghi[idx] = np.where(~move_hi & (last[idx] == -1), 0.5 * fb, fb)
+        flo[idx] = np.where(move_hi & (last[idx] == 1), 0.5 * fa, fa)
+        fhi[idx] = np.where(~move_hi & (last[idx] == -1), 0.5 * fb, fb)
         hi[idx] = np.where(move_hi, x, b)
-        ghi[idx] = np.where(move_hi, gx, ghi[idx])
+        fhi[idx] = np.where(move_hi, gx, fhi[idx])
         lo[idx] = np.where(move_hi, lo[idx], x)
-        glo[idx] = np.where(move_hi, glo[idx], gx)
+        flo[idx] = np.where(move_hi, flo[idx], gx)
         last[idx] = np.where(move_hi, 1, -1)
         scale = np.maximum(np.abs(x), 1.0)
-        # Illinois converges superlinearly: a step this small is the error left (an
-        # extreme's value is off by its square; a corner sits on a sample)
+        # Illinois converges superlinearly: a step this small is the error left
         settled = np.abs(x - previous[idx]) <= ROOT_STEP * scale
         previous[idx] = x
         found = (gx == 0) | settled

@@ -31,8 +31,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from meshmap.placement.extremes import Extremes
-from meshmap.tolerances import FACET_MEET, FACET_RANK_ONE, FACET_SAME, ROOT_STEP
+from meshmap.placement.extremes import Extremes, illinois
+from meshmap.tolerances import FACET_MEET, FACET_RANK_ONE, FACET_SAME
 
 Array = NDArray[np.float64]
 
@@ -236,53 +236,6 @@ def _crossings(flat: Flat, a: Array, b: Array, uv0: Array, normal: Array, offset
 
         out[go] = illinois(g, a[go], b[go], sign * fa[go], sign * fb[go])
     return out
-
-
-def illinois(fun: Callable[[Array, NDArray[np.int64]], Array], lo: Array, hi: Array,
-             flo: Array, fhi: Array, iterations: int = 100) -> Array:
-    """Roots of ``fun`` in brackets with ``fun(lo) > 0 >= fun(hi)``, by Illinois (regula
-    falsi), as :func:`meshmap.placement.extremes` does; ``fun(x, rows)`` is evaluated at
-    ``x`` for the brackets ``rows``. Returns the end where ``fun <= 0``."""
-    lo, hi, flo, fhi = (np.array(x, dtype=np.float64) for x in (lo, hi, flo, fhi))
-    if lo.size == 0:
-        return lo
-    last = np.zeros(lo.shape, dtype=np.int8)
-    active = np.ones(lo.shape, dtype=bool)
-    previous = np.full(lo.shape, np.nan)
-    rows = np.arange(lo.size)
-    for _ in range(iterations):
-        idx = rows[active]
-        if idx.size == 0:
-            break
-        a, b, fa, fb = lo[idx], hi[idx], flo[idx], fhi[idx]
-        with np.errstate(invalid="ignore", divide="ignore"):
-            x = b - fb * (b - a) / (fb - fa)
-        on_end = (x == a) | (x == b)
-        if np.any(on_end):
-            hi[idx[on_end]] = x[on_end]
-            active[idx[on_end]] = False
-            keep = ~on_end
-            idx, a, b, fa, fb, x = idx[keep], a[keep], b[keep], fa[keep], fb[keep], x[keep]
-            if idx.size == 0:
-                break
-        bad = ~((x > a) & (x < b))
-        x[bad] = 0.5 * (a[bad] + b[bad])
-        gx = fun(x, idx)
-        move_hi = gx <= 0
-        flo[idx] = np.where(move_hi & (last[idx] == 1), 0.5 * fa, fa)
-        fhi[idx] = np.where(~move_hi & (last[idx] == -1), 0.5 * fb, fb)
-        hi[idx] = np.where(move_hi, x, b)
-        fhi[idx] = np.where(move_hi, gx, fhi[idx])
-        lo[idx] = np.where(move_hi, lo[idx], x)
-        flo[idx] = np.where(move_hi, flo[idx], gx)
-        last[idx] = np.where(move_hi, 1, -1)
-        scale = np.maximum(np.abs(x), 1.0)
-        settled = np.abs(x - previous[idx]) <= ROOT_STEP * scale
-        previous[idx] = x
-        found = (gx == 0) | settled
-        hi[idx[found]] = x[found]
-        active[idx[found | (hi[idx] - lo[idx] <= 4 * np.finfo(float).eps * scale)]] = False
-    return hi
 
 
 @dataclass
