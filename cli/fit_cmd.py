@@ -73,6 +73,7 @@ def add_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.add_argument("--seed", type=int, default=0,
                    help="seed of the subsampling, >= 0 (same seed, same result; default 0)")
+    p.add_argument("--near", metavar="X,Y,Z", help="a point on the part: with --radius, keep the points within R of it; with --cluster, keep the cluster nearest it; with --segments, the segment under it")
     from meshmap.cli.options import add_mesh_args
 
     p.add_argument("--mesh", action="store_true",
@@ -86,6 +87,21 @@ def add_args(p: argparse.ArgumentParser) -> None:
                    help="with --mesh: centre of the region and of the chart (default: the"
                         " mesh's geodesic centre)")
     add_mesh_args(p, whole=True)
+    add_scene_args(p)
+
+
+def add_scene_args(p: argparse.ArgumentParser) -> None:
+    """The scene clean-up options (:mod:`meshmap.fitting.scene`); ``--near`` and ``--radius``
+    are added with the others."""
+    g = p.add_argument_group("scene clean-up before the fit (in this order; none by default)")
+    g.add_argument("--crop", metavar="X0,Y0,Z0:X1,Y1,Z1",
+                   help="keep the points in this axis-aligned box (corners, X0 < X1, ...)")
+    g.add_argument("--remove-planes", action="store_true",
+                   help="remove the dominant planes (a table, a bed): each holding at least"
+                        " 20%% of the points left, flat within the scan's noise (RANSAC)")
+    g.add_argument("--cluster", action="store_true",
+                   help="keep one cluster of points (DBSCAN): the one nearest --near, else"
+                        " the largest")
 
 
 def _targets(args: argparse.Namespace) -> list[tuple[str, str]]:
@@ -116,13 +132,108 @@ def check_args(args: argparse.Namespace) -> list[tuple[str, str]]:
     if args.type is not None:
         resolve(args.type)
     if not args.mesh:
-        given = [o for o in ("map", "center", "unit", "reconstruct", "radius")
+        given = [o for o in ("map", "center", "unit", "reconstruct")
                  if getattr(args, o) is not None]
         if given:
             raise ParameterError(f"--{given[0]} applies with --mesh only")
     elif args.type is not None:
         raise ParameterError("--mesh flattens the mesh itself; drop --type")
+    scene_options(args)
     return targets
+
+
+def scene_options(args: argparse.Namespace) -> dict:
+    """The scene steps' values (:func:`meshmap.fitting.scene.clean` keywords), checked: each
+    error one line."""
+    from meshmap.cli.options import parse_point
+    from meshmap.errors import ParameterError
+
+    segments = bool(getattr(args, "segments", False))
+    if args.mesh:
+        given = [o for o in ("crop", "remove_planes", "cluster") if getattr(args, o)]
+        if args.near is not None and not segments:
+            given.append("near")
+        if given:
+            raise ParameterError(f"--{given[0].replace('_', '-')} cleans a scan before a fit;"
+                                 " it does not apply with --mesh")
+        return {}
+    out: dict = {"planes": args.remove_planes, "cluster": args.cluster}
+    if args.crop is not None:
+        corners = args.crop.split(":")
+        if len(corners) != 2:
+            raise ParameterError(f"--crop must be X0,Y0,Z0:X1,Y1,Z1 (two corners), got"
+                                 f" {args.crop!r}")
+        lo, hi = (parse_point(c, "--crop corner") for c in corners)
+        if not all(a < b for a, b in zip(lo, hi)):
+            raise ParameterError(f"--crop {args.crop}: the box is empty (each coordinate of"
+                                 " the first corner must be below the second's)")
+        out["crop_box"] = (lo, hi)
+    center = parse_point(args.near, "--near")
+    if args.radius is not None:
+        if center is None:
+            raise ParameterError("--radius without --mesh needs --near (the centre of the"
+                                 " ball of points kept)")
+        try:
+            radius = float(args.radius)
+        except ValueError:
+            radius = float("nan")
+        if not (radius > 0 and radius < float("inf")):
+            raise ParameterError(f"--radius must be a length > 0, got {args.radius!r}")
+        out["radius"] = radius
+    if center is not None:
+        if args.radius is None and not args.cluster and not segments:
+            raise ParameterError("--near needs --radius (keep a ball of points) or --cluster"
+                                 " (keep the cluster nearest it)")
+        out["center"] = center
+    return out
+
+
+def scene_steps(args: argparse.Namespace, points):
+    """The points kept by the scene steps asked for, and their reports (a list)."""
+    options = scene_options(args)
+    if not any(options.get(k) for k in ("planes", "cluster", "crop_box", "radius")):
+        return points, []
+    from meshmap.fitting.scene import clean
+
+    return clean(points, seed=args.seed, **options)
+
+
+def scene_lines(r: dict) -> list[str]:
+    """One summary line per scene step."""
+    lines = []
+    for s in r.get("scene", []):
+        head = f"  {s['name'].replace('remove_', ''):<11} removed {s['removed']:,} of {s['points']:,} points"
+        if s["name"] == "crop":
+            found = f"box ({_xyz(s['lo'])}) to ({_xyz(s['hi'])})"
+        elif s["name"] == "near":
+            found = f"ball of radius {num(s['radius'])} about ({_xyz(s['center'])})"
+        elif s["name"] == "remove_planes":
+            found = "; ".join(
+                f"plane normal ({', '.join(f'{c:.4f}' for c in p['normal'])}) offset"
+                f" {num(p['offset'])}: {p['removed']:,}" for p in s["planes"]) or "no plane"
+            found += f" (within {num(s['threshold'])})"
+        else:
+            kept = next(c for c in s["clusters"] if c["kept"])
+            found = (f"{s['count']} clusters, kept the {s['kept_by']} ({kept['points']:,}"
+                     f" points), {s['noise']:,} in none (eps {num(s['eps'])})")
+        lines.append(f"{head}: {found}")
+    return lines
+
+
+def suggest_report(result, points, args: argparse.Namespace) -> list[dict]:
+    """The clean-up steps the fit suggests (:func:`meshmap.fitting.scene.suggest`)."""
+    from meshmap.fitting.scene import suggest
+
+    return suggest(points, result.inliers, result.family, seed=args.seed)
+
+
+def suggest_lines(r: dict) -> list[str]:
+    """One summary line per suggestion."""
+    return [f"  suggest     {s['option']}: {s['why']}" for s in r.get("suggest", [])]
+
+
+def _xyz(v) -> str:
+    return ", ".join(f"{c:.6g}" for c in v)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -139,9 +250,12 @@ def run(args: argparse.Namespace) -> int:
     try:
         points = load_points(args.scan, seed=args.seed,
                              progress=lambda d, t: bar("reading", d, t))
+        points, scene = scene_steps(args, points)
         result = fit(points, type=args.type, seed=args.seed, progress=bar)
         report = result.as_dict()
         report["scan"] = args.scan
+        report["scene"] = scene
+        report["suggest"] = suggest_report(result, points, args)
         report["quadric"] = serves_report(result, points, args)
         out = AtomicOutputs(inputs=[args.scan])
         for fmt, path in targets:
@@ -167,6 +281,7 @@ def summary(r: dict) -> str:
     share = 100.0 * r["inliers"] / r["points"] if r["points"] else 0.0
     lines = [
         f"{r['scan']}: {r['points']:,} points",
+        *scene_lines(r),
         f"  type        {r['family']} ({s['type']})",
         f"  params      {params}",
         f"  center      ({', '.join(f'{c:.6g}' for c in s['center'])})",
@@ -185,6 +300,7 @@ def summary(r: dict) -> str:
     q = r.get("quadric")
     if q and not q["serves"]:
         lines.append(f"  no quadric serves this scan: {q['advice']}")
+    lines += suggest_lines(r)
     for path in r.get("outputs", []):
         lines.append(f"  wrote       {path}")
     return "\n".join(lines) + "\n"

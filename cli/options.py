@@ -84,8 +84,9 @@ def add_mesh_args(p: argparse.ArgumentParser, whole: bool = False) -> None:
     g.add_argument("--radius", metavar="R|all",
                    help="geodesic radius of the region to flatten around --center, or all:"
                         " the whole mesh, which must then be a topological disk (default: "
-                        + ("all)" if whole else "large enough for the path, grown until it"
-                           " fits)"))
+                        + ("all); fit without --mesh, with --near: keep the points within R"
+                           " of --near" if whole else "large enough for the path, grown until"
+                           " it fits)"))
 
 
 def is_surface_file(text: str) -> bool:

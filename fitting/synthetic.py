@@ -580,3 +580,198 @@ def sample_cloud(
     order = rng.permutation(n)
     return Cloud(points=pts[order], inlier=flag[order], kind=kind, params=p, rotation=rot,
                  center=ctr, scale=scale, sigma=sigma, region=opts)
+
+
+# --- a part on its table -----------------------------------------------------------------
+#: The labels of :attr:`Scene.label`; strays are STRAY, STRAY + 1, ...
+PART, TABLE, CLAMP, STRAY, OUTLIER = 0, 1, 2, 3, -1
+
+
+@dataclass(frozen=True, eq=False)
+class Scene:
+    """A synthetic scan of a part on a table, with what each point is.
+
+    Attributes
+    ----------
+    points : (n, 3) float
+        World coordinates, in random order.
+    label : (n,) int
+        :data:`PART`, :data:`TABLE`, :data:`CLAMP`, ``STRAY + k`` for the k-th stray cluster,
+        :data:`OUTLIER`.
+    part : Cloud
+        The part's truth (family, parameters, pose in world coordinates, noise); its
+        ``points`` are the part's points of the scene.
+    table_normal : (3,) float
+        Unit normal of the table plane, towards the part.
+    table_offset : float
+        ``table_normal . p = table_offset`` on the table.
+    """
+
+    points: Array
+    label: NDArray[np.int64]
+    part: Cloud
+    table_normal: Array
+    table_offset: float
+
+    def count(self, label: int) -> int:
+        """Number of points with this label."""
+        return int(np.count_nonzero(self.label == label))
+
+
+def _box_surface(n: int, rng: np.random.Generator, lo: Array, hi: Array) -> Array:
+    """``n`` points uniform by area on a box's top and four sides (not its bottom)."""
+    w = hi - lo
+    areas = np.array([w[0] * w[1], w[1] * w[2], w[1] * w[2], w[0] * w[2], w[0] * w[2]])
+    face = rng.choice(5, size=n, p=areas / areas.sum())
+    p = lo + w * rng.random((n, 3))
+    p[face == 0, 2] = hi[2]
+    p[face == 1, 0] = lo[0]
+    p[face == 2, 0] = hi[0]
+    p[face == 3, 1] = lo[1]
+    p[face == 4, 1] = hi[1]
+    return p
+
+
+def part_on_table(n: int, *, part: str = "sphere", size: float = 40.0, table: float = 0.6,
+                  clamp: float = 0.05, strays: float = 0.03, stray_count: int = 3,
+                  outliers: float = 0.01, noise: float = 0.002,
+                  rotation: ArrayLike | str | None = None, center: ArrayLike | None = None,
+                  seed: int | np.random.Generator | None = 0) -> Scene:
+    """A scan of a curved part on a table, with a clamp touching it and stray clusters.
+
+    In the scene's own frame the table is the plane ``z = 0``, a square of side ``5 r``
+    (``r`` the radius of the part's footprint) less the footprint the part hides. The part:
+
+    * ``sphere``: a cap of half-width 60 degrees of a sphere of radius ``size``, dome up, its
+      rim on the table (``r = size sin 60``);
+    * ``cylinder``: the upper half of a circular cylinder of radius ``size`` and length
+      ``2 size`` lying on the table, axis along y (``r = size``).
+
+    The clamp is a box (``0.4 size`` along x, ``0.6 size`` along y, ``0.5 size`` high for the
+    sphere, ``1.1 size`` for the cylinder) on the table, its inner face at ``x = 0.95 r``: it
+    presses into the part (the points of each inside the other are hidden). Stray clusters are Gaussian balls (standard deviation
+    ``0.03 size``) above the table, between 1.4 r and 2.2 r from the part's axis, away from
+    the clamp. Outliers are uniform in the scene's bounding box. The part, table and clamp
+    get Gaussian noise of ``noise * size`` per coordinate. The whole scene is then posed:
+    ``world = rotation @ scene + center``.
+
+    Parameters
+    ----------
+    n : int
+        Number of points.
+    part : {"sphere", "cylinder"}
+    size : float
+        The part's radius.
+    table, clamp, strays, outliers : float
+        Fractions of the ``n`` points on the table, the clamp, the stray clusters (shared
+        equally by ``stray_count`` of them) and uniform outliers; the part has the rest.
+    noise : float
+        Relative noise (of ``size``).
+    rotation : (3, 3) float or "random", optional
+        Pose of the scene (identity by default; ``"random"`` drawn first from the seed).
+    center : (3,) float, optional
+        World position of the scene's origin.
+    seed : int or Generator
+
+    Returns
+    -------
+    Scene
+    """
+    if part not in ("sphere", "cylinder"):
+        raise ValueError(f"part must be 'sphere' or 'cylinder', got {part!r}")
+    shares = np.array([table, clamp, strays, outliers], dtype=float)
+    if np.any(shares < 0) or shares.sum() >= 1:
+        raise ValueError("table, clamp, strays and outliers are fractions summing below 1")
+    rng = np.random.default_rng(seed)
+    rot = random_rotation(rng) if isinstance(rotation, str) and rotation == "random" else (
+        np.eye(3) if rotation is None else np.asarray(rotation, dtype=np.float64))
+    ctr = np.zeros(3) if center is None else np.asarray(center, dtype=np.float64).reshape(3)
+    n_table, n_clamp, n_strays, n_out = (int(round(s * n)) for s in shares)
+    n_part = n - n_table - n_clamp - n_strays - n_out
+    sigma = noise * size
+
+    if part == "sphere":
+        drop = size * math.cos(math.radians(60.0))
+        part_rot, part_ctr = np.eye(3), np.array([0.0, 0.0, -drop])
+        footprint = size * math.sin(math.radians(60.0))
+        draw = dict(kind="sphere", params={"R": size}, coverage=60.0)
+    else:
+        part_rot = np.column_stack([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
+        part_ctr = np.array([0.0, 0.0, size])
+        footprint = size
+        draw = dict(kind="cylinder", params={"a": size}, coverage=180.0, length=2 * size)
+    # high enough to press into the part's scanned surface
+    box_lo = np.array([0.95 * footprint, -0.3 * size, 0.0])
+    box_hi = box_lo + np.array([0.4 * size, 0.6 * size,
+                                (0.5 if part == "sphere" else 1.1) * size])
+
+    def inside_part(p: Array) -> Array:
+        local = (p - part_ctr) @ part_rot
+        if part == "sphere":
+            return np.sum(local ** 2, axis=1) < size ** 2
+        return (local[:, 0] ** 2 + local[:, 1] ** 2 < size ** 2) & (np.abs(local[:, 2]) < size)
+
+    def inside_box(p: Array) -> Array:
+        return np.all((p > box_lo) & (p < box_hi), axis=1)
+
+    def part_points(m: int) -> Array:
+        out, have = [], 0
+        while have < m:
+            c = sample_cloud(draw["kind"], draw["params"], 2 * (m - have) + 64,
+                             coverage=draw["coverage"], rotation=part_rot, center=part_ctr,
+                             seed=rng, **({"length": draw["length"]} if "length" in draw
+                                          else {}))
+            p = c.points[~inside_box(c.points)]
+            out.append(p)
+            have += len(p)
+        return np.concatenate(out)[:m]
+
+    def rejection(m: int, draw_one: Callable[[int], Array], ok: Callable[[Array], Array]):
+        out, have = [], 0
+        while have < m:
+            p = draw_one(2 * (m - have) + 64)
+            p = p[ok(p)]
+            out.append(p)
+            have += len(p)
+        return np.concatenate(out)[:m]
+
+    half = 2.5 * footprint
+    pts_part = part_points(n_part)
+    pts_table = rejection(
+        n_table,
+        lambda m: np.column_stack([rng.uniform(-half, half, (m, 2)), np.zeros(m)]),
+        lambda p: ~((np.hypot(p[:, 0], p[:, 1]) < footprint) if part == "sphere"
+                    else (np.abs(p[:, 0]) < footprint) & (np.abs(p[:, 1]) < size))
+        & ~inside_box(p + [0.0, 0.0, 1e-9]))
+    pts_clamp = rejection(n_clamp, lambda m: _box_surface(m, rng, box_lo, box_hi),
+                          lambda p: ~inside_part(p))
+    surface = np.concatenate([pts_part, pts_table, pts_clamp])
+    surface += rng.normal(0.0, sigma, size=surface.shape)
+    per = np.diff(np.round(np.linspace(0, n_strays, stray_count + 1)).astype(int)) \
+        if stray_count > 0 else np.zeros(0, int)
+    blobs, blob_labels = [], []
+    for k, m in enumerate(per):
+        angle = math.radians(60.0 + 240.0 * (k + 0.5) / len(per)) + rng.uniform(-0.2, 0.2)
+        radius = footprint * rng.uniform(1.4, 2.2)
+        at = np.array([radius * math.cos(angle), radius * math.sin(angle),
+                       size * rng.uniform(0.15, 0.6)])
+        blobs.append(at + rng.normal(0.0, 0.03 * size, (m, 3)))
+        blob_labels.append(np.full(m, STRAY + k))
+    pts = np.concatenate([surface, *blobs]) if blobs else surface
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    pts = np.concatenate([pts, rng.uniform(lo, hi, (n_out, 3))])
+    label = np.concatenate([np.full(n_part, PART), np.full(n_table, TABLE),
+                            np.full(n_clamp, CLAMP), *blob_labels,
+                            np.full(n_out, OUTLIER)]).astype(np.int64)
+    world = _rotate(rot, pts) + ctr
+    order = rng.permutation(n)
+    world, label = world[order], label[order]
+    truth_rot = rot @ part_rot
+    cloud = Cloud(points=world[label == PART], inlier=np.ones(n_part, bool),
+                  kind=draw["kind"], params=dict(draw["params"]) if part == "sphere"
+                  else {"a": size, "b": size}, rotation=truth_rot,
+                  center=rot @ part_ctr + ctr, scale=size, sigma=sigma,
+                  region={"coverage": draw["coverage"]})
+    normal = rot[:, 2].copy()
+    return Scene(points=world, label=label, part=cloud, table_normal=normal,
+                 table_offset=float(normal @ ctr))
