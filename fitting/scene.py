@@ -62,10 +62,14 @@ PLANE_SIGMAS = 3.5
 #: A candidate plane is curved when its points' RMS distance to the plane is over this many
 #: times their RMS distance to a quadratic height field over it.
 CURVED = 1.2
-#: RANSAC iterations of ``segment_plane`` (it stops earlier when its probability is met).
+#: RANSAC iterations of ``segment_plane`` (it stops earlier when its probability is met),
+#: run on at most RANSAC_SAMPLE of the points left (a plane holding 20% of them is missed
+#: with probability 3e-4); the plane found is refitted to all the subsample's points.
 RANSAC_ITERATIONS = 1000
-#: DBSCAN radius in point spacings (about 17 neighbours on a surface) and core size.
-EPS_SPACINGS = 5.0
+RANSAC_SAMPLE = 5_000
+#: DBSCAN radius in point spacings and core size: about 30 to 50 neighbours on a noisy
+#: surface (at 4 spacings a part of the synthetic scene already falls apart in places).
+EPS_SPACINGS = 6.0
 CLUSTER_MIN_POINTS = 10
 #: Subsample sizes of the plane and cluster searches, and of :func:`suggest`.
 PLANE_SAMPLE = 100_000
@@ -249,7 +253,8 @@ def _find_planes(q: Array, t: float, seed: int, min_share: float, max_planes: in
         rest = q[left]
         if len(rest) < 3:
             break
-        o3d, cloud = _o3d_cloud(rest)
+        pick = _sample(len(rest), RANSAC_SAMPLE, seed + len(planes))
+        o3d, cloud = _o3d_cloud(rest[pick])
         o3d.utility.random.seed(int(seed) % 2**31)
         model, _ = cloud.segment_plane(distance_threshold=t, ransac_n=3,
                                        num_iterations=RANSAC_ITERATIONS)
@@ -342,13 +347,13 @@ def remove_planes(points: ArrayLike, *, threshold: float | None = None,
 
 
 # --- clusters ----------------------------------------------------------------------------
-def point_spacing(points: Array) -> float:
-    """The median distance from a point to its nearest neighbour."""
+def point_spacing(points: Array, seed: int = 0, at: int = 5000) -> float:
+    """The median distance from a point to its nearest neighbour (over ``at`` of them)."""
     from scipy.spatial import cKDTree
 
     if len(points) < 2:
         return 0.0
-    d, _ = cKDTree(points).query(points, k=2)
+    d, _ = cKDTree(points).query(points[_sample(len(points), at, seed)], k=2)
     return float(np.median(d[:, 1]))
 
 
@@ -397,7 +402,7 @@ def cluster_labels(points: Array, *, sample: int = CLUSTER_SAMPLE, seed: int = 0
     idx = _sample(len(points), sample, seed)
     q = points[idx]
     if eps is None:
-        eps = EPS_SPACINGS * point_spacing(q)
+        eps = EPS_SPACINGS * point_spacing(q, seed)
     if not eps > 0:
         return np.full(len(points), -1, np.int64), float(eps), len(q)
     _, cloud = _o3d_cloud(q)

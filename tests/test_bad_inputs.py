@@ -358,6 +358,24 @@ CASES.update({
 })
 
 
+# --- fit: scene clean-up ---------------------------------------------------------------
+CASES.update({
+    "fit --crop with one corner": ["fit", "scan.xyz", "--crop", "1,2,3"],
+    "fit --crop with two numbers a corner": ["fit", "scan.xyz", "--crop", "0,0:1,1"],
+    "fit --crop of an empty box": ["fit", "scan.xyz", "--crop", "0,0,0:1,-1,1"],
+    "fit --crop leaving too few points": ["fit", "scan.xyz", "--crop",
+                                          "1000,1000,1000:1001,1001,1001"],
+    "fit --radius negative with --near": ["fit", "scan.xyz", "--near", "0,0,50",
+                                          "--radius", "-1"],
+    "fit --radius all with --near": ["fit", "scan.xyz", "--near", "0,0,50", "--radius", "all"],
+    "fit --radius without --near": ["fit", "scan.xyz", "--radius", "5"],
+    "fit --near malformed": ["fit", "scan.xyz", "--near", "1,2", "--radius", "3"],
+    "fit --near alone": ["fit", "scan.xyz", "--near", "0,0,50"],
+    "fit --near ball holding no point": ["fit", "scan.xyz", "--near", "0,0,-500",
+                                         "--radius", "1"],
+    "fit --remove-planes with --mesh": ["fit", "flat.obj", "--mesh", "--remove-planes"],
+})
+
 def _snapshot(folder: Path) -> dict[str, str]:
     return {p.name: hashlib.sha256(p.read_bytes()).hexdigest()
             for p in sorted(folder.iterdir()) if p.is_file()}
