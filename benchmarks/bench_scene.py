@@ -30,8 +30,7 @@ import time
 import numpy as np
 
 from meshmap._open3d import open3d
-from meshmap.fitting import fit
-from meshmap.fitting import scene
+from meshmap.fitting import fit, scene
 from meshmap.fitting.synthetic import part_on_table
 
 
@@ -53,34 +52,38 @@ def main() -> None:
     open3d()
     print(f"{'points':>10} {'step':<14} {'seconds':>8} {'x fit':>6} {'x numpy':>8}  result")
     for n in (int(float(s)) for s in args.sizes.split(",")):
-        s = part_on_table(n, rotation="random", center=(10.0, -5.0, 3.0), seed=1)
-        p = s.points
-        base, result = timed(args.repeat, lambda: fit(p))
-        rows = [("fit", base, f"{result.family}, {result.inlier_count / n:.1%} inliers")]
-        floor, _ = timed(args.repeat, lambda: np.sum((p - p[0]) ** 2, axis=1))
-        rows.append(("numpy pass", floor, ""))
-        t, sug = timed(args.repeat, lambda: scene.suggest(p, result.inliers, result.family))
-        rows.append(("suggest", t, ", ".join(x["option"].split()[0] for x in sug)))
-        c, r = s.part.center, s.part.params["R"]
-        t, st = timed(args.repeat, lambda: scene.crop(p, c - 1.2 * r, c + 1.2 * r))
-        rows.append(("crop", t, f"removed {st.report['removed']:,}"))
-        t, st = timed(args.repeat, lambda: scene.near(p, c, 1.2 * r))
-        rows.append(("near", t, f"removed {st.report['removed']:,}"))
-        t, planes = timed(args.repeat, lambda: scene.remove_planes(p))
-        table = int(np.count_nonzero(s.label == 1))
-        rows.append(("remove_planes", t, f"removed {planes.report['removed']:,}"
-                                         f" (table {table:,})"))
-        q = p[planes.keep]
-        t, cl = timed(args.repeat, lambda: scene.clusters(q))
-        rows.append(("cluster", t, f"removed {cl.report['removed']:,} of {len(q):,}"))
-        kept = q[cl.keep]
-        t, after = timed(args.repeat, lambda: fit(kept))
-        err = abs(after.params.get("R", np.nan) - r) / r
-        rows.append(("fit after", t, f"{after.family}, R relative error {err:.1e}"))
-        for name, secs, what in rows:
+        for name, secs, base, floor, what in bench_size(n, args.repeat):
             print(f"{n:>10,} {name:<14} {secs:>8.2f} {secs / base:>6.2f}"
                   f" {secs / floor:>8.1f}  {what}")
 
+
+def bench_size(n: int, repeat: int) -> list[tuple[str, float, float, float, str]]:
+    """``(step, seconds, fit seconds, numpy seconds, result)`` rows for one size."""
+    s = part_on_table(n, rotation="random", center=(10.0, -5.0, 3.0), seed=1)
+    p = s.points
+    base, result = timed(repeat, lambda: fit(p))
+    rows = [("fit", base, f"{result.family}, {result.inlier_count / n:.1%} inliers")]
+    floor, _ = timed(repeat, lambda: np.sum((p - p[0]) ** 2, axis=1))
+    rows.append(("numpy pass", floor, ""))
+    t, sug = timed(repeat, lambda: scene.suggest(p, result.inliers, result.family))
+    rows.append(("suggest", t, ", ".join(x["option"].split()[0] for x in sug)))
+    c, r = s.part.center, s.part.params["R"]
+    t, st = timed(repeat, lambda: scene.crop(p, c - 1.2 * r, c + 1.2 * r))
+    rows.append(("crop", t, f"removed {st.report['removed']:,}"))
+    t, st = timed(repeat, lambda: scene.near(p, c, 1.2 * r))
+    rows.append(("near", t, f"removed {st.report['removed']:,}"))
+    t, planes = timed(repeat, lambda: scene.remove_planes(p))
+    table = int(np.count_nonzero(s.label == 1))
+    rows.append(("remove_planes", t,
+                 f"removed {planes.report['removed']:,} (table {table:,})"))
+    q = p[planes.keep]
+    t, cl = timed(repeat, lambda: scene.clusters(q))
+    rows.append(("cluster", t, f"removed {cl.report['removed']:,} of {len(q):,}"))
+    kept = q[cl.keep]
+    t, after = timed(repeat, lambda: fit(kept))
+    err = abs(after.params.get("R", np.nan) - r) / r
+    rows.append(("fit after", t, f"{after.family}, R relative error {err:.1e}"))
+    return [(name, secs, base, floor, what) for name, secs, what in rows]
 
 if __name__ == "__main__":
     main()

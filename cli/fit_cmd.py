@@ -202,7 +202,8 @@ def scene_lines(r: dict) -> list[str]:
     """One summary line per scene step."""
     lines = []
     for s in r.get("scene", []):
-        head = f"  {s['name'].replace('remove_', ''):<11} removed {s['removed']:,} of {s['points']:,} points"
+        name = s["name"].replace("remove_", "")
+        head = f"  {name:<11} removed {s['removed']:,} of {s['points']:,} points"
         if s["name"] == "crop":
             found = f"box ({_xyz(s['lo'])}) to ({_xyz(s['hi'])})"
         elif s["name"] == "near":

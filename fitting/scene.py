@@ -73,7 +73,7 @@ EPS_SPACINGS = 6.0
 CLUSTER_MIN_POINTS = 10
 #: Subsample sizes of the plane and cluster searches, and of :func:`suggest`.
 PLANE_SAMPLE = 100_000
-CLUSTER_SAMPLE = 100_000
+CLUSTER_SAMPLE = 50_000
 SUGGEST_SAMPLE = 50_000
 #: A step leaving fewer points than this is an error (the least a fit takes).
 MIN_KEPT = 10
@@ -217,7 +217,7 @@ def _refit_plane(q: Array, normal: Array, offset: float, t: float) -> tuple[Arra
             break
         s = q[inl]
         c = s.mean(axis=0)
-        w, v = np.linalg.eigh((s - c).T @ (s - c))
+        _, v = np.linalg.eigh((s - c).T @ (s - c))
         normal = v[:, 0]
         offset = float(normal @ c)
     return normal, offset, np.abs(q @ normal - offset) <= t
@@ -391,7 +391,8 @@ def _spread_labels(p: Array, q: Array, labels: Array, h: float) -> Array:
                             for j in (-1, 0, 1) for k in (-1, 0, 1) if (i, j, k) != (0, 0, 0)])
         around = lookup(uk[empty][:, None] + offsets[None, :])  # (m, 26)
         around = np.where(around >= 0, around, -1)
-        hi, lo = around.max(axis=1), np.where(around >= 0, around, np.iinfo(np.int64).max).min(axis=1)
+        hi = around.max(axis=1)
+        lo = np.where(around >= 0, around, np.iinfo(np.int64).max).min(axis=1)
         lab[empty] = np.where((hi >= 0) & (hi == lo), hi, -1)
     return lab[inv]
 
@@ -588,7 +589,8 @@ def suggest(points: ArrayLike, inliers: ArrayLike, family: str | None = None, *,
     if planes:
         pl = planes[0]
         on_plane = ~left
-        fit_is_plane = family == "plane" and np.count_nonzero(qi & on_plane) > 0.5 * np.count_nonzero(qi)
+        fit_is_plane = (family == "plane"
+                        and np.count_nonzero(qi & on_plane) > 0.5 * np.count_nonzero(qi))
         why = (f"a plane holds {100 * pl['share']:.1f}% of the points (normal"
                f" ({_fmt(pl['normal'])}), offset {pl['offset']:.4g}), flat within their noise;"
                f" {kept}")
@@ -597,7 +599,7 @@ def suggest(points: ArrayLike, inliers: ArrayLike, family: str | None = None, *,
         out.append({"option": "--remove-planes", "why": why})
     rest, rest_in = q[left], qi[left]
     if len(rest) >= 2 * CLUSTER_MIN_POINTS:
-        labels, eps, _ = cluster_labels(rest, sample=len(rest), seed=seed)
+        labels, _, _ = cluster_labels(rest, sample=len(rest), seed=seed)
         sizes = np.bincount(labels[labels >= 0]) if np.any(labels >= 0) else np.zeros(0, int)
         big = np.flatnonzero(sizes >= SUGGEST_CLUSTER * len(rest))
         if len(big) >= 2:

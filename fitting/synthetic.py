@@ -645,13 +645,14 @@ def part_on_table(n: int, *, part: str = "sphere", size: float = 40.0, table: fl
     * ``sphere``: a cap of half-width 60 degrees of a sphere of radius ``size``, dome up, its
       rim on the table (``r = size sin 60``);
     * ``cylinder``: the upper half of a circular cylinder of radius ``size`` and length
-      ``2 size`` lying on the table, axis along y (``r = size``).
+      ``2 size`` lying on the table, axis along y (``r = size``; the lower half, not
+      scanned, touches the table).
 
     The clamp is a box (``0.4 size`` along x, ``0.6 size`` along y, ``0.5 size`` high for the
     sphere, ``1.1 size`` for the cylinder) on the table, its inner face at ``x = 0.95 r``: it
-    presses into the part (the points of each inside the other are hidden). Stray clusters are Gaussian balls (standard deviation
-    ``0.03 size``) above the table, between 1.4 r and 2.2 r from the part's axis, away from
-    the clamp. Outliers are uniform in the scene's bounding box. The part, table and clamp
+    presses into the part (the points of each inside the other are hidden). Stray clusters are
+    Gaussian balls (standard deviation ``0.03 size``) above the table, between 1.4 r and 2.2 r
+    from the part's axis, away from the clamp. Outliers are uniform in the scene's bounding box. The part, table and clamp
     get Gaussian noise of ``noise * size`` per coordinate. The whole scene is then posed:
     ``world = rotation @ scene + center``.
 
@@ -686,7 +687,7 @@ def part_on_table(n: int, *, part: str = "sphere", size: float = 40.0, table: fl
     rot = random_rotation(rng) if isinstance(rotation, str) and rotation == "random" else (
         np.eye(3) if rotation is None else np.asarray(rotation, dtype=np.float64))
     ctr = np.zeros(3) if center is None else np.asarray(center, dtype=np.float64).reshape(3)
-    n_table, n_clamp, n_strays, n_out = (int(round(s * n)) for s in shares)
+    n_table, n_clamp, n_strays, n_out = (round(float(s) * n) for s in shares)
     n_part = n - n_table - n_clamp - n_strays - n_out
     sigma = noise * size
 
@@ -694,12 +695,13 @@ def part_on_table(n: int, *, part: str = "sphere", size: float = 40.0, table: fl
         drop = size * math.cos(math.radians(60.0))
         part_rot, part_ctr = np.eye(3), np.array([0.0, 0.0, -drop])
         footprint = size * math.sin(math.radians(60.0))
-        draw = dict(kind="sphere", params={"R": size}, coverage=60.0)
+        draw = {"kind": "sphere", "params": {"R": size}, "coverage": 60.0}
     else:
         part_rot = np.column_stack([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
         part_ctr = np.array([0.0, 0.0, size])
         footprint = size
-        draw = dict(kind="cylinder", params={"a": size}, coverage=180.0, length=2 * size)
+        draw = {"kind": "cylinder", "params": {"a": size}, "coverage": 180.0,
+                "length": 2 * size}
     # high enough to press into the part's scanned surface
     box_lo = np.array([0.95 * footprint, -0.3 * size, 0.0])
     box_hi = box_lo + np.array([0.4 * size, 0.6 * size,

@@ -21,8 +21,7 @@ from scipy.spatial import cKDTree
 
 from meshmap.cli.main import main
 from meshmap.errors import ParameterError
-from meshmap.fitting import fit, sample_cloud
-from meshmap.fitting import scene
+from meshmap.fitting import fit, sample_cloud, scene
 from meshmap.fitting.synthetic import CLAMP, OUTLIER, PART, STRAY, TABLE, part_on_table
 
 SCANS = Path(__file__).resolve().parent.parent / "data" / "scans"
@@ -225,7 +224,7 @@ def test_clusters_keep_the_largest_or_the_nearest(sample):
 
 
 def test_clean_runs_in_order_and_names_the_step_that_leaves_too_few():
-    p, label = blobs()
+    p, _ = blobs()
     kept, reports = scene.clean(p, crop_box=([-2, -2, -2], [12, 12, 2]), center=[10, 0, 0],
                                 radius=5.0, cluster=True)
     assert [r["name"] for r in reports] == ["crop", "near", "cluster"]
