@@ -269,3 +269,16 @@ def test_cli_crop_and_ball_report(capsys):
     code, out, err = run(capsys, "fit", SCANS / "sphere-cap.xyz", "--crop",
                          "-100,-100,40:100,100,56", "--near", "0,0,0", "--radius", "57")
     assert "  crop        removed" in out and "  near        removed" in out
+
+
+def test_suggest_does_no_work_when_the_fit_keeps_most_points(monkeypatch):
+    def boom(*args, **kwargs):
+        raise AssertionError("searched a clean fit")
+
+    monkeypatch.setattr(scene, "plane_threshold", boom)
+    monkeypatch.setattr(scene, "cluster_labels", boom)
+    p = np.random.default_rng(0).normal(size=(1000, 3))
+    inliers = np.arange(1000) >= 150  # 85%: the threshold itself is clean
+    assert scene.suggest(p, inliers) == []
+    with pytest.raises(AssertionError, match="searched"):
+        scene.suggest(p, np.arange(1000) >= 151)
