@@ -282,3 +282,32 @@ def test_suggest_does_no_work_when_the_fit_keeps_most_points(monkeypatch):
     assert scene.suggest(p, inliers) == []
     with pytest.raises(AssertionError, match="searched"):
         scene.suggest(p, np.arange(1000) >= 151)
+
+
+def test_a_second_object_apart_suggests_cluster_and_a_ball(tmp_path, capsys):
+    cap = sample_cloud("sphere", {"R": 40.0}, 30_000, coverage=60, noise=0.002, seed=6)
+    other = sample_cloud("cylinder", {"a": 10.0}, 10_000, coverage=360, noise=0.002, seed=7,
+                         center=(150.0, 0.0, 0.0))
+    p = np.concatenate([cap.points, other.points])
+    path = tmp_path / "two.xyz"
+    np.savetxt(path, p, fmt="%.6f")
+    code, out, err = run(capsys, "fit", path, "--json")
+    assert code == 0, err
+    doc = json.loads(out)
+    options = [s["option"] for s in doc["suggest"]]
+    assert "--remove-planes" not in options
+    assert options[0].startswith("--cluster")
+    ball = next(o for o in options if "--radius" in o).split()
+    centre, radius = np.array(ball[1].split(","), float), float(ball[3])
+    # the ball about the cap holds the cap and nothing of the cylinder 150 away
+    assert np.all(np.linalg.norm(cap.points - centre, axis=1) <= radius)
+    assert np.all(np.linalg.norm(other.points - centre, axis=1) > radius)
+    code, out, err = run(capsys, "fit", path, "--cluster", "--near", "0,0,40", "--json")
+    assert code == 0, err
+    doc = json.loads(out)
+    assert doc["family"] == "sphere" and doc["points"] == 30_000
+    assert doc["scene"][0]["kept_by"] == "nearest" and doc["suggest"] == []
+    png = tmp_path / "fit.png"
+    code, out, err = run(capsys, "fit", path, "--cluster", "--png", png)
+    assert code == 0, err
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
