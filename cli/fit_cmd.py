@@ -189,7 +189,7 @@ def scene_options(args: argparse.Namespace) -> dict:
 
 
 def scene_steps(args: argparse.Namespace, points):
-    """The points kept by the scene steps asked for, and their reports (a list)."""
+    """The (n, 3) points kept by the scene steps asked for, and the steps' reports (a list)."""
     options = scene_options(args)
     if not any(options.get(k) for k in ("planes", "cluster", "crop_box", "radius")):
         return points, []

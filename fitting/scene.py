@@ -197,9 +197,22 @@ def _o3d_cloud(p: Array):
 
 
 def plane_threshold(points: Array, seed: int = 0) -> tuple[float, float]:
-    """The plane threshold of :func:`remove_planes` for ``points`` and the noise it comes
-    from: ``PLANE_SIGMAS`` times the local noise, at least four units in the last place of
-    the largest coordinate and 1e-9 of the cloud's size (noise-free data)."""
+    """The plane threshold of :func:`remove_planes` and the noise it comes from.
+
+    Parameters
+    ----------
+    points : (n, 3) float
+    seed : int
+        Seed of :func:`~meshmap.fitting.noise.local_noise`'s subsamples.
+
+    Returns
+    -------
+    threshold : float
+        :data:`PLANE_SIGMAS` times the local noise, at least four units in the last place of
+        the largest coordinate and 1e-9 of the cloud's size (noise-free data).
+    noise : float
+        The local noise (NaN for fewer than 24 points).
+    """
     from meshmap.fitting.noise import local_noise
     from meshmap.fitting.pipeline import PRECISION_ULPS, coordinate_precision
 
@@ -348,7 +361,21 @@ def remove_planes(points: ArrayLike, *, threshold: float | None = None,
 
 # --- clusters ----------------------------------------------------------------------------
 def point_spacing(points: Array, seed: int = 0, at: int = 5000) -> float:
-    """The median distance from a point to its nearest neighbour (over ``at`` of them)."""
+    """The median distance from a point to its nearest neighbour.
+
+    Parameters
+    ----------
+    points : (n, 3) float
+    seed : int
+        Seed of the points the median is taken over.
+    at : int
+        How many points it is taken over (all when fewer).
+
+    Returns
+    -------
+    float
+        0 for fewer than two points.
+    """
     from scipy.spatial import cKDTree
 
     if len(points) < 2:
@@ -399,7 +426,27 @@ def _spread_labels(p: Array, q: Array, labels: Array, h: float) -> Array:
 
 def cluster_labels(points: Array, *, sample: int = CLUSTER_SAMPLE, seed: int = 0,
                    eps: float | None = None) -> tuple[Array, float, int]:
-    """DBSCAN labels of every point (-1: noise), the ``eps`` used and the subsample size."""
+    """DBSCAN labels of every point, found on a subsample (see :func:`clusters`).
+
+    Parameters
+    ----------
+    points : (n, 3) float
+    sample : int
+        Subsample size of Open3D's ``cluster_dbscan``.
+    seed : int
+        Seed of the subsample.
+    eps : float, optional
+        DBSCAN's radius; default :data:`EPS_SPACINGS` times the subsample's
+        :func:`point_spacing`.
+
+    Returns
+    -------
+    labels : (n,) int
+        0, 1, ... per cluster; -1 for noise.
+    eps : float
+    sample : int
+        The subsample's size.
+    """
     idx = _sample(len(points), sample, seed)
     q = points[idx]
     if eps is None:
