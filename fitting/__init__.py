@@ -2,7 +2,8 @@
 
 * :func:`load_points` reads a scan (PLY, PCD, XYZ/PTS/TXT, CSV, STL, OBJ, OFF).
 * :func:`fit` finds the surface type, its parameters in standard form, its pose and its map,
-  robustly (:mod:`~meshmap.fitting.pipeline` describes the pipeline), returning a :class:`Fit`.
+  robustly (:mod:`~meshmap.fitting.pipeline` describes the pipeline), returning a :class:`Fit`;
+  its :class:`Ambiguity` says when the data do not tell the family from a rival.
 * :func:`sample_cloud` makes synthetic clouds with known truth (tests, benchmarks).
 * :func:`estimate_params` estimates a family's parameters for points already in standard
   position (``meshmap spline`` uses it).
@@ -21,13 +22,14 @@ _EXPORTS = {
     "fit": "pipeline",
     "Fit": "pipeline",
     "Candidate": "pipeline",
+    "Ambiguity": "ambiguity",
     "sample_cloud": "synthetic",
     "Cloud": "synthetic",
     "estimate_params": "standard",
     "estimate_report": "standard",
 }
 
-__all__ = ["Candidate", "Cloud", "Fit", "estimate_params", "estimate_report", "fit",
+__all__ = ["Ambiguity", "Candidate", "Cloud", "Fit", "estimate_params", "estimate_report", "fit",
            "load_points", "point_count", "sample_cloud"]
 
 

@@ -48,6 +48,7 @@ from meshmap.build import make_surface
 from meshmap.errors import InputError, ParameterError
 from meshmap.fitting import algebraic
 from meshmap.fitting.algebraic import robust_scale
+from meshmap.fitting.ambiguity import Ambiguity, assess
 from meshmap.fitting.chunks import over_chunks
 from meshmap.fitting.families import Family, Model
 from meshmap.fitting.orientation import x_towards_data
@@ -159,6 +160,9 @@ class Fit:
         Every family fitted, best first (those dropped after their first guess are not
         listed); ``score`` is the BIC and ``rms`` the RMS on the common inlier set of its
         stage (input units).
+    ambiguity : Ambiguity or None
+        Which rivals the data do not tell from the fitted family, and why
+        (:func:`~meshmap.fitting.ambiguity.assess`); None when the choice is clear.
     """
 
     surface: AnalyticSurface
@@ -168,6 +172,7 @@ class Fit:
     inliers: Array
     threshold: float
     candidates: list[Candidate] = field(default_factory=list)
+    ambiguity: Ambiguity | None = None
 
     @property
     def type(self) -> str:
@@ -196,6 +201,7 @@ class Fit:
             "inliers": self.inlier_count,
             "inlier_threshold": self.threshold,
             "candidates": [c.as_dict() for c in self.candidates],
+            "ambiguity": None if self.ambiguity is None else self.ambiguity.as_dict(),
         }
 
 
@@ -739,5 +745,6 @@ def fit(points: ArrayLike, type: str | None = None, *, seed: int = 0,
     inliers = np.abs(r) <= threshold
     rms = float(np.sqrt(np.mean(r[inliers] ** 2))) if inliers.any() else float("nan")
     reported = {k: float(v) for k, v in best.family.output_params(params).items()}
+    unclear = assess(model, candidates, q2, scale, threshold / scale, floor, EVIDENCE, seed)
     return Fit(surface, best.family.label, reported, rms, inliers,
-               threshold, candidates)
+               threshold, candidates, unclear)
