@@ -182,12 +182,33 @@ def summary(r: dict) -> str:
         for c in others:
             lines.append(f"    {c['family']:<36} +{c['delta_score']:<10.1f}"
                          f" rms {num(c['rms'])}")
+    lines += ambiguity_lines(r)
     q = r.get("quadric")
     if q and not q["serves"]:
         lines.append(f"  no quadric serves this scan: {q['advice']}")
     for path in r.get("outputs", []):
         lines.append(f"  wrote       {path}")
     return "\n".join(lines) + "\n"
+
+
+def ambiguity_lines(r: dict) -> list[str]:
+    """The report's line when the data do not tell the family from a rival
+    (:mod:`meshmap.fitting.ambiguity`), with what would decide; none when the choice is
+    clear."""
+    a = r.get("ambiguity")
+    if not a:
+        return []
+    return [f"  ambiguous   {a['why']}; a larger patch, face samples of a mesh or --type"
+            f" {_type_name(a['between'][1])} would decide"]
+
+
+def _type_name(label: str) -> str:
+    """The ``--type`` name that fits the family ``label`` (``circular cylinder`` ->
+    ``circular-cylinder``, ``ellipsoid`` -> ``triaxial-ellipsoid``, ``sphere``)."""
+    from meshmap.fitting.rules import FAMILY_NAMES
+
+    names = [name for name, fam in FAMILY_NAMES.items() if fam.label == label]
+    return names[0] if names else "-".join(label.split())
 
 
 def serves_report(result, points, args: argparse.Namespace) -> dict:

@@ -139,12 +139,17 @@ class Ambiguity:
         they differ by more than :data:`MATERIAL_SIGMAS` noise; None within it: they differ
         only in type), ``levels`` (circles along the axis, or None) and ``span_degrees``
         (of the winner's normals).
+    rival : Model or None
+        The first rival's fit in the input's coordinates (``world = rotation @ local +
+        center``; its ``params`` with ties filled in), for comparing it with the fitted surface;
+        not in :meth:`as_dict` (``--type`` with its family gives it in full).
     """
 
     between: list[str]
     why: str
     reason: str
     figures: dict[str, float | int | None] = field(default_factory=dict)
+    rival: Model | None = None
 
     def as_dict(self) -> dict:
         """JSON-ready: ``between``, ``why``, ``reason`` and the figures."""
@@ -249,8 +254,8 @@ def normal_span(normals: Array) -> float:
     return float(2 * np.degrees(np.arccos(cos.min())))
 
 
-def assess(winner: Model, candidates: list, q: Array, scale: float, threshold: float,
-           floor: float, evidence: float, seed: int = 0) -> Ambiguity | None:
+def assess(winner: Model, candidates: list, q: Array, centre: Array, scale: float,
+           threshold: float, floor: float, evidence: float, seed: int = 0) -> Ambiguity | None:
     """Whether the data tell the fitted family from its rivals (see the module doc).
 
     Parameters
@@ -262,8 +267,9 @@ def assess(winner: Model, candidates: list, q: Array, scale: float, threshold: f
     q : (n, 3) float
         A random subsample of the cloud, normalised coordinates (at most :data:`POINTS` of
         it are used).
-    scale : float
-        Input units per normalised unit (figures are reported in input units).
+    centre, scale : (3,) float, float
+        The normalised frame: ``world = centre + scale * normalised`` (figures are reported
+        in input units).
     threshold, floor : float
         The inlier distance and the least noise (the precision of the coordinates),
         normalised.
@@ -317,7 +323,9 @@ def assess(winner: Model, candidates: list, q: Array, scale: float, threshold: f
         reason = "cap"
     else:
         reason = "general"
-    return Ambiguity(names, _sentence(reason, names, figures), reason, figures)
+    world = Model(first.family, first.family.scaled(first.model.params, scale),
+                  first.model.rotation.copy(), centre + scale * first.model.center)
+    return Ambiguity(names, _sentence(reason, names, figures), reason, figures, world)
 
 
 def _separates(rival, family: Family, model: Model, q: Array, limit: float,

@@ -745,6 +745,7 @@ def fit(points: ArrayLike, type: str | None = None, *, seed: int = 0,
     inliers = np.abs(r) <= threshold
     rms = float(np.sqrt(np.mean(r[inliers] ** 2))) if inliers.any() else float("nan")
     reported = {k: float(v) for k, v in best.family.output_params(params).items()}
-    unclear = assess(model, candidates, q2, scale, threshold / scale, floor, EVIDENCE, seed)
+    unclear = assess(model, candidates, q2, centre, scale, threshold / scale, floor, EVIDENCE,
+                     seed)
     return Fit(surface, best.family.label, reported, rms, inliers,
                threshold, candidates, unclear)

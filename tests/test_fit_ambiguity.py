@@ -1,0 +1,189 @@
+"""``meshmap fit`` says when the data cannot tell the fitted family from a rival, and why.
+
+The figures of each "why" are checked against computations that share no code with
+:mod:`meshmap.fitting.ambiguity`: the distance between a sphere and a cylinder through two
+circles in closed form, the vertical gap between a sphere and a paraboloid over a cap, the
+normals of a sphere from its centre.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from meshmap.cli.main import main
+from meshmap.fitting import fit, sample_cloud
+from meshmap.fitting.ambiguity import CAP_DEGREES, generalises
+from meshmap.fitting.rules import FAMILY_NAMES, RULES
+from meshmap.fitting.synthetic import random_rotation
+
+#: Two rings of a hole: radius A, at heights +-H (the vertices of a CAD cylinder's side).
+A, H, SECTIONS = 5.0, 10.0, 48
+
+
+def rings(heights, sections=SECTIONS, radius=A, arc=2 * np.pi, seed=3):
+    """Vertices of a tessellated cylinder (or an arc of it): ``sections`` points on a circle
+    of ``radius`` at each height, in a random pose."""
+    t = np.linspace(0.0, arc, sections, endpoint=arc < 2 * np.pi)
+    local = np.array([[radius * np.cos(s), radius * np.sin(s), z] for z in heights for s in t])
+    rot = random_rotation(seed)
+    return local @ rot.T + np.array([12.0, -7.0, 30.0])
+
+
+def small_cap(seed):
+    """A sphere cap 10 degrees across (half-width 5), R = 50, noise 0.02 per coordinate."""
+    return sample_cloud("sphere", {"R": 50.0}, 5000, coverage=5, noise=0.0004, seed=seed,
+                        rotation="random", center=(3.0, 1.0, -2.0))
+
+
+def test_the_vertices_of_a_hole_lie_on_two_circles():
+    pts = rings([-H, H])
+    result = fit(pts)
+    amb = result.ambiguity
+    assert amb is not None
+    assert amb.reason == "circles" and amb.figures["levels"] == 2
+    assert "2 circles" in amb.why
+    assert {"sphere", "circular cylinder"} <= set(amb.between)
+    assert amb.between[0] == result.family
+    # the sphere through both circles has R = sqrt(A^2 + H^2) and passes through every vertex
+    assert result.family == "sphere"
+    assert result.params["R"] == pytest.approx(np.hypot(A, H), rel=1e-9)
+    # the rival named first is the cylinder of the hole, through every vertex as well
+    rival = amb.rival
+    assert amb.between[1] == rival.family.label == "circular cylinder"
+    assert rival.params["a"] == pytest.approx(A, rel=1e-9)
+    axis = rival.rotation[:, 2]
+    d = pts - rival.center
+    radial = np.linalg.norm(d - np.outer(d @ axis, axis), axis=1)
+    assert np.max(np.abs(radial - A)) < 1e-9
+    assert amb.figures["gap"] < 1e-9
+    # between the circles the two are farthest apart at the sphere's equator: R - A
+    assert amb.figures["gap_between"] == pytest.approx(np.hypot(A, H) - A, rel=1e-6)
+    assert f"{np.hypot(A, H) - A:.2g}" in amb.why
+    assert amb.figures["separates_at"] == 1.0
+
+
+def test_a_coarse_cad_cylinder_read_from_its_vertices():
+    trimesh = pytest.importorskip("trimesh")
+    mesh = trimesh.creation.cylinder(radius=A, height=2 * H, sections=32)
+    result = fit(mesh.vertices.astype(np.float32))  # as an STL stores them
+    amb = result.ambiguity
+    assert amb is not None and amb.reason == "circles"
+    assert amb.figures["levels"] == 2 and "2 circles" in amb.why
+    assert "circular cylinder" in amb.between
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_a_small_cap_does_not_tell_a_sphere_from_a_paraboloid(seed):
+    cloud = small_cap(seed)
+    result = fit(cloud.points)
+    amb = result.ambiguity
+    assert amb is not None and amb.reason == "cap"
+    assert amb.between[:2] == ["sphere", "circular paraboloid"]
+    assert "10-degree cap" in amb.why and "less than the noise" in amb.why
+    f = amb.figures
+    # the span of the normals: the fitted sphere's, from its centre through each point
+    c, R = result.surface.center, result.params["R"]
+    inl = cloud.points[result.inliers]
+    n = (inl - c) / np.linalg.norm(inl - c, axis=1)[:, None]
+    mean = n.mean(axis=0) / np.linalg.norm(n.mean(axis=0))
+    span = 2 * np.degrees(np.arccos(np.clip(n @ mean, -1, 1)).max())
+    assert abs(f["span_degrees"] - span) < 0.5  # over a subsample, about its own mean
+    assert abs(span - 10.0) < 0.5  # and the cap is 10 degrees across
+    # the noise: 0.02 per coordinate, so 0.02 along the normal
+    assert f["noise"] == pytest.approx(0.02, rel=0.1)
+    # the gap: the sphere's points (each point's foot on it) measured to the paraboloid
+    # z = x^2/a^2 + y^2/b^2 in its own frame, vertically, then along its normal
+    p = amb.rival
+    foot = c + R * n
+    local = (foot - p.center) @ p.rotation
+    x, y, z = local.T
+    a2, b2 = p.params["a"] ** 2, p.params["b"] ** 2
+    vertical = z - (x * x / a2 + y * y / b2)
+    slope = 2 * np.hypot(x / a2, y / b2)
+    gap = np.max(np.abs(vertical) / np.sqrt(1 + slope ** 2))
+    assert gap < f["noise"]
+    # the figure is over a subsample of 2000 points, both ways round: within 10% of this
+    assert f["gap"] == pytest.approx(gap, rel=0.1)
+    assert f"{f['gap']:.2g}" in amb.why
+
+
+def test_a_larger_patch_of_the_same_sphere_is_clear():
+    result = fit(sample_cloud("sphere", {"R": 50.0}, 5000, coverage=60, noise=0.0004, seed=1,
+                              rotation="random").points)
+    assert result.family == "sphere" and result.ambiguity is None
+
+
+def test_a_hemisphere_is_clear():
+    result = fit(sample_cloud("sphere", {"R": 10.0}, 5000, coverage=90, noise=0.002,
+                              seed=2).points)
+    assert result.family == "sphere" and result.ambiguity is None
+
+
+def test_a_half_cylinder_of_many_rings_is_clear():
+    result = fit(rings(np.linspace(-H, H, 21), sections=25, arc=np.pi))
+    assert result.family == "circular cylinder"
+    assert result.params["a"] == pytest.approx(A, rel=1e-9)
+    assert result.ambiguity is None
+
+
+#: Benchmark-like scans (``benchmarks/bench_fit.py``): a random pose, 0.5% noise, 2% outliers.
+SCANS = {
+    "sphere cap": ("sphere", {"R": 1.5}, {"coverage": 60}),
+    "half cylinder": ("cylinder", {"a": 0.4}, {"coverage": 180, "length": 0.8}),
+    "ellipsoid": ("ellipsoid", {"a": 1.5, "b": 1.0, "c": 0.6}, {}),
+    "torus sector": ("torus", {"c": 1.0, "a": 0.3}, {"coverage": 120}),
+    "cone": ("cone", {"a": 0.5}, {"coverage": 180}),
+}
+
+
+@pytest.mark.parametrize("name", list(SCANS))
+def test_benchmark_scans_are_clear(name):
+    kind, params, region = SCANS[name]
+    cloud = sample_cloud(kind, params, 20000, noise=0.005, outliers=0.02, rotation="random",
+                         center=(0.3, -0.2, 1.1), seed=1, **region)
+    result = fit(cloud.points)
+    assert result.type == kind
+    assert result.ambiguity is None
+    assert result.as_dict()["ambiguity"] is None
+
+
+def test_generalisation_is_one_way():
+    sphere, cylinder = RULES["sphere"].variants[0], FAMILY_NAMES["circular-cylinder"]
+    assert generalises(FAMILY_NAMES["spheroid"], sphere)
+    assert generalises(FAMILY_NAMES["elliptic-cylinder"], cylinder)
+    assert generalises(FAMILY_NAMES["spheroid"], cylinder)  # c to infinity
+    assert generalises(FAMILY_NAMES["circular-hyperboloid-of-two-sheets"],
+                       FAMILY_NAMES["circular-cone"])  # c to 0
+    assert not generalises(sphere, FAMILY_NAMES["spheroid"])
+    assert not generalises(cylinder, sphere) and not generalises(sphere, cylinder)
+    assert not generalises(FAMILY_NAMES["circular-paraboloid"], sphere)
+    assert CAP_DEGREES < 90  # a cap of normals is a graph over its tangent plane
+
+
+def test_cli_json_and_summary_name_the_ambiguity(tmp_path, capsys):
+    path = tmp_path / "hole.xyz"
+    np.savetxt(path, rings([-H, H]))
+    assert main(["fit", str(path), "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    amb = doc["ambiguity"]
+    assert amb["reason"] == "circles" and amb["levels"] == 2
+    assert amb["between"][:2] == ["sphere", "circular cylinder"]
+    assert amb["gap_between"] == pytest.approx(np.hypot(A, H) - A, rel=1e-6)
+    assert main(["fit", str(path)]) == 0
+    out = capsys.readouterr().out
+    line = [s for s in out.splitlines() if s.startswith("  ambiguous   ")]
+    assert len(line) == 1
+    assert "2 circles" in line[0] and "--type circular-cylinder" in line[0]
+
+
+def test_cli_json_is_null_when_clear(tmp_path, capsys):
+    path = tmp_path / "cap.xyz"
+    np.savetxt(path, sample_cloud("sphere", {"R": 10.0}, 3000, coverage=60, noise=0.002,
+                                  seed=4).points)
+    assert main(["fit", str(path), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["ambiguity"] is None
+    assert main(["fit", str(path)]) == 0
+    assert "ambiguous" not in capsys.readouterr().out
