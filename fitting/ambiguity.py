@@ -22,9 +22,10 @@ A rival (another candidate refitted on the larger subsample) is **named** when b
    :data:`MATERIAL_SIGMAS` times the noise (the winner's robust residual scale, at least the
    precision the coordinates carry) somewhere over the data's region grown about its
    centroid by a factor up to :data:`MAX_GROWTH` (:func:`separation`). The region is
-   "filled" with midpoints of random pairs of points before it is grown, so that the gap
-   between two rings of vertices, where a sphere and a cylinder through them are far apart,
-   is part of it. A rival that stays within the noise of the winner over five times the
+   "filled" with midpoints of random pairs of points that lie near one of the two surfaces
+   (:func:`filled`) before it is grown, so that the gap between two rings of vertices, where
+   a sphere and a cylinder through them are far apart, is part of it, but not the inside of
+   a band round a sphere. A rival that stays within the noise of the winner over five times the
    scanned patch is the same surface for any use of it (a path laid on the patch and its
    surroundings); a sphere and a paraboloid on a 10-degree cap part at 3 to 5 times.
    A rival that **generalises** the winner (:func:`generalises`: an elliptic cylinder a
@@ -47,12 +48,13 @@ a. **Few circles** (``"circles"``). Measured along the axis of the first family 
    (noise-free vertices have no noise to speak of), and a level is thin when its own
    thickness is within that split distance (points spread along the axis make one thick
    level).
-b. **A small cap** (``"cap"``). The winner's normals at the points span at most
-   :data:`CAP_DEGREES` (twice the largest angle between a normal and their mean): "over this
-   10-degree cap the sphere and the circular paraboloid differ by at most 0.00045, less than
-   the noise 0.019". Such a patch is a graph over its tangent plane whose shape its
-   curvatures, which the families share, dominate; the families part only in higher-order
-   terms, far out.
+b. **A cap too small** (``"cap"``). The winner's normals at the points span at most
+   :data:`CAP_DEGREES` (twice the largest angle between a normal and their mean: the patch is
+   a graph over its tangent plane) and the two surfaces differ by less than the noise over
+   the points: "over this 10-degree cap the sphere and the circular paraboloid differ by at
+   most 0.00045, less than the noise 0.019". Over a cap the families share the curvatures
+   and part only in higher-order terms (a sphere and the paraboloid of its curvature by
+   ``R sin^4(theta) / 8`` at half-width ``theta``), which a small cap keeps under the noise.
 c. **Otherwise** (``"general"``), the figures: the score difference, the largest distance
    between the two surfaces over the points, the noise, and how far out they part.
 
@@ -103,6 +105,12 @@ LIMITS = {
     "paraboloid": {"plane"},
     "hyperbolic-paraboloid": {"plane"},
 }
+#: A midpoint of two points fills the region between them when it lies within this fraction
+#: of their distance from one of the two surfaces compared: a chord's sagitta is a quarter of
+#: its length on an arc of 106 degrees, and a chord parallel to a cylinder's axis lies on it;
+#: a chord through the inside of a band round a sphere (half its length from the surface) is
+#: not part of the band's region.
+CHORD = 0.25
 #: At most this many points of the subsample are used (and as many midpoints).
 POINTS = 2000
 #: Few circles: at most MAX_LEVELS levels along the axis, each of at least LEVEL_POINTS
@@ -112,10 +120,10 @@ MAX_LEVELS = 3
 LEVEL_POINTS = 3
 LEVEL_SIGMAS = 10.0
 LEVEL_FRACTION = 1e-3
-#: A small cap: the winner's normals at the points span at most this many degrees. Over such
-#: a patch the terms beyond the curvatures are small: a sphere and the paraboloid of its
-#: curvature differ by at most R sin(15 deg)^4 / 8, 0.06% of the radius.
-CAP_DEGREES = 30.0
+#: A cap: the winner's normals at the points span at most this many degrees, so that none is
+#: more than 45 degrees from their mean and the patch is a graph over its mean tangent plane
+#: with slopes up to 1 (a band round a cylinder or a whole ellipsoid is not a cap).
+CAP_DEGREES = 90.0
 
 
 @dataclass
@@ -212,20 +220,27 @@ def surface_gap(a: Model, b: Model, q: Array) -> float:
     return float(np.max(g)) if len(g) else 0.0
 
 
-def filled(q: Array, seed: int = 0) -> Array:
-    """The points and as many midpoints of random pairs of them: the data's region with its
-    gaps (between two rings of vertices) filled."""
+def filled(a: Model, b: Model, q: Array, seed: int = 0) -> Array:
+    """The points and the midpoints of random pairs of them that lie near surface ``a`` or
+    ``b`` (within :data:`CHORD` of the pair's distance): the data's region with its gaps
+    (between two rings of vertices) filled along the surfaces, not through their inside (a
+    chord across a band round a sphere)."""
     rng = np.random.default_rng(seed)
     i, j = rng.integers(0, len(q), size=(2, len(q)))
-    return np.concatenate([q, 0.5 * (q[i] + q[j])])
+    mid = 0.5 * (q[i] + q[j])
+    reach = CHORD * np.linalg.norm(q[i] - q[j], axis=1)
+    with np.errstate(invalid="ignore"):
+        near = np.minimum(np.abs(residuals(a, mid)), np.abs(residuals(b, mid))) <= reach
+    return np.concatenate([q, mid[near]])
 
 
 def separation(a: Model, b: Model, q: Array, limit: float,
                growths: tuple[float, ...] = GROWTHS, seed: int = 0) -> float | None:
-    """The least growth (of :data:`GROWTHS`) of the data's filled region about its centroid
-    at which surfaces ``a`` and ``b`` are more than ``limit`` apart; None if they never are.
+    """The least growth (of :data:`GROWTHS`) of the data's filled region (:func:`filled`)
+    about its centroid at which surfaces ``a`` and ``b`` are more than ``limit`` apart; None
+    if they never are.
     """
-    region = filled(q, seed)
+    region = filled(a, b, q, seed)
     c = q.mean(axis=0)
     for g in growths:
         if surface_gap(a, b, c + g * (region - c)) > limit:
@@ -309,7 +324,7 @@ def assess(winner: Model, candidates: list, q: Array, centre: Array, scale: floa
         return None
     first, delta_fit, grows = rivals[0]
     gap = surface_gap(winner, first.model, q)
-    between = surface_gap(winner, first.model, filled(q, seed))
+    between = surface_gap(winner, first.model, filled(winner, first.model, q, seed))
     _, normals = feet(winner, q)
     span = normal_span(normals)
     count = _circles(winner, [c.model for c, _, _ in rivals], q, noise)
@@ -319,7 +334,7 @@ def assess(winner: Model, candidates: list, q: Array, centre: Array, scale: floa
                "separates_at": grows, "levels": count, "span_degrees": span}
     if count is not None:
         reason = "circles"
-    elif span <= CAP_DEGREES:
+    elif span <= CAP_DEGREES and gap < noise:
         reason = "cap"
     else:
         reason = "general"
@@ -382,9 +397,8 @@ def _sentence(reason: str, names: list[str], f: dict) -> str:
     where = ("between the points" if f["separates_at"] == 1 else
              f"{f['separates_at']:g} times as far out")
     if reason == "cap":
-        size = "less than" if f["gap"] < f["noise"] else "about"
         return (f"{head}: over this {f['span_degrees']:.0f}-degree cap {pair} differ by at most"
-                f" {_g(f['gap'])}, {size} the noise {_g(f['noise'])}, and part by more than"
+                f" {_g(f['gap'])}, less than the noise {_g(f['noise'])}, and part by more than"
                 f" {MATERIAL_SIGMAS:g} times the noise only {where}")
     return (f"{head}: their scores differ by {f['delta_score']:.1f} ({f['delta_fit']:.1f}"
             f" without the complexity charge), {pair} differ by at most {_g(f['gap'])} over"

@@ -15,7 +15,16 @@ import pytest
 
 from meshmap.cli.main import main
 from meshmap.fitting import fit, sample_cloud
-from meshmap.fitting.ambiguity import CAP_DEGREES, generalises
+from meshmap.fitting.ambiguity import (
+    CAP_DEGREES,
+    MATERIAL_SIGMAS,
+    generalises,
+    levels,
+    normal_span,
+    separation,
+    surface_gap,
+)
+from meshmap.fitting.families import Model
 from meshmap.fitting.rules import FAMILY_NAMES, RULES
 from meshmap.fitting.synthetic import random_rotation
 
@@ -110,6 +119,42 @@ def test_a_small_cap_does_not_tell_a_sphere_from_a_paraboloid(seed):
     assert f"{f['gap']:.2g}" in amb.why
 
 
+def band(seed, radius=20.0, half_height=0.3, n=1000, noise=0.05):
+    """A band round a sphere's equator, ``|z| <= half_height``, uniform by area, noisy."""
+    rng = np.random.default_rng(seed)
+    z = rng.uniform(-half_height, half_height, n)
+    phi = rng.uniform(0.0, 2 * np.pi, n)
+    rho = np.sqrt(radius * radius - z * z)
+    p = np.column_stack([rho * np.cos(phi), rho * np.sin(phi), z]) @ random_rotation(seed).T
+    return p + rng.normal(0.0, noise, p.shape)
+
+
+@pytest.mark.parametrize("seed", [2, 3])
+def test_a_narrow_band_round_a_sphere_is_also_a_cylinder(seed):
+    pts = band(seed)
+    result = fit(pts)
+    amb = result.ambiguity
+    assert result.family == "sphere" and amb is not None
+    assert amb.reason == "general"  # a band: its normals go all round, and no few circles
+    assert amb.figures["span_degrees"] > CAP_DEGREES and amb.figures["levels"] is None
+    assert amb.between[:2] == ["sphere", "circular cylinder"]
+    f = amb.figures
+    assert "their scores differ by" in amb.why and f"{f['delta_score']:.1f}" in amb.why
+    # the sphere's feet of the points, measured radially to the cylinder: the bulge of the
+    # band, at most R - sqrt(R^2 - h^2) = 0.00225 plus what the noise moves the two fits
+    c, R = result.surface.center, result.params["R"]
+    inl = pts[result.inliers]
+    foot = c + R * (inl - c) / np.linalg.norm(inl - c, axis=1)[:, None]
+    cyl = amb.rival
+    axis = cyl.rotation[:, 2]
+    d = foot - cyl.center
+    gap = np.max(np.abs(np.linalg.norm(d - np.outer(d @ axis, axis), axis=1) - cyl.params["a"]))
+    assert f["gap"] == pytest.approx(gap, rel=0.1)  # a 2000-point subsample, both ways round
+    assert f["gap"] < f["noise"]
+    # they part by more than 3 noise somewhere within 5 times the band, not over the band
+    assert 1 < f["separates_at"] <= 5 and MATERIAL_SIGMAS * f["noise"] > f["gap"]
+
+
 def test_a_larger_patch_of_the_same_sphere_is_clear():
     result = fit(sample_cloud("sphere", {"R": 50.0}, 5000, coverage=60, noise=0.0004, seed=1,
                               rotation="random").points)
@@ -160,7 +205,6 @@ def test_generalisation_is_one_way():
     assert not generalises(sphere, FAMILY_NAMES["spheroid"])
     assert not generalises(cylinder, sphere) and not generalises(sphere, cylinder)
     assert not generalises(FAMILY_NAMES["circular-paraboloid"], sphere)
-    assert CAP_DEGREES < 90  # a cap of normals is a graph over its tangent plane
 
 
 def test_cli_json_and_summary_name_the_ambiguity(tmp_path, capsys):
@@ -187,3 +231,52 @@ def test_cli_json_is_null_when_clear(tmp_path, capsys):
     assert json.loads(capsys.readouterr().out)["ambiguity"] is None
     assert main(["fit", str(path)]) == 0
     assert "ambiguous" not in capsys.readouterr().out
+
+
+def _sphere_and_paraboloid():
+    """The unit sphere about the origin and the paraboloid of its curvature at its bottom,
+    ``z = -1 + (x^2 + y^2) / 2``, with points on the sphere's cap of half-width 10 degrees
+    about the bottom."""
+    sphere = Model(RULES["sphere"].variants[0], {"R": 1.0}, np.eye(3), np.zeros(3))
+    par = Model(FAMILY_NAMES["circular-paraboloid"], {"a": np.sqrt(2.0), "b": np.sqrt(2.0)},
+                np.eye(3), np.array([0.0, 0.0, -1.0]))
+    rng = np.random.default_rng(0)
+    theta = np.radians(10.0) * np.sqrt(rng.random(3000))
+    phi = rng.uniform(0, 2 * np.pi, 3000)
+    q = np.column_stack([np.sin(theta) * np.cos(phi), np.sin(theta) * np.sin(phi),
+                         -np.cos(theta)])
+    return sphere, par, q
+
+
+def test_the_gap_between_a_sphere_and_a_paraboloid_over_a_cap():
+    sphere, par, q = _sphere_and_paraboloid()
+    # closed form: at radius r from the axis the sphere is r^4/8 + r^6/16 + ... above the
+    # paraboloid (1 - sqrt(1 - r^2) against r^2/2), along a normal within 10 degrees of z
+    r = np.hypot(q[:, 0], q[:, 1])
+    vertical = (1 - np.sqrt(1 - r * r)) - r * r / 2
+    assert surface_gap(sphere, par, q) == pytest.approx(vertical.max(), rel=0.02)
+    assert vertical.max() == pytest.approx(np.sin(np.radians(10)) ** 4 / 8, rel=0.05)
+
+
+def test_separation_grows_the_region_until_the_surfaces_part():
+    sphere, par, q = _sphere_and_paraboloid()
+    gap = surface_gap(sphere, par, q)  # 1.1e-4
+    assert separation(sphere, par, q, limit=0.5 * gap) == 1.0
+    # grown 3 times the cap reaches 30 degrees: r^4/8 = 0.0078; twice, 20 degrees: 0.0017
+    assert separation(sphere, par, q, limit=0.004) == 3.0
+    assert separation(sphere, par, q, limit=1.0) is None
+    # a sphere 1% larger is 0.01 away everywhere
+    bigger = Model(sphere.family, {"R": 1.01}, np.eye(3), np.zeros(3))
+    assert surface_gap(sphere, bigger, q) == pytest.approx(0.01, rel=1e-9)
+    assert separation(sphere, bigger, q, limit=0.009) == 1.0
+    assert separation(sphere, bigger, q, limit=0.011) is None
+
+
+def test_levels_and_span():
+    sizes, thick = levels(np.array([0.0, 1e-9, 2e-9, 5.0, 5.0, 5.0 + 1e-9, 9.0]), gap=0.1)
+    assert sizes.tolist() == [3, 3, 1] and thick.max() <= 2e-9
+    sizes, thick = levels(np.linspace(0, 1, 101), gap=0.1)  # spread out: one thick level
+    assert sizes.tolist() == [101] and thick[0] == 1.0
+    t = np.radians([0.0, 5.0, -5.0])  # normals 5 degrees either side of z
+    normals = np.column_stack([np.zeros(3), np.sin(t), np.cos(t)])
+    assert normal_span(normals) == pytest.approx(10.0, rel=1e-9)
