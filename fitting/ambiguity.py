@@ -66,12 +66,16 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from meshmap.fitting.algebraic import robust_scale
 from meshmap.fitting.families import Family, Model
 from meshmap.fitting.refine import make_shape, residuals
+
+if TYPE_CHECKING:
+    from meshmap.fitting.pipeline import Candidate
 
 Array = np.ndarray
 
@@ -269,7 +273,7 @@ def normal_span(normals: Array) -> float:
     return float(2 * np.degrees(np.arccos(cos.min())))
 
 
-def assess(winner: Model, candidates: list, q: Array, centre: Array, scale: float,
+def assess(winner: Model, candidates: list[Candidate], q: Array, centre: Array, scale: float,
            threshold: float, floor: float, evidence: float, seed: int = 0) -> Ambiguity | None:
     """Whether the data tell the fitted family from its rivals (see the module doc).
 
@@ -316,7 +320,7 @@ def assess(winner: Model, candidates: list, q: Array, centre: Array, scale: floa
         delta_fit = fit_term(c.score, c.family.dof, c.scored_on) - own
         if abs(delta_fit) > evidence:
             continue
-        named = [(best.family, winner)] + [(r.family, r.model) for r, _, _ in rivals]
+        named = [(best.family, winner)] + [(n.family, n.model) for n, _, _ in rivals]
         grows = [_separates(c, family, model, q, limit, seed) for family, model in named]
         if all(g is not None for g in grows):
             rivals.append((c, delta_fit, grows[0]))
@@ -343,7 +347,7 @@ def assess(winner: Model, candidates: list, q: Array, centre: Array, scale: floa
     return Ambiguity(names, _sentence(reason, names, figures), reason, figures, world)
 
 
-def _separates(rival, family: Family, model: Model, q: Array, limit: float,
+def _separates(rival: Candidate, family: Family, model: Model, q: Array, limit: float,
                seed: int) -> float | None:
     """:func:`separation` of a rival candidate from a named family's model, within the reach
     its relation to that family allows (:data:`NESTED_GROWTH` when it generalises it)."""
@@ -389,11 +393,11 @@ def _sentence(reason: str, names: list[str], f: dict) -> str:
     head = f"{_list(names)} fit these points equally well"
     pair = f"the {names[0]} and the {names[1]}"
     if reason == "circles":
-        both = "both" if len(names) == 2 else "all of them"
+        both = "both pass" if len(names) == 2 else "all pass"
         count = f"{f['levels']} circle{'s' if f['levels'] > 1 else ''}"
-        return (f"{head}: the points lie on {count}, which {both} pass through (within"
-                f" {_g(f['gap'])}, noise {_g(f['noise'])}), yet between the circles {pair}"
-                f" are up to {_g(f['gap_between'])} apart")
+        return (f"{head}: the points lie on {count}, through which {both} ({pair} within"
+                f" {_g(f['gap'])} of each other there, noise {_g(f['noise'])}), yet between"
+                f" the circles they are up to {_g(f['gap_between'])} apart")
     where = ("between the points" if f["separates_at"] == 1 else
              f"{f['separates_at']:g} times as far out")
     if reason == "cap":
