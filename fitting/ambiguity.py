@@ -116,7 +116,7 @@ LIMITS = {
 #: not part of the band's region.
 CHORD = 0.25
 #: At most this many points of the subsample are used (and as many midpoints).
-POINTS = 2000
+POINTS = 1000
 #: Few circles: at most MAX_LEVELS levels along the axis, each of at least LEVEL_POINTS
 #: points (three points make a circle), split where consecutive positions are more than
 #: LEVEL_SIGMAS noise and LEVEL_FRACTION of the data's length along the axis apart.
@@ -233,8 +233,11 @@ def filled(a: Model, b: Model, q: Array, seed: int = 0) -> Array:
     i, j = rng.integers(0, len(q), size=(2, len(q)))
     mid = 0.5 * (q[i] + q[j])
     reach = CHORD * np.linalg.norm(q[i] - q[j], axis=1)
+    # the first-order distance will do for this test, and a midpoint near a centre or an axis,
+    # where the nearest point is ill-posed, costs the exact solver many iterations
     with np.errstate(invalid="ignore"):
-        near = np.minimum(np.abs(residuals(a, mid)), np.abs(residuals(b, mid))) <= reach
+        near = np.minimum(np.abs(residuals(a, mid, exact=False)),
+                          np.abs(residuals(b, mid, exact=False))) <= reach
     return np.concatenate([q, mid[near]])
 
 
