@@ -49,8 +49,8 @@ a. **Few circles** (``"circles"``). Measured along the axis of the first family 
    thickness is within that split distance (points spread along the axis make one thick
    level).
 b. **A cap too small** (``"cap"``). The winner's normals at the points span at most
-   :data:`CAP_DEGREES` (twice the largest angle between a normal and their mean: the patch is
-   a graph over its tangent plane) and the two surfaces differ by less than the noise over
+   :data:`CAP_DEGREES` (the largest angle between two of them: the patch is a graph over its
+   tangent plane) and the two surfaces differ by less than the noise over
    the points: "over this 10-degree cap the sphere and the circular paraboloid differ by at
    most 0.00045, less than the noise 0.019". Over a cap the families share the curvatures
    and part only in higher-order terms (a sphere and the paraboloid of its curvature by
@@ -124,9 +124,9 @@ MAX_LEVELS = 3
 LEVEL_POINTS = 3
 LEVEL_SIGMAS = 10.0
 LEVEL_FRACTION = 1e-3
-#: A cap: the winner's normals at the points span at most this many degrees, so that none is
-#: more than 45 degrees from their mean and the patch is a graph over its mean tangent plane
-#: with slopes up to 1 (a band round a cylinder or a whole ellipsoid is not a cap).
+#: A cap: no two of the winner's normals at the points are more than this many degrees
+#: apart, so that the patch is a graph over the tangent plane at its middle with slopes up to
+#: about 1 (a band round a cylinder, 180 degrees, or a whole ellipsoid is not a cap).
 CAP_DEGREES = 90.0
 
 
@@ -266,14 +266,12 @@ def levels(t: Array, gap: float) -> tuple[Array, Array]:
 
 
 def normal_span(normals: Array) -> float:
-    """Angular span of unit normals in degrees: twice the largest angle between one and their
-    mean (the apex angle of a cap's cone of normals)."""
-    m = normals.mean(axis=0)
-    norm = np.linalg.norm(m)
-    if not norm > 0:
-        return 360.0
-    cos = np.clip(normals @ (m / norm), -1.0, 1.0)
-    return float(2 * np.degrees(np.arccos(cos.min())))
+    """Angular span of unit normals in degrees: the largest angle between two of them (the
+    apex angle of a cap's cone of normals; 180 for a band round a cylinder)."""
+    if len(normals) < 2:
+        return 0.0
+    cos = np.clip(np.min(normals @ normals.T), -1.0, 1.0)
+    return float(np.degrees(np.arccos(cos)))
 
 
 def assess(winner: Model, candidates: list[Candidate], q: Array, centre: Array, scale: float,

@@ -97,9 +97,9 @@ def test_a_small_cap_does_not_tell_a_sphere_from_a_paraboloid(seed):
     c, R = result.surface.center, result.params["R"]
     inl = cloud.points[result.inliers]
     n = (inl - c) / np.linalg.norm(inl - c, axis=1)[:, None]
-    mean = n.mean(axis=0) / np.linalg.norm(n.mean(axis=0))
-    span = 2 * np.degrees(np.arccos(np.clip(n @ mean, -1, 1)).max())
-    assert abs(f["span_degrees"] - span) < 0.5  # over a subsample, about its own mean
+    m = n[np.random.default_rng(0).choice(len(n), 2000, replace=False)]
+    span = np.degrees(np.arccos(np.clip(m @ m.T, -1, 1)).max())  # the widest pair
+    assert abs(f["span_degrees"] - span) < 0.5  # the figure's subsample is 1000 points
     assert abs(span - 10.0) < 0.5  # and the cap is 10 degrees across
     # the noise: 0.02 per coordinate, so 0.02 along the normal
     assert f["noise"] == pytest.approx(0.02, rel=0.1)
@@ -277,6 +277,8 @@ def test_levels_and_span():
     assert sizes.tolist() == [3, 3, 1] and thick.max() <= 2e-9
     sizes, thick = levels(np.linspace(0, 1, 101), gap=0.1)  # spread out: one thick level
     assert sizes.tolist() == [101] and thick[0] == 1.0
-    t = np.radians([0.0, 5.0, -5.0])  # normals 5 degrees either side of z
-    normals = np.column_stack([np.zeros(3), np.sin(t), np.cos(t)])
+    t = np.radians([0.0, 5.0, -5.0, 1.0])  # normals up to 5 degrees either side of z
+    normals = np.column_stack([np.zeros(4), np.sin(t), np.cos(t)])
     assert normal_span(normals) == pytest.approx(10.0, rel=1e-9)
+    t = np.linspace(0, 2 * np.pi, 7)  # all round an axis
+    assert normal_span(np.column_stack([np.cos(t), np.sin(t), np.zeros(7)])) == 180.0
