@@ -401,6 +401,8 @@ def _sentence(reason: str, names: list[str], f: dict) -> str:
                 f" the circles they are up to {_g(f['gap_between'])} apart")
     where = ("between the points" if f["separates_at"] == 1 else
              f"{f['separates_at']:g} times as far out")
+    spread = ("between the points" if f["separates_at"] == 1 else
+              f"within {f['separates_at']:g} times their extent")
     if reason == "cap":
         return (f"{head}: over this {f['span_degrees']:.0f}-degree cap {pair} differ by at most"
                 f" {_g(f['gap'])}, less than the noise {_g(f['noise'])}, and part by more than"
@@ -408,4 +410,4 @@ def _sentence(reason: str, names: list[str], f: dict) -> str:
     return (f"{head}: their scores differ by {f['delta_score']:.1f} ({f['delta_fit']:.1f}"
             f" without the complexity charge), {pair} differ by at most {_g(f['gap'])} over"
             f" the points (noise {_g(f['noise'])}) and by more than {MATERIAL_SIGMAS:g} times"
-            f" the noise {where}")
+            f" the noise {spread}")
