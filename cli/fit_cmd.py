@@ -198,8 +198,8 @@ def ambiguity_lines(r: dict) -> list[str]:
     a = r.get("ambiguity")
     if not a:
         return []
-    return [f"  ambiguous   {a['why']}; to decide: a larger patch, face samples of a mesh, or"
-            f" --type with the family it is (e.g. --type {_type_name(a['between'][1])})"]
+    return [(f"  ambiguous   {a['why']}; to decide: a larger patch, face samples of a mesh, or"
+             f" --type with the family it is (e.g. --type {_type_name(a['between'][1])})")]
 
 
 def _type_name(label: str) -> str:

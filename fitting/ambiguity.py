@@ -169,7 +169,7 @@ class Ambiguity:
                 **{k: _num(v) for k, v in self.figures.items()}}
 
 
-def _num(v: float | int | None) -> float | int | None:
+def _num(v: float | None) -> float | int | None:
     if v is None or isinstance(v, int):
         return v
     return float(v) if math.isfinite(v) else None
@@ -371,7 +371,7 @@ def _circles(winner: Model, rivals: list[Model], q: Array, noise: float) -> int 
     # a level is a circle when it is thinner than the gaps that split the levels: points
     # spread along the axis make one thick level, not a circle
     if len(sizes) <= MAX_LEVELS and sizes.min() >= LEVEL_POINTS and thick.max() <= gap:
-        return int(len(sizes))
+        return len(sizes)
     return None
 
 
