@@ -46,7 +46,7 @@ from numpy.typing import ArrayLike
 from meshmap.analytic import AnalyticSurface
 from meshmap.build import make_surface
 from meshmap.errors import InputError, ParameterError
-from meshmap.fitting import algebraic
+from meshmap.fitting import algebraic, distances
 from meshmap.fitting.algebraic import robust_scale
 from meshmap.fitting.chunks import over_chunks
 from meshmap.fitting.families import Family, Model
@@ -204,8 +204,16 @@ def surface_distances(surface: AnalyticSurface, points: Array,
     """Signed orthogonal distances of (n, 3) world points, chunk by chunk on every core."""
     out = np.empty(len(points))
     shape, rotation, center = surface.shape, surface.rotation, surface.center
+    fast = distances.iterative(shape)
 
     def chunk(start: int, stop: int) -> None:
+        if fast:  # local coordinates by columns, for the fast roots
+            p = points[start:stop]
+            x, y, z = p[:, 0] - center[0], p[:, 1] - center[1], p[:, 2] - center[2]
+            cols = tuple(x * rotation[0, j] + y * rotation[1, j] + z * rotation[2, j]
+                         for j in range(3))
+            out[start:stop] = distances.distances(shape, cols)
+            return
         local = (points[start:stop] - center) @ rotation
         out[start:stop] = signed_distance(shape, local)[0]
 

@@ -29,6 +29,7 @@ import numpy as np
 
 from meshmap.analytic import Shape
 from meshmap.errors import ParameterError
+from meshmap.fitting import distances
 from meshmap.fitting.algebraic import robust_scale
 from meshmap.fitting.families import Family, Model
 from meshmap.fitting.lm import levenberg_marquardt
@@ -67,6 +68,8 @@ def signed_distance(shape: Shape, local: Array,
     """
     if not exact:
         return shape.implicit(local), local, shape.gradient(local)
+    if distances.iterative(shape):  # the same roots, fast (the quadrics without closed forms)
+        return distances.signed_distance(shape, local)
     return shape.signed_distance(local)
 
 
