@@ -136,6 +136,7 @@ def run(args: argparse.Namespace) -> int:
     if args.mesh:
         return run_mesh(args, targets)
     bar = Progress()
+    _preload_noise()
     try:
         points = load_points(args.scan, seed=args.seed,
                              progress=lambda d, t: bar("reading", d, t))
@@ -197,7 +198,8 @@ def serves_report(result, points, args: argparse.Namespace) -> dict:
 
     from meshmap.fitting.noise import local_noise, quadric_serves
 
-    size = float(np.linalg.norm(np.ptp(points, axis=0)))
+    # column by column: np.ptp(points, axis=0) is several times slower on an (n, 3) array
+    size = float(np.linalg.norm([np.ptp(points[:, i]) for i in range(3)]))
     out = quadric_serves(result.rms, local_noise(points, seed=args.seed), size)
     ratio = f"{out['ratio']:.3g} times" if out["ratio"] is not None else "above"
     cloud = "" if _has_faces(args.scan) else " --reconstruct poisson"
@@ -207,6 +209,14 @@ def serves_report(result, points, args: argparse.Namespace) -> dict:
         f" meshmap map --surface {args.scan}{cloud} ..., or meshmap fit {args.scan} --mesh"
         f"{cloud} -o surface.json") if not out["serves"] else ""
     return out
+
+
+def _preload_noise() -> None:
+    """Import what the local-noise estimate of :func:`serves_report` needs in the background,
+    while the scan is read and fitted."""
+    from meshmap.fitting.noise import preload
+
+    preload()
 
 
 def _has_faces(path: str) -> bool:

@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
-__all__ = ["NOISE_RATIO", "local_noise", "quadric_serves"]
+__all__ = ["NOISE_RATIO", "local_noise", "preload", "quadric_serves"]
 
 #: A fit serves when its RMS is at most this many times the local noise.
 NOISE_RATIO = 3.0
@@ -22,6 +22,30 @@ EXACT = 1e-9
 NEIGHBOURS = 24
 CENTRES = 2000
 POOL = 200_000
+
+
+def preload() -> None:
+    """Import what :func:`local_noise` needs (scipy's k-d tree and special functions, half a
+    second) in a background thread, so that the import runs while the scan is read and
+    fitted (numpy's passes release the GIL) rather than after them. Idempotent; the import
+    itself is Python's, so a :func:`local_noise` called meanwhile waits for it."""
+    import importlib
+    import threading
+
+    global _PRELOAD
+    if _PRELOAD is None:
+        def work() -> None:
+            try:
+                for name in ("scipy.spatial", "scipy.special"):
+                    importlib.import_module(name)
+            except ImportError:  # pragma: no cover - local_noise will say so itself
+                pass
+
+        _PRELOAD = threading.Thread(target=work, name="meshmap-preload", daemon=True)
+        _PRELOAD.start()
+
+
+_PRELOAD = None
 
 
 def local_noise(points: ArrayLike, *, seed: int = 0, neighbours: int = NEIGHBOURS,
@@ -74,9 +98,11 @@ def local_noise(points: ArrayLike, *, seed: int = 0, neighbours: int = NEIGHBOUR
     # six coefficients, and two more for the tilt of the frame, fitted to the same points;
     # with Gaussian noise each sum of squares is sigma^2 chi^2(dof): divide its median out
     dof = k - 8
-    from scipy.stats import chi2
+    # the median of chi^2(dof), chdtri(dof, 1/2), which scipy.stats.chi2.median also returns:
+    # scipy.special imports in a tenth of the time (scipy.stats takes half a second)
+    from scipy.special import chdtri
 
-    return float(np.sqrt(np.median(np.sum(resid ** 2, axis=1)) / chi2.median(dof)))
+    return float(np.sqrt(np.median(np.sum(resid ** 2, axis=1)) / chdtri(dof, 0.5)))
 
 
 def quadric_serves(rms: float, noise: float, size: float) -> dict:
