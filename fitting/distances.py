@@ -30,6 +30,8 @@ family, points near and far, on axes and ridges): the distances agree to 1e-12 o
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from meshmap.analytic import Shape
@@ -170,3 +172,96 @@ def signed_distance(shape: QuadricShape, local: Array) -> tuple[Array, Array, Ar
         r[bad], foot[bad], normal[bad] = shape.signed_distance(np.column_stack(
             [col[bad] for col in cols]))
     return r, foot, normal
+
+
+def _closed_form(shape: Shape, cols: tuple[Array, Array, Array]) -> Array | None:
+    """The closed-form signed distances of the plane, sphere, circular cylinder and cone and
+    torus from x, y, z columns (what their ``signed_distance`` computes, to rounding), or
+    None for the other shapes."""
+    x, y, z = cols
+    name, p = shape.name, shape.params
+    if name == "plane":
+        return z.copy()
+    if name == "sphere":
+        return np.sqrt(x * x + y * y + z * z) - p["R"]
+    if name == "torus":
+        rho = np.sqrt(x * x + y * y) - p["c"]
+        return np.sqrt(rho * rho + z * z) - p["a"]
+    if name in ("cylinder", "cone") and shape.circular:
+        rho = np.sqrt(x * x + y * y)
+        if name == "cylinder":
+            return rho - p["a"]
+        alpha = math.atan(p["a"])
+        return rho * math.cos(alpha) - np.abs(z) * math.sin(alpha)
+    return None
+
+
+def column_distances(shape: Shape, cols: tuple[Array, Array, Array]) -> Array:
+    """Signed orthogonal distances of local points given as x, y, z columns, for any shape:
+    a closed form, the fast roots (:func:`distances`) or the shape's own
+    :meth:`~meshmap.analytic.Shape.signed_distance`."""
+    if iterative(shape):
+        return distances(shape, cols)
+    r = _closed_form(shape, cols)
+    if r is None:
+        r = shape.signed_distance(np.column_stack(cols))[0]
+    return r
+
+
+def _closed_form_full(shape: Shape, local: Array) -> tuple[Array, Array, Array] | None:
+    """Distances, nearest points and unit normals of (n, 3) local points by the closed forms
+    of the circular cone, sphere, circular cylinder and torus, written by columns (what their
+    ``signed_distance`` computes, to rounding); None for other shapes, and for any set of
+    points holding one on an axis (or the torus' centre circle), which the shape's own code
+    treats specially."""
+    name, p = shape.name, shape.params
+    if name not in ("sphere", "torus") and not (
+            name in ("cylinder", "cone") and shape.circular):
+        return None
+    x, y, z = _columns(local)
+    rho = np.sqrt(x * x + y * y)
+    if not np.all(rho > 0):
+        return None
+    cx, cy = x / rho, y / rho
+    foot = np.empty((len(x), 3))
+    normal = np.empty((len(x), 3))
+    if name == "cone":  # the generator on the side of z: (sin a, +-cos a) in (rho, z)
+        alpha = math.atan(p["a"])
+        sa, ca = math.sin(alpha), math.cos(alpha)
+        up = z >= 0
+        t = rho * sa + np.abs(z) * ca
+        foot[:, 0], foot[:, 1] = t * sa * cx, t * sa * cy
+        foot[:, 2] = np.where(up, t * ca, -t * ca)
+        normal[:, 0], normal[:, 1] = ca * cx, ca * cy
+        normal[:, 2] = np.where(up, -sa, sa)
+        r = rho * ca - np.abs(z) * sa
+    elif name == "cylinder":
+        normal[:, 0], normal[:, 1], normal[:, 2] = cx, cy, 0.0
+        foot[:, 0], foot[:, 1], foot[:, 2] = p["a"] * cx, p["a"] * cy, z
+        r = rho - p["a"]
+    elif name == "sphere":
+        dist = np.sqrt(rho * rho + z * z)
+        normal[:, 0], normal[:, 1], normal[:, 2] = x / dist, y / dist, z / dist
+        foot[:] = p["R"] * normal
+        r = dist - p["R"]
+    else:  # torus: from the nearest point of the centre circle, a towards p
+        dr = rho - p["c"]
+        dist = np.sqrt(dr * dr + z * z)
+        if not np.all(dist > 0):
+            return None
+        t, s = dr / dist, z / dist
+        normal[:, 0], normal[:, 1], normal[:, 2] = t * cx, t * cy, s
+        ring = p["c"] + p["a"] * t
+        foot[:, 0], foot[:, 1], foot[:, 2] = ring * cx, ring * cy, p["a"] * s
+        r = dist - p["a"]
+    return r, foot, normal
+
+
+def shape_distance(shape: Shape, local: Array) -> tuple[Array, Array, Array]:
+    """:meth:`Shape.signed_distance <meshmap.analytic.Shape.signed_distance>` of (n, 3) local
+    points (distances, nearest points, unit normals), by the fast paths of this module where
+    they apply: the roots of :func:`signed_distance`, the closed forms by columns."""
+    if iterative(shape):
+        return signed_distance(shape, local)
+    got = _closed_form_full(shape, local)
+    return shape.signed_distance(local) if got is None else got

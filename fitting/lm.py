@@ -69,12 +69,14 @@ def levenberg_marquardt(fun: Callable[[Array], Array], x0: Array,
     lam, grow = None, 2.0
     while nfev < max_nfev and cost > 0:
         J = jac(x)
-        scale = np.maximum(scale, np.linalg.norm(J, axis=0))
+        # the scaled products from the unscaled ones (J^T J holds the column norms): no
+        # pass over J but the two products
+        JtJ, Jtf = J.T @ J, J.T @ f
+        scale = np.maximum(scale, np.sqrt(np.maximum(np.diag(JtJ), 0.0)))
         D = np.where(scale > 0, scale, 1.0)
-        Js = J / D
-        s2, V = np.linalg.eigh(Js.T @ Js)
+        s2, V = np.linalg.eigh(JtJ / np.outer(D, D))
         s2 = np.maximum(s2, 0.0)
-        h = V.T @ (Js.T @ f)  # the gradient in the eigenbasis
+        h = V.T @ (Jtf / D)  # the gradient in the eigenbasis
         if not s2[-1] > 0:  # no parameter moves the residuals
             break
         if np.max(np.abs(V @ h)) <= gtol * np.sqrt(cost):

@@ -56,7 +56,6 @@ from meshmap.fitting.refine import (
     inlier_threshold,
     refine_trimmed,
     residuals,
-    signed_distance,
     thickness,
 )
 from meshmap.fitting.rules import FAMILIES, RULES, families_for, resolve
@@ -204,18 +203,14 @@ def surface_distances(surface: AnalyticSurface, points: Array,
     """Signed orthogonal distances of (n, 3) world points, chunk by chunk on every core."""
     out = np.empty(len(points))
     shape, rotation, center = surface.shape, surface.rotation, surface.center
-    fast = distances.iterative(shape)
 
     def chunk(start: int, stop: int) -> None:
-        if fast:  # local coordinates by columns, for the fast roots
-            p = points[start:stop]
-            x, y, z = p[:, 0] - center[0], p[:, 1] - center[1], p[:, 2] - center[2]
-            cols = tuple(x * rotation[0, j] + y * rotation[1, j] + z * rotation[2, j]
-                         for j in range(3))
-            out[start:stop] = distances.distances(shape, cols)
-            return
-        local = (points[start:stop] - center) @ rotation
-        out[start:stop] = signed_distance(shape, local)[0]
+        # local coordinates by columns, for the closed forms and the fast roots
+        p = points[start:stop]
+        x, y, z = p[:, 0] - center[0], p[:, 1] - center[1], p[:, 2] - center[2]
+        cols = tuple(x * rotation[0, j] + y * rotation[1, j] + z * rotation[2, j]
+                     for j in range(3))
+        out[start:stop] = distances.column_distances(shape, cols)
 
     for _ in over_chunks(len(points), chunk, progress=progress):
         pass

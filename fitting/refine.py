@@ -33,6 +33,7 @@ from meshmap.fitting import distances
 from meshmap.fitting.algebraic import robust_scale
 from meshmap.fitting.families import Family, Model
 from meshmap.fitting.lm import levenberg_marquardt
+from meshmap.numerics import rotate
 from meshmap.surfaces import shape_class
 from meshmap.surfaces.quadric import QuadricShape
 
@@ -68,9 +69,7 @@ def signed_distance(shape: Shape, local: Array,
     """
     if not exact:
         return shape.implicit(local), local, shape.gradient(local)
-    if distances.iterative(shape):  # the same roots, fast (the quadrics without closed forms)
-        return distances.signed_distance(shape, local)
-    return shape.signed_distance(local)
+    return distances.shape_distance(shape, local)  # the shape's own, by faster paths
 
 
 def residuals(model: Model, q: Array, exact: bool = True) -> Array:
@@ -81,7 +80,7 @@ def residuals(model: Model, q: Array, exact: bool = True) -> Array:
     try:
         with np.errstate(all="ignore"):
             shape = make_shape(model.family, model.params)
-            local = (q - model.center) @ model.rotation
+            local = rotate(model.rotation.T, q - model.center)  # no BLAS: see rotate
             r, foot, _ = signed_distance(shape, local, exact)
     except (ParameterError, ArithmeticError):
         return np.full(len(q), np.inf)
@@ -149,7 +148,7 @@ def _lm(model: Model, q: Array, max_nfev: int, exact: bool) -> tuple[Model, floa
         if key not in cache:
             cache.clear()
             params, R, c = unpack(theta)
-            local = (q - c) @ R
+            local = rotate(R.T, q - c)
             try:
                 with np.errstate(all="ignore"):
                     shape = make_shape(fam, params)
