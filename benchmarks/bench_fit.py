@@ -2,14 +2,23 @@
 
 What is compared
 ----------------
-For each size (``--sizes``, default 1M and 5M points) two clouds are drawn with
-:func:`meshmap.fitting.synthetic.sample_cloud` in a random pose, with 0.5 % noise (of the
-surface's size) and 2 % outliers, and written as binary little-endian PLY (float32 x, y, z) to
-a temporary directory:
+For each size (``--sizes``, default 1M and 5M points) one cloud of every family (``--cases``,
+default all of :data:`CASES`) is drawn with :func:`meshmap.fitting.synthetic.sample_cloud` in a
+random pose, with 0.5 % noise (of the surface's size) and 2 % outliers, and written as binary
+little-endian PLY (float32 x, y, z) to a temporary directory. Each is a partial scan:
 
+* ``sphere-cap``: a cap of half-width 60 degrees of a sphere of radius 1.5;
 * ``cylinder``: half (180 degrees) of a circular cylinder of radius 0.4, as long as its
-  diameter;
-* ``sphere-cap``: a cap of half-width 60 degrees of a sphere of radius 1.5.
+  diameter; ``elliptic-cyl``: 240 degrees of an elliptic one (0.5, 0.3);
+* ``ellipsoid``: a whole triaxial ellipsoid (1, 0.7, 0.5); ``ellipsoid-cap``: the half
+  (a cap of 90 degrees about its shortest axis) of one of (1, 0.8, 0.6);
+* ``paraboloid``: a circular paraboloid patch up to height 1; ``ell-paraboloid``: 270 degrees
+  of an elliptic one; ``saddle``: a hyperbolic paraboloid patch;
+* ``cone``: a 240-degree sector of a circular cone between z = 0.3 and 1.3;
+* ``hyperboloid-1``: 270 degrees of a circular hyperboloid of one sheet; ``hyperboloid-2``:
+  one sheet of a hyperboloid of two, from its vertex to three times its height;
+* ``torus``: half (180 degrees of longitude) of a torus (1, 0.3);
+* ``plane``: a 300-degree sector of a disk.
 
 Two commands are then run on each file, each as its own process:
 
@@ -30,14 +39,18 @@ How
   list of modules it had loaded; a second interpreter that only imports those modules gives
   the baseline. "extra" is peak minus baseline, quoted against the raw array ``N * 3 * 8``
   bytes (the float64 points). Goal: meshmap's extra under 3x the raw array.
-* **Accuracy**: from meshmap's JSON, against the truth: radius relative error, axis angle
-  (cylinder), centre or axis-line offset relative to the radius, and inliers found against
-  the true inlier count. The floor's own plain least-squares quadric is read the same way, to
-  show what outliers do to it.
+* **Accuracy**: from meshmap's JSON, against the truth: the type found (it must be the true
+  one), the largest relative error of its parameters, the centre's offset (a cylinder's axis
+  line's, a plane's along its normal) over the surface's size, the angle of the local z axis
+  (and x axis, where the surface is not one of revolution), the RMS over the noise's sigma,
+  and inliers found against the true inlier count. For the sphere and the circular cylinder
+  the floor's own plain least-squares quadric is read the same way, to show what outliers do
+  to it.
 
 Machines here are noisy (two cores): read the ratios, not the absolute times.
 
-    python benchmarks/bench_fit.py [--sizes 1e6,5e6] [--repeat 3] [--force] [--keep DIR]
+    python benchmarks/bench_fit.py [--sizes 1e6,5e6] [--cases sphere-cap,torus] [--repeat 3]
+        [--force] [--no-memory] [--keep DIR]
 """
 
 from __future__ import annotations
@@ -60,9 +73,26 @@ from meshmap.fitting.synthetic import Cloud, sample_cloud
 HERE = Path(__file__).resolve().parent
 FLOOR = HERE / "floor_fit.py"
 
+#: One partial scan of every family: a cap, a sector or a patch (the region options of
+#: sample_cloud), parameters in the fit's standard form (a >= b, a >= b >= c).
 CASES = {
-    "cylinder": {"kind": "cylinder", "params": {"a": 0.4}, "coverage": 180, "length": 0.8},
     "sphere-cap": {"kind": "sphere", "params": {"R": 1.5}, "coverage": 60},
+    "cylinder": {"kind": "cylinder", "params": {"a": 0.4}, "coverage": 180, "length": 0.8},
+    "elliptic-cyl": {"kind": "cylinder", "params": {"a": 0.5, "b": 0.3}, "coverage": 240,
+                     "length": 1.0},
+    "ellipsoid": {"kind": "ellipsoid", "params": {"a": 1.0, "b": 0.7, "c": 0.5}},
+    "ellipsoid-cap": {"kind": "ellipsoid", "params": {"a": 1.0, "b": 0.8, "c": 0.6},
+                      "coverage": 90},
+    "paraboloid": {"kind": "paraboloid", "params": {"a": 0.8}, "coverage": 360},
+    "ell-paraboloid": {"kind": "paraboloid", "params": {"a": 1.0, "b": 0.6},
+                       "coverage": 270},
+    "saddle": {"kind": "hyperbolic-paraboloid", "params": {"a": 1.2, "b": 0.8}},
+    "cone": {"kind": "cone", "params": {"a": 0.5}, "coverage": 240},
+    "hyperboloid-1": {"kind": "hyperboloid-one-sheet", "params": {"a": 0.5, "c": 0.8},
+                      "coverage": 270},
+    "hyperboloid-2": {"kind": "hyperboloid-two-sheets", "params": {"a": 0.6, "c": 0.5}},
+    "torus": {"kind": "torus", "params": {"c": 1.0, "a": 0.3}, "coverage": 180},
+    "plane": {"kind": "plane", "params": {}, "coverage": 300},
 }
 NOISE, OUTLIERS = 0.005, 0.02
 
@@ -176,12 +206,13 @@ def _line_offset(point, c0, axis) -> float:
 
 
 def truth_errors(cloud: Cloud, radius: float | list[float] | None, axis, center) -> dict:
-    """Errors of a sphere / cylinder estimate against the cloud's truth."""
+    """Errors of a sphere / cylinder estimate against the cloud's truth (the floor's)."""
     r_true = cloud.params["R"] if cloud.kind == "sphere" else cloud.params["a"]
     out: dict = {}
     if radius is not None:
         radii = np.atleast_1d(np.asarray(radius, float))
-        out["radius_err"] = float(np.max(np.abs(radii - r_true)) / r_true)
+        out["param_err"] = float(np.max(np.abs(radii - r_true)) / r_true)
+        out["param"] = "R" if cloud.kind == "sphere" else "a"
     if center is not None:
         if cloud.kind == "sphere":
             out["center_err"] = float(np.linalg.norm(np.asarray(center) - cloud.center) / r_true)
@@ -193,24 +224,47 @@ def truth_errors(cloud: Cloud, radius: float | list[float] | None, axis, center)
     return out
 
 
+#: The families whose centre slides along the axis (the offset of the axis line is compared)
+#: and whose centre slides in the surface (the offset along the normal is compared).
+_LINE_CENTRE = ("cylinder",)
+_PLANE_CENTRE = ("plane",)
+
+
 def meshmap_errors(cloud: Cloud, doc: dict) -> dict:
-    """Errors of ``meshmap fit --json``'s answer (the surface under ``surface``; versions
-    before 0.2 wrote its fields at the top, which is read too, to compare versions)."""
+    """Errors of ``meshmap fit --json``'s answer against the truth, for every family.
+
+    ``param_err``: the largest relative error of the parameters both have (a circular fit
+    writes ``a`` only), with its name; ``center_err``: the offset of the fitted centre from
+    the true one (cylinder: of the true centre from the fitted axis line; plane: along the
+    normal) over the surface's size; ``axis_deg``: the angle between the local z axes, and
+    between the x axes too where the truth is not a surface of revolution (sign ignored);
+    ``type_ok``: the fitted type is the true one.
+    """
     surface = doc.get("surface", doc)
     p = surface.get("params") or {}
     rot = np.asarray(surface["rotation"], float)
-    radius = None
-    if surface.get("type") == "sphere":
-        radius = p.get("R")
-    elif surface.get("type") in ("cylinder",):
-        radius = [p["a"], p.get("b", p["a"])]
-    elif surface.get("type") == "ellipsoid":
-        radius = [p["a"], p["b"], p["c"]]
-    axis = rot[:, 2] if cloud.kind == "cylinder" else None
-    out = truth_errors(cloud, radius, axis, surface.get("center"))
-    out["type"] = surface.get("type")
-    out["rms"] = doc.get("rms")
-    out["inliers"] = doc.get("inliers")
+    center = np.asarray(surface["center"], float)
+    out: dict = {"type": surface.get("type"), "type_ok": surface.get("type") == cloud.kind,
+                 "rms": doc.get("rms"), "inliers": doc.get("inliers")}
+    if not out["type_ok"]:
+        return out
+    errs = {k: abs(p[k] - v) / v for k, v in cloud.params.items() if k in p}
+    if errs:
+        worst = max(errs, key=errs.get)
+        out["param"], out["param_err"] = worst, float(errs[worst])
+    scale = cloud.scale
+    if cloud.kind in _LINE_CENTRE:
+        out["center_err"] = _line_offset(cloud.center, center, rot[:, 2]) / scale
+    elif cloud.kind in _PLANE_CENTRE:
+        out["center_err"] = abs(float(np.dot(cloud.center - center, rot[:, 2]))) / scale
+    else:
+        out["center_err"] = float(np.linalg.norm(center - cloud.center)) / scale
+    if cloud.kind != "sphere":
+        angles = [_angle(rot[:, 2], cloud.rotation[:, 2])]
+        circular = "b" not in cloud.params or cloud.params["b"] == cloud.params["a"]
+        if cloud.kind == "ellipsoid" or (not circular and cloud.kind != "plane"):
+            angles.append(_angle(rot[:, 0], cloud.rotation[:, 0]))
+        out["axis_deg"] = max(angles)
     return out
 
 
@@ -328,9 +382,11 @@ def bench_file(args, case: str, n: int, path: Path, tmp: Path) -> dict:
             row["meshmap_acc"] = meshmap_errors(cloud, json.loads(out["meshmap"].stdout))
         except (ValueError, KeyError, TypeError) as err:
             failed["meshmap"] = f"unreadable --json output ({err})"
-    if "floor" in out:
+    if "floor" in out and cloud.kind in ("sphere", "cylinder") and cloud.params.get(
+            "b", cloud.params.get("a")) == cloud.params.get("a"):
         row["floor_acc"] = floor_errors(cloud, out["floor"].stdout)
     row["n_inliers"] = n - round(OUTLIERS * n)
+    row["sigma"] = cloud.sigma
     if not args.no_memory:
         for tool in ("floor", "meshmap"):
             if tool not in failed:
@@ -343,7 +399,7 @@ def print_report(rows: list[dict], args) -> None:
     print()
     print(f"Wall time (median of {args.repeat}; process start and imports included) and peak"
           " memory")
-    print(f"{'cloud':<11} {'points':>9} {'tool':<8} {'wall s':>7} {'ratio':>6}  "
+    print(f"{'cloud':<14} {'points':>9} {'tool':<8} {'wall s':>7} {'ratio':>6}  "
           f"{'peak MiB':>8} {'base MiB':>8} {'extra MiB':>9} {'extra/raw':>9}")
     for r in rows:
         floor_t = statistics.median(r["times"]["floor"]) if r["times"]["floor"] else None
@@ -356,33 +412,40 @@ def print_report(rows: list[dict], args) -> None:
                 peak, base = mem[0] / mib, mem[1] / mib
                 extra = peak - base
                 rel = (mem[0] - mem[1]) / r["raw"]
-            print(f"{r['case']:<11} {r['n']:>9,} {tool:<8} {_fmt(t, '.2f'):>7} "
+            print(f"{r['case']:<14} {r['n']:>9,} {tool:<8} {_fmt(t, '.2f'):>7} "
                   f"{_fmt(ratio, '.2f'):>6}  {_fmt(peak, '.0f'):>8} {_fmt(base, '.0f'):>8} "
                   f"{_fmt(extra, '.0f'):>9} {_fmt(rel, '.2f'):>9}")
     raw = ", ".join(f"{n:,} -> {n * 24 / mib:.0f} MiB" for n in sorted({r["n"] for r in rows}))
     print(f"(raw array N*3*8: {raw}; goals at 5M: meshmap ratio <= 3, meshmap extra/raw < 3)")
 
     print()
-    print("Accuracy against the truth (radius: relative; centre: offset of the centre, or of the"
-          " axis line, / radius)")
-    print(f"{'cloud':<11} {'points':>9} {'tool':<8} {'type':<10} {'radius err':>10} "
-          f"{'centre err':>10} {'axis deg':>8} {'rms':>9} {'inliers':>11}")
+    print("Accuracy against the truth (param: the largest relative error of a parameter;"
+          " centre: offset / size; axis: z, and x where not of revolution)")
+    print(f"{'cloud':<14} {'points':>9} {'tool':<8} {'type':<30} {'param err':>12} "
+          f"{'centre err':>10} {'axis deg':>8} {'rms/sigma':>9} {'inliers':>9}")
     for r in rows:
         for tool in ("floor", "meshmap"):
             acc = r.get(f"{tool}_acc")
             if acc is None:
                 continue
-            typ = acc.get("type", "quadric") if tool == "meshmap" else "quadric"
+            if tool == "meshmap":
+                typ = f"{acc.get('type')} ({'ok' if acc.get('type_ok') else 'WRONG'})"
+            else:
+                typ = "quadric"
             inl = acc.get("inliers")
             inl_s = "-" if inl is None else f"{inl / r['n_inliers']:.4f}x"
-            print(f"{r['case']:<11} {r['n']:>9,} {tool:<8} {typ!s:<10} "
-                  f"{_fmt(acc.get('radius_err'), '.2e'):>10} "
+            perr = acc.get("param_err")
+            perr_s = "-" if perr is None else f"{acc['param']} {perr:.2e}"
+            rms = acc.get("rms")
+            rel = rms / r["sigma"] if (rms is not None and r.get("sigma")) else None
+            print(f"{r['case']:<14} {r['n']:>9,} {tool:<8} {typ:<30} {perr_s:>12} "
                   f"{_fmt(acc.get('center_err'), '.2e'):>10} "
-                  f"{_fmt(acc.get('axis_deg'), '.3f'):>8} {_fmt(acc.get('rms'), '.3g'):>9} "
-                  f"{inl_s:>11}")
-    print(f"(noise sigma = {NOISE:g} x the radius per coordinate; 'inliers' is meshmap's count"
-          " / the true inlier count; floor = plain least squares over all points, outliers"
-          " included)")
+                  f"{_fmt(acc.get('axis_deg'), '.3f'):>8} {_fmt(rel, '.4f'):>9} "
+                  f"{inl_s:>9}")
+    print(f"(noise sigma = {NOISE:g} x the surface's size per coordinate; rms/sigma: meshmap's"
+          " RMS over sigma (trimming at 3 robust sigmas gives about 0.99); 'inliers' is"
+          " meshmap's count / the true inlier count; floor (sphere and circular cylinder"
+          " only) = plain least squares over all points, outliers included)")
     notes = [(r, tool, why) for r in rows for tool, why in r["failed"].items()]
     if notes:
         print()
