@@ -134,11 +134,11 @@ def test_final_pass_on_hard_points_matches_the_exact_one():
     rng = np.random.default_rng(3)
     local = _hard_points(surface.shape, rng, 2000)
     world = local @ surface.rotation.T + surface.center
-    _, _, rms = _exact_final_pass(surface, world, 0.1)
+    r0, inliers, rms = _exact_final_pass(surface, world, 0.1)
     r = surface_distances(surface, world)
-    r0 = surface.shape.signed_distance((world - surface.center) @ surface.rotation)[0]
     assert np.max(np.abs(r - r0)) <= 1e-12 * surface.shape.size
-    assert np.array_equal(np.abs(r) <= 0.1, np.abs(r0) <= 0.1)
+    assert np.array_equal(np.abs(r) <= 0.1, inliers)
+    assert float(np.sqrt(np.mean(r[inliers] ** 2))) == pytest.approx(rms, rel=1e-12)
 
 
 def test_fit_stays_deterministic():
