@@ -10,7 +10,8 @@ points of a fit's final pass:
 
 * Newton's method starts from the first Newton step, ``mu = g / (2 |w|^2)`` at ``p``: the
   first-order (Sampson) distance along the normal, within ``O(kappa r^2)`` of the root for a
-  point at distance ``r`` near the surface, so that 3 or 4 more steps reach rounding;
+  point at distance ``r`` near the surface, and Halley's method (cubic) follows, so that
+  two steps reach rounding;
 * the arithmetic is written out by coordinate on 1-D columns (no ``(n, 3)`` temporaries or
   reductions over a last axis of length 3), on the whole chunk for :data:`FULL_STEPS` steps,
   then on the few points left (outliers far from the surface) for up to :data:`MORE_STEPS`;
@@ -41,7 +42,7 @@ Array = np.ndarray
 
 #: Halley steps on every point of a chunk, then on the points not yet accepted.
 FULL_STEPS = 2
-MORE_STEPS = 24
+MORE_STEPS = 8
 #: A root is accepted when its last step moved the distance by at most this times
 #: ``size + |r|``: Halley's method converges cubically, so the error left after that step
 #: is of the order of the cube (measured: below 1e-15 of the size).
@@ -94,13 +95,16 @@ def _evaluate(cols: tuple[Array, Array, Array], d: Array, b: Array, c: float,
 
 
 def _roots(cols: tuple[Array, Array, Array], d: Array, b: Array, c: float, size: float,
-           steps: int) -> tuple[Array, Array, Array]:
-    """Halley's method on ``mu`` for the points ``cols`` (x, y, z columns), from the
-    first-order start: ``(mu, |w|, ok)``, ``ok`` where the root is accepted (module doc)."""
+           steps: int, mu: Array | None = None) -> tuple[Array, Array, Array]:
+    """Halley's method on ``mu`` for the points ``cols`` (x, y, z columns), from ``mu`` or
+    the first-order start: ``(mu, |w|, ok)``, ``ok`` where the root is accepted (module
+    doc)."""
     with np.errstate(all="ignore"):
-        g, s, _, _, ww = _evaluate(cols, d, b, c, None)
-        mu = g / (2.0 * s)  # Newton's first step from mu = 0: the first-order distance
-        moved = np.abs(mu) * np.sqrt(ww)
+        if mu is None:
+            g, s, _, _, ww = _evaluate(cols, d, b, c, None)
+            mu = g / (2.0 * s)  # Newton's first step from mu = 0: the first-order distance
+        moved = np.full(len(mu), np.inf)
+        step = np.zeros(len(mu))
         for _ in range(steps):
             g, s, t, u, ww = _evaluate(cols, d, b, c, mu)
             step = g / (2.0 * s)  # Newton's step, then Halley's correction of it
@@ -111,7 +115,7 @@ def _roots(cols: tuple[Array, Array, Array], d: Array, b: Array, c: float, size:
             if not np.any(moved > TOLERANCE * size):  # NaN (a point on an axis) is not
                 break  # waited for: it goes to the shape's solver
         # |w| at the new mu, to second order in the last step
-        nw = np.sqrt(np.maximum(ww - 2.0 * step * u, 0.0)) if steps else np.sqrt(ww)
+        nw = np.sqrt(np.maximum(ww - 2.0 * step * u, 0.0))
         ok = moved <= TOLERANCE * (size + np.abs(mu) * nw)
         for i in range(3):
             if d[i] != 0:
@@ -125,7 +129,7 @@ def _solve(cols: tuple[Array, Array, Array], d: Array, b: Array, c: float,
     mu, nw, ok = _roots(cols, d, b, c, size, FULL_STEPS)
     left = np.flatnonzero(~ok)
     if len(left):
-        got = _roots(tuple(col[left] for col in cols), d, b, c, size, MORE_STEPS)
+        got = _roots(tuple(col[left] for col in cols), d, b, c, size, MORE_STEPS, mu[left])
         mu[left], nw[left], ok[left] = got
     return mu, nw, ok
 
@@ -135,14 +139,24 @@ def _columns(local: Array) -> tuple[Array, Array, Array]:
     return cols[0], cols[1], cols[2]
 
 
-def distances(shape: QuadricShape, cols: tuple[Array, Array, Array]) -> Array:
+def distances(shape: QuadricShape, cols: tuple[Array, Array, Array],
+              defer: bool = False) -> Array | tuple[Array, Array]:
     """Signed orthogonal distances of local points given as x, y, z columns (sign of
-    :meth:`~meshmap.analytic.Shape.implicit`: positive outside)."""
+    :meth:`~meshmap.analytic.Shape.implicit`: positive outside).
+
+    With ``defer`` the points the fast roots do not accept are left to the caller:
+    ``(r, rejected)``, ``r`` undefined at the indices ``rejected`` (one call of the shape's
+    solver for all the chunks of a pass costs far less than one per chunk: its iterations
+    are Python loops whatever the number of points).
+    """
     d, b, c = shape.coefficients_local()
     size = float(shape.size)
     mu, nw, ok = _solve(cols, d, b, c, size)
-    r = mu * nw
+    with np.errstate(all="ignore"):
+        r = mu * nw
     bad = np.flatnonzero(~ok)
+    if defer:
+        return r, bad
     if len(bad):
         local = np.column_stack([col[bad] for col in cols])
         r[bad] = shape.signed_distance(local)[0]
@@ -196,16 +210,17 @@ def _closed_form(shape: Shape, cols: tuple[Array, Array, Array]) -> Array | None
     return None
 
 
-def column_distances(shape: Shape, cols: tuple[Array, Array, Array]) -> Array:
+def column_distances(shape: Shape, cols: tuple[Array, Array, Array],
+                     defer: bool = False) -> Array | tuple[Array, Array]:
     """Signed orthogonal distances of local points given as x, y, z columns, for any shape:
-    a closed form, the fast roots (:func:`distances`) or the shape's own
-    :meth:`~meshmap.analytic.Shape.signed_distance`."""
+    a closed form, the fast roots (:func:`distances`, whose ``defer`` this passes on: then
+    ``(r, rejected)``) or the shape's own :meth:`~meshmap.analytic.Shape.signed_distance`."""
     if iterative(shape):
-        return distances(shape, cols)
+        return distances(shape, cols, defer)
     r = _closed_form(shape, cols)
     if r is None:
         r = shape.signed_distance(np.column_stack(cols))[0]
-    return r
+    return (r, np.zeros(0, dtype=np.intp)) if defer else r
 
 
 def _closed_form_full(shape: Shape, local: Array) -> tuple[Array, Array, Array] | None:

@@ -204,16 +204,20 @@ def surface_distances(surface: AnalyticSurface, points: Array,
     out = np.empty(len(points))
     shape, rotation, center = surface.shape, surface.rotation, surface.center
 
-    def chunk(start: int, stop: int) -> None:
-        # local coordinates by columns, for the closed forms and the fast roots
+    def chunk(start: int, stop: int) -> Array:
+        # local coordinates by columns, for the closed forms and the fast roots; the points
+        # these do not take (near axes and ridges) are solved all together below
         p = points[start:stop]
         x, y, z = p[:, 0] - center[0], p[:, 1] - center[1], p[:, 2] - center[2]
         cols = tuple(x * rotation[0, j] + y * rotation[1, j] + z * rotation[2, j]
                      for j in range(3))
-        out[start:stop] = distances.column_distances(shape, cols)
+        out[start:stop], rejected = distances.column_distances(shape, cols, defer=True)
+        return rejected + start
 
-    for _ in over_chunks(len(points), chunk, progress=progress):
-        pass
+    left = [rows for rows in over_chunks(len(points), chunk, progress=progress) if len(rows)]
+    if left:
+        rows = np.concatenate(left)
+        out[rows] = shape.signed_distance((points[rows] - center) @ rotation)[0]
     return out
 
 
