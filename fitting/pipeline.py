@@ -27,6 +27,10 @@ its RMS radius 1; the whole cloud's when it is small):
 4. **Exact refinement** of the winner on the orthogonal distance (:data:`FINAL_POINTS`), so
    noise does not bias its parameters; then the **standard form** by its type's fixed rules
    (:func:`canonical`) and residuals, inliers and RMS over every point, chunk by chunk.
+   These are exact orthogonal distances (closed forms, or the Lagrange root by
+   :mod:`~meshmap.fitting.distances`, which agrees with the shapes' own solvers to 1e-12 of
+   the surface's size): the RMS has that precision, and the inliers differ from an all-exact
+   computation only for points within it of the threshold.
 
 Each type's families, first guesses and standard-form rules are its entry in
 :data:`~meshmap.fitting.rules.RULES`. ``type`` restricts the fit to one type's families or to
@@ -146,10 +150,13 @@ class Fit:
     params : dict
         Parameters in the paper's standard form (input units).
     rms : float
-        RMS orthogonal distance of the inliers to the surface (input units).
+        RMS orthogonal distance of the inliers to the surface (input units), from the exact
+        distance of every point, to 1e-12 of the surface's size
+        (:mod:`~meshmap.fitting.distances`).
     inliers : (n,) bool
         Which of the points given to :func:`fit` (after dropping non-finite rows) are within
-        ``threshold`` of the surface.
+        ``threshold`` of the surface (by the same distances: exact but for points within
+        1e-12 of the size from the threshold).
     threshold : float
         The inlier distance: three robust standard deviations of the residuals, and at least
         :data:`PRECISION_ULPS` times the precision of the coordinates
