@@ -136,7 +136,6 @@ def run(args: argparse.Namespace) -> int:
     if args.mesh:
         return run_mesh(args, targets)
     bar = Progress()
-    _preload_noise()
     try:
         points = load_points(args.scan, seed=args.seed,
                              progress=lambda d, t: bar("reading", d, t))
@@ -209,14 +208,6 @@ def serves_report(result, points, args: argparse.Namespace) -> dict:
         f" meshmap map --surface {args.scan}{cloud} ..., or meshmap fit {args.scan} --mesh"
         f"{cloud} -o surface.json") if not out["serves"] else ""
     return out
-
-
-def _preload_noise() -> None:
-    """Import what the local-noise estimate of :func:`serves_report` needs in the background,
-    while the scan is read and fitted."""
-    from meshmap.fitting.noise import preload
-
-    preload()
 
 
 def _has_faces(path: str) -> bool:

@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
-__all__ = ["NOISE_RATIO", "local_noise", "preload", "quadric_serves"]
+__all__ = ["NOISE_RATIO", "local_noise", "quadric_serves"]
 
 #: A fit serves when its RMS is at most this many times the local noise.
 NOISE_RATIO = 3.0
@@ -22,30 +22,6 @@ EXACT = 1e-9
 NEIGHBOURS = 24
 CENTRES = 2000
 POOL = 200_000
-
-
-def preload() -> None:
-    """Import what :func:`local_noise` needs (scipy's k-d tree and special functions, half a
-    second) in a background thread, so that the import runs while the scan is read and
-    fitted (numpy's passes release the GIL) rather than after them. Idempotent; the import
-    itself is Python's, so a :func:`local_noise` called meanwhile waits for it."""
-    import importlib
-    import threading
-
-    global _PRELOAD
-    if _PRELOAD is None:
-        def work() -> None:
-            try:
-                for name in ("scipy.spatial", "scipy.special"):
-                    importlib.import_module(name)
-            except ImportError:  # pragma: no cover - local_noise will say so itself
-                pass
-
-        _PRELOAD = threading.Thread(target=work, name="meshmap-preload", daemon=True)
-        _PRELOAD.start()
-
-
-_PRELOAD = None
 
 
 def local_noise(points: ArrayLike, *, seed: int = 0, neighbours: int = NEIGHBOURS,
