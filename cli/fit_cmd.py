@@ -335,7 +335,8 @@ def serves_report(result, points, args: argparse.Namespace) -> dict:
 
     from meshmap.fitting.noise import local_noise, quadric_serves
 
-    size = float(np.linalg.norm(np.ptp(points, axis=0)))
+    # column by column: np.ptp(points, axis=0) is several times slower on an (n, 3) array
+    size = float(np.linalg.norm([np.ptp(points[:, i]) for i in range(3)]))
     out = quadric_serves(result.rms, local_noise(points, seed=args.seed), size)
     ratio = f"{out['ratio']:.3g} times" if out["ratio"] is not None else "above"
     cloud = "" if _has_faces(args.scan) else " --reconstruct poisson"

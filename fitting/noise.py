@@ -74,9 +74,11 @@ def local_noise(points: ArrayLike, *, seed: int = 0, neighbours: int = NEIGHBOUR
     # six coefficients, and two more for the tilt of the frame, fitted to the same points;
     # with Gaussian noise each sum of squares is sigma^2 chi^2(dof): divide its median out
     dof = k - 8
-    from scipy.stats import chi2
+    # the median of chi^2(dof), chdtri(dof, 1/2), which scipy.stats.chi2.median also returns:
+    # scipy.special imports in a tenth of the time (scipy.stats takes half a second)
+    from scipy.special import chdtri
 
-    return float(np.sqrt(np.median(np.sum(resid ** 2, axis=1)) / chi2.median(dof)))
+    return float(np.sqrt(np.median(np.sum(resid ** 2, axis=1)) / chdtri(dof, 0.5)))
 
 
 def quadric_serves(rms: float, noise: float, size: float) -> dict:

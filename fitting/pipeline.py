@@ -27,6 +27,10 @@ its RMS radius 1; the whole cloud's when it is small):
 4. **Exact refinement** of the winner on the orthogonal distance (:data:`FINAL_POINTS`), so
    noise does not bias its parameters; then the **standard form** by its type's fixed rules
    (:func:`canonical`) and residuals, inliers and RMS over every point, chunk by chunk.
+   These are exact orthogonal distances (closed forms, or the Lagrange root by
+   :mod:`~meshmap.fitting.distances`, which agrees with the shapes' own solvers to 1e-12 of
+   the surface's size): the RMS has that precision, and the inliers differ from an all-exact
+   computation only for points within it of the threshold.
 
 Each type's families, first guesses and standard-form rules are its entry in
 :data:`~meshmap.fitting.rules.RULES`. ``type`` restricts the fit to one type's families or to
@@ -46,7 +50,7 @@ from numpy.typing import ArrayLike
 from meshmap.analytic import AnalyticSurface
 from meshmap.build import make_surface
 from meshmap.errors import InputError, ParameterError
-from meshmap.fitting import algebraic
+from meshmap.fitting import algebraic, distances
 from meshmap.fitting.algebraic import robust_scale
 from meshmap.fitting.ambiguity import Ambiguity, assess
 from meshmap.fitting.chunks import over_chunks
@@ -57,7 +61,6 @@ from meshmap.fitting.refine import (
     inlier_threshold,
     refine_trimmed,
     residuals,
-    signed_distance,
     thickness,
 )
 from meshmap.fitting.rules import FAMILIES, RULES, families_for, resolve
@@ -148,10 +151,13 @@ class Fit:
     params : dict
         Parameters in the paper's standard form (input units).
     rms : float
-        RMS orthogonal distance of the inliers to the surface (input units).
+        RMS orthogonal distance of the inliers to the surface (input units), from the exact
+        distance of every point, to 1e-12 of the surface's size
+        (:mod:`~meshmap.fitting.distances`).
     inliers : (n,) bool
         Which of the points given to :func:`fit` (after dropping non-finite rows) are within
-        ``threshold`` of the surface.
+        ``threshold`` of the surface (by the same distances: exact but for points within
+        1e-12 of the size from the threshold).
     threshold : float
         The inlier distance: three robust standard deviations of the residuals, and at least
         :data:`PRECISION_ULPS` times the precision of the coordinates
@@ -211,12 +217,20 @@ def surface_distances(surface: AnalyticSurface, points: Array,
     out = np.empty(len(points))
     shape, rotation, center = surface.shape, surface.rotation, surface.center
 
-    def chunk(start: int, stop: int) -> None:
-        local = (points[start:stop] - center) @ rotation
-        out[start:stop] = signed_distance(shape, local)[0]
+    def chunk(start: int, stop: int) -> Array:
+        # local coordinates by columns, for the closed forms and the fast roots; the points
+        # these do not take (near axes and ridges) are solved all together below
+        p = points[start:stop]
+        x, y, z = p[:, 0] - center[0], p[:, 1] - center[1], p[:, 2] - center[2]
+        cols = tuple(x * rotation[0, j] + y * rotation[1, j] + z * rotation[2, j]
+                     for j in range(3))
+        out[start:stop], rejected = distances.column_distances(shape, cols, defer=True)
+        return rejected + start
 
-    for _ in over_chunks(len(points), chunk, progress=progress):
-        pass
+    left = [rows for rows in over_chunks(len(points), chunk, progress=progress) if len(rows)]
+    if left:
+        rows = np.concatenate(left)
+        out[rows] = shape.signed_distance((points[rows] - center) @ rotation)[0]
     return out
 
 
