@@ -96,6 +96,10 @@ def levenberg_marquardt(fun: Callable[[Array], Array], x0: Array,
             rho = (cost - cost_new) / predicted if predicted > 0 else -1.0
             if rho > 0:
                 break
+            if predicted <= ftol * cost:
+                # MINPACK's ftol test on the predicted reduction: at the minimum (a restart
+                # from the solution) more damping would only shrink a step worth nothing
+                return Result(x, f, nfev, True)
             lam *= grow
             grow *= 2.0
             if nfev >= max_nfev:
