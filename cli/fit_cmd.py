@@ -73,6 +73,7 @@ def add_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.add_argument("--seed", type=int, default=0,
                    help="seed of the subsampling, >= 0 (same seed, same result; default 0)")
+    p.add_argument("--near", metavar="X,Y,Z", help="a point on the part: with --radius, keep the points within R of it; with --cluster, keep the cluster nearest it; with --segments, the segment under it")
     from meshmap.cli.options import add_mesh_args
 
     p.add_argument("--mesh", action="store_true",
@@ -86,6 +87,14 @@ def add_args(p: argparse.ArgumentParser) -> None:
                    help="with --mesh: centre of the region and of the chart (default: the"
                         " mesh's geodesic centre)")
     add_mesh_args(p, whole=True)
+    _add_segment_args(p)
+
+
+def _add_segment_args(p: argparse.ArgumentParser) -> None:
+    """``--segments`` and ``--angle`` (:mod:`meshmap.cli.fit_segments`)."""
+    from meshmap.cli import fit_segments
+
+    fit_segments.add_args(p)
 
 
 def _targets(args: argparse.Namespace) -> list[tuple[str, str]]:
@@ -122,7 +131,15 @@ def check_args(args: argparse.Namespace) -> list[tuple[str, str]]:
             raise ParameterError(f"--{given[0]} applies with --mesh only")
     elif args.type is not None:
         raise ParameterError("--mesh flattens the mesh itself; drop --type")
+    _check_segments(args)
     return targets
+
+
+def _check_segments(args: argparse.Namespace) -> None:
+    """The options of ``--segments`` (:func:`meshmap.cli.fit_segments.check_args`)."""
+    from meshmap.cli import fit_segments
+
+    fit_segments.check_args(args)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -135,6 +152,10 @@ def run(args: argparse.Namespace) -> int:
     targets = check_args(args)
     if args.mesh:
         return run_mesh(args, targets)
+    if args.segments:
+        from meshmap.cli import fit_segments
+
+        return fit_segments.run(args, targets)
     bar = Progress()
     try:
         points = load_points(args.scan, seed=args.seed,
