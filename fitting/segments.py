@@ -18,8 +18,8 @@ one region: no angle tells them apart.
 **Clouds** (:func:`cloud_regions`). Normals and surface variation ``l0 / (l0 + l1 + l2)``
 (the eigenvalues of each point's neighbourhood covariance, Open3D's ``estimate_covariances``
 over its :data:`NEIGHBOURS` nearest points) say where the cloud is smooth: points whose
-variation is at most :data:`VARIATION` times the cloud's median, and at most
-:data:`MAX_VARIATION`, are smooth. Smooth points grow into regions through the k-nearest
+variation is at most :data:`SMOOTH_VARIATION` (or :data:`VARIATION` times the cloud's median,
+where noise raises it everywhere) are smooth. Smooth points grow into regions through the k-nearest
 neighbour graph (scipy's ``cKDTree``) while neighbours' normals agree within ``angle``
 (:data:`CLOUD_ANGLE`, unoriented normals). The points near an edge (not smooth: their
 neighbourhood straddles it) join the region of the neighbour whose normal agrees best, so an
@@ -84,11 +84,12 @@ MIN_POINTS = 200
 FLAT = 1e-9
 #: Neighbours of each cloud point (covariances and region growing).
 NEIGHBOURS = 16
-#: A cloud point is smooth when its surface variation is at most VARIATION times the median,
-#: and at most MAX_VARIATION (a 90-degree edge gives about 0.1; a noise-free plane 0).
+#: A cloud point is smooth when its surface variation is at most SMOOTH_VARIATION, or
+#: VARIATION times the cloud's median where noise raises it everywhere (a point on a
+#: 90-degree edge has about 0.1, on a noise-free plane 0, on a cylinder of radius r sampled
+#: at spacing d about (d / r)^2 / 10).
+SMOOTH_VARIATION = 0.02
 VARIATION = 3.0
-MAX_VARIATION = 0.05
-MIN_VARIATION = 1e-4
 
 
 @dataclass
@@ -333,7 +334,7 @@ def cloud_regions(points: ArrayLike, angle: float = CLOUD_ANGLE,
     normals, variation = cloud_normals(p, k + 1)
     _, nb = cKDTree(p).query(p, k + 1, workers=-1)
     nb = nb[:, 1:]
-    limit = min(MAX_VARIATION, max(MIN_VARIATION, VARIATION * float(np.median(variation))))
+    limit = max(SMOOTH_VARIATION, VARIATION * float(np.median(variation)))
     smooth = variation <= limit
     cos_min = math.cos(math.radians(angle))
     agree = np.abs(np.einsum("ik,ijk->ij", normals, normals[nb])) >= cos_min

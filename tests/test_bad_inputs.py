@@ -358,6 +358,28 @@ CASES.update({
 })
 
 
+# --- fit --segments ------------------------------------------------------------------------
+CASES.update({
+    "fit --segments with --mesh": ["fit", "closed.obj", "--segments", "--mesh"],
+    "fit --segments with --type": ["fit", "closed.obj", "--segments", "--type", "plane"],
+    "fit --segments --png": ["fit", "closed.obj", "--segments", "--png", "f.png"],
+    "fit --segments -o .png": ["fit", "closed.obj", "--segments", "-o", "f.png"],
+    "fit --segments -o without --near, 4 segments": ["fit", "closed.obj", "--segments", "-o",
+                                                     "s.json"],
+    "fit --segments --near of two numbers": ["fit", "closed.obj", "--segments", "--near",
+                                             "1,2"],
+    "fit --segments --near not numbers": ["fit", "closed.obj", "--segments", "--near",
+                                          "a,b,c"],
+    "fit --near without --segments": ["fit", "closed.obj", "--near", "0,0,0"],
+    "fit --segments --angle 0": ["fit", "closed.obj", "--segments", "--angle", "0"],
+    "fit --segments --angle 180": ["fit", "closed.obj", "--segments", "--angle", "180"],
+    "fit --segments --angle nan": ["fit", "closed.obj", "--segments", "--angle", "nan"],
+    "fit --segments --angle x": ["fit", "closed.obj", "--segments", "--angle", "x"],
+    "fit --angle without --segments": ["fit", "closed.obj", "--angle", "20"],
+    "fit --segments on a non-manifold mesh": ["fit", "nonmanifold.obj", "--segments"],
+})
+
+
 def _snapshot(folder: Path) -> dict[str, str]:
     return {p.name: hashlib.sha256(p.read_bytes()).hexdigest()
             for p in sorted(folder.iterdir()) if p.is_file()}
