@@ -17,14 +17,19 @@ one region: no angle tells them apart.
 
 **Clouds** (:func:`cloud_regions`). Normals and surface variation ``l0 / (l0 + l1 + l2)``
 (the eigenvalues of each point's neighbourhood covariance, Open3D's ``estimate_covariances``
-over its :data:`NEIGHBOURS` nearest points) say where the cloud is smooth: points whose
-variation is at most :data:`SMOOTH_VARIATION` (or :data:`VARIATION` times the cloud's median,
-where noise raises it everywhere) are smooth. Smooth points grow into regions through the k-nearest
-neighbour graph (scipy's ``cKDTree``) while neighbours' normals agree within ``angle``
-(:data:`CLOUD_ANGLE`, unoriented normals). The points near an edge (not smooth: their
-neighbourhood straddles it) join the region of the neighbour whose normal agrees best, so an
-edge does not bridge two regions. This is region growing (Rabbani et al. 2006) done at once
-as connected components of the graph, not point by point.
+over its :data:`NEIGHBOURS` nearest points) say where the cloud is smooth: a point is smooth
+when its variation is at most :data:`SMOOTH_VARIATION`, or when its variation times the
+square of its neighbourhood's reach (what noise alone gives, the same in dense and sparse
+parts) is at most :data:`VARIATION` times the cloud's median of it. Smooth points grow into
+regions through the k-nearest neighbour graph (scipy's ``cKDTree``) while neighbours'
+normals agree within ``angle`` (:data:`CLOUD_ANGLE`, unoriented normals). The points near an
+edge (not smooth: their neighbourhood straddles it) join the region of the neighbour whose
+normal agrees best, so an edge does not bridge two regions. This is region growing (Rabbani
+et al. 2006) done at once as connected components of the graph, not point by point. A cloud
+of more than :data:`REGION_POINTS` points is grown on that many of them (seeded), each other
+point taking the region of its nearest. Limits: noise over about a third of the points'
+spacing blurs edges into one region; a curved surface needs some 30 points around a circle
+of its radius.
 
 **Fitting a region** (:func:`fit_region`) runs :func:`meshmap.fitting.fit`:
 
@@ -41,9 +46,10 @@ as connected components of the graph, not point by point.
   noisy: there the samples' fit stands. ``fitted_on`` says which.
 * a cloud region is fitted on its points.
 
-Regions with fewer than :data:`MIN_FACES` faces (:data:`MIN_POINTS` points) are listed but not
-fitted unless flat (a plane is fitted to any flat region): a strip of a few facets does not
-determine a curved surface.
+Mesh regions with fewer than :data:`MIN_FACES` faces are listed but not fitted unless flat (a
+plane is fitted to any flat region): a strip of a few facets does not determine a curved
+surface. Cloud regions with fewer than :data:`MIN_POINTS` points, or :data:`MIN_SHARE` of the
+cloud, are listed but not fitted.
 
 Each :class:`Segment` has its index (largest first: by area for a mesh, by points for a
 cloud), family, parameters, pose (centre, axis), size, RMS and count; :func:`nearest_segment`
@@ -79,17 +85,27 @@ SAMPLES = 4000
 #: Curved regions with fewer faces (mesh) or points (cloud) are listed, not fitted.
 MIN_FACES = 8
 MIN_POINTS = 200
+#: ... and cloud regions with less than this share of the cloud's points.
+MIN_SHARE = 0.002
 #: A region is flat when every vertex is within this fraction of the region's size of the
 #: plane through them.
 FLAT = 1e-9
 #: Neighbours of each cloud point (covariances and region growing).
 NEIGHBOURS = 16
+#: Points per chunk of the neighbour search (bounds the memory of the gathers).
+CHUNK = 200_000
+#: Regions of a larger cloud are found on this many of its points (seeded), the others
+#: taking the region of their nearest: a dense scan's neighbourhoods are then wide enough
+#: for its noise, and the search is bounded.
+REGION_POINTS = 200_000
 #: A cloud point is smooth when its surface variation is at most SMOOTH_VARIATION, or
 #: VARIATION times the cloud's median where noise raises it everywhere (a point on a
 #: 90-degree edge has about 0.1, on a noise-free plane 0, on a cylinder of radius r sampled
-#: at spacing d about (d / r)^2 / 10).
-SMOOTH_VARIATION = 0.02
-VARIATION = 3.0
+#: at spacing d about (d / r)^2 / 10: a curved surface needs some 30 points around a circle
+#: of its radius to be smooth). Above 0.005 the normals bent near a 60-degree edge chain
+#: its two sides into one region.
+SMOOTH_VARIATION = 0.005
+VARIATION = 2.0
 
 
 @dataclass
@@ -305,7 +321,7 @@ def cloud_normals(points: Array, neighbours: int = NEIGHBOURS) -> tuple[Array, A
 
 
 def cloud_regions(points: ArrayLike, angle: float = CLOUD_ANGLE,
-                  neighbours: int = NEIGHBOURS) -> Array:
+                  neighbours: int = NEIGHBOURS, seed: int = 0) -> Array:
     """Smooth regions of a point cloud, by normals and region growing.
 
     Parameters
@@ -316,6 +332,8 @@ def cloud_regions(points: ArrayLike, angle: float = CLOUD_ANGLE,
         :data:`CLOUD_ANGLE`).
     neighbours : int
         Nearest points of each point (normals and the growing graph).
+    seed : int
+        Seed of the subsample of a cloud over :data:`REGION_POINTS` points.
 
     Returns
     -------
@@ -327,22 +345,44 @@ def cloud_regions(points: ArrayLike, angle: float = CLOUD_ANGLE,
     from scipy.spatial import cKDTree
 
     p = np.asarray(points, dtype=np.float64)
+    if len(p) > REGION_POINTS:
+        rng = np.random.default_rng(seed)
+        pick = np.sort(rng.choice(len(p), REGION_POINTS, replace=False))
+        sub = _grow(p[pick], angle, neighbours)
+        labels = np.full(len(p), -1, dtype=np.int64)
+        labels[pick] = sub
+        rest = np.setdiff1d(np.arange(len(p)), pick, assume_unique=True)
+        tree = cKDTree(p[pick])
+        for start in range(0, len(rest), CHUNK):
+            chunk = rest[start:start + CHUNK]
+            labels[chunk] = sub[tree.query(p[chunk], workers=-1)[1]]
+        return _by_size(labels, np.ones(len(p)))
+    return _grow(p, angle, neighbours)
+
+
+def _grow(p: Array, angle: float, neighbours: int) -> Array:
+    """:func:`cloud_regions` on all of ``p`` (at most :data:`REGION_POINTS` points)."""
+    from scipy.spatial import cKDTree
+
     n = len(p)
     k = min(neighbours, n - 1)
     if k < 3:
         raise InputError(f"{n} points are too few to find regions in")
     normals, variation = cloud_normals(p, k + 1)
-    _, nb = cKDTree(p).query(p, k + 1, workers=-1)
+    dist, nb = cKDTree(p).query(p, k + 1, workers=-1)
     nb = nb[:, 1:]
-    limit = max(SMOOTH_VARIATION, VARIATION * float(np.median(variation)))
-    smooth = variation <= limit
+    # noise gives a variation of about sigma^2 / h^2 (h the neighbourhood's reach): scaled by
+    # h^2 it is the same wherever the scan is denser or sparser
+    noise = variation * dist[:, -1] ** 2
+    smooth = (variation <= SMOOTH_VARIATION) | (noise <= VARIATION * float(np.median(noise)))
     cos_min = math.cos(math.radians(angle))
     agree = np.abs(np.einsum("ik,ijk->ij", normals, normals[nb])) >= cos_min
     link = agree & smooth[:, None] & smooth[nb]
     rows = np.broadcast_to(np.arange(n)[:, None], nb.shape)
     labels = _components(n, rows[link], nb[link])
     labels = np.where(smooth, labels, -1)
-    # edge points join the region of the smooth neighbour whose normal agrees best
+    # edge points join the region of the smooth neighbour whose normal agrees best, so that
+    # an edge does not bridge the regions on its two sides
     edge = np.flatnonzero(~smooth)
     if len(edge):
         cand = nb[edge]
@@ -526,7 +566,7 @@ def segment_mesh(vertices: ArrayLike, faces: ArrayLike, *, angle: float = MESH_A
 
 
 def segment_cloud(points: ArrayLike, *, angle: float = CLOUD_ANGLE, seed: int = 0,
-                  min_points: int = MIN_POINTS, neighbours: int = NEIGHBOURS,
+                  min_points: int | None = None, neighbours: int = NEIGHBOURS,
                   progress: Callable[[str, int, int], None] | None = None) -> Segments:
     """Split a point cloud into smooth regions (:func:`cloud_regions`) and fit each.
 
@@ -537,8 +577,9 @@ def segment_cloud(points: ArrayLike, *, angle: float = CLOUD_ANGLE, seed: int = 
         :func:`cloud_regions`' angle (degrees).
     seed : int
         Seed of each fit.
-    min_points : int
-        Regions with fewer points are listed, not fitted.
+    min_points : int, optional
+        Regions with fewer points are listed, not fitted (default: :data:`MIN_POINTS`, or
+        :data:`MIN_SHARE` of the cloud if more).
     neighbours : int
         :func:`cloud_regions`' neighbours.
     progress : callable, optional
@@ -552,7 +593,9 @@ def segment_cloud(points: ArrayLike, *, angle: float = CLOUD_ANGLE, seed: int = 
     p = np.asarray(points, dtype=np.float64)
     report = progress or (lambda stage, done, total: None)
     report("finding regions", 0, 1)
-    labels = cloud_regions(p, angle, neighbours)
+    labels = cloud_regions(p, angle, neighbours, seed)
+    if min_points is None:
+        min_points = max(MIN_POINTS, math.ceil(MIN_SHARE * len(p)))
     k = int(labels.max()) + 1
     ok = labels >= 0
     order = np.flatnonzero(ok)[np.argsort(labels[ok], kind="stable")]

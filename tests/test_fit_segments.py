@@ -237,3 +237,37 @@ def test_cli_cloud_near(tmp_path, capsys):
     surface = load_surface(out)
     assert surface.shape.name == "cylinder"
     assert surface.shape.params["a"] == pytest.approx(10, rel=1e-6)
+
+
+def _three_surfaces(n: int, noise: float, seed: int = 0):
+    """A floor (z = 0), half a cylinder standing on it (r = 10) and a sphere cap (R = 8,
+    centre 4 below the floor: it meets the floor at 60 degrees); which surface each point is
+    on (0 wall, 1 cap, 2 floor)."""
+    rng = np.random.default_rng(seed)
+    m = n // 3
+    t = rng.uniform(-np.pi / 2, np.pi / 2, m)
+    wall = np.c_[10 * np.cos(t), 10 * np.sin(t), rng.uniform(0, 20, m)]
+    v = rng.normal(size=(5 * m, 3))  # a quarter of the sphere is above the floor
+    cap = np.array([-20.0, 0, -4]) + 8 * v / np.linalg.norm(v, axis=1)[:, None]
+    cap = cap[cap[:, 2] > 0][:m]
+    xy = rng.uniform([-35, -15], [15, 15], (4 * m, 2))
+    keep = (np.hypot(*xy.T) > 10) & (np.hypot(xy[:, 0] + 20, xy[:, 1]) > math.sqrt(48))
+    floor = np.c_[xy[keep][:m], np.zeros(m)]
+    pts = np.vstack([wall, cap, floor]) + rng.normal(0, noise, (3 * m, 3))
+    return pts, np.repeat([0, 1, 2], m)
+
+
+@pytest.mark.parametrize("noise", [0.0, 0.01])
+def test_cloud_three_surfaces(noise):
+    pts, truth = _three_surfaces(30000, noise)
+    found = segment_cloud(pts)
+    fitted = [s for s in found.segments if s.fit is not None]
+    assert sorted(s.fit.type for s in fitted) == ["cylinder", "plane", "sphere"]
+    for kind, which in (("cylinder", 0), ("sphere", 1), ("plane", 2)):
+        seg = next(s for s in fitted if s.fit.type == kind)
+        mine = set(seg.points.tolist())
+        true = set(np.flatnonzero(truth == which).tolist())
+        assert len(mine & true) >= 0.97 * len(true)
+        assert len(mine - true) <= 0.01 * len(true)
+    sphere = next(s for s in fitted if s.fit.type == "sphere")
+    assert sphere.fit.params["R"] == pytest.approx(8, rel=1e-3 + noise)
