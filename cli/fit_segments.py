@@ -88,9 +88,9 @@ def run(args: argparse.Namespace, targets: list[tuple[str, str]]) -> int:
     report: dict = {"scan": args.scan, "kind": found.kind, "angle": found.angle,
                     "repairs": repairs, "segments": found.as_list()}
     if found.kind == "mesh":
-        report["faces"] = int(len(faces))
+        report["faces"] = len(faces)
     else:
-        report["points"] = int(len(vertices))
+        report["points"] = len(vertices)
         report["unassigned"] = int((found.labels < 0).sum())
     chosen = None
     if near is not None:
@@ -133,8 +133,8 @@ def summary(r: dict) -> str:
     mesh = r["kind"] == "mesh"
     what = (f"{r['faces']:,} faces" if mesh else
             f"{r['points']:,} points ({r['unassigned']:,} in no segment)")
-    lines = [f"{r['scan']}: {what}, {len(segs)} segments (normals joined under"
-             f" {r['angle']:g} degrees)"]
+    lines = [(f"{r['scan']}: {what}, {len(segs)} segments (normals joined under"
+             f" {r['angle']:g} degrees)")]
     size = "area" if mesh else "points"
     lines.append(f"  {'#':>4}  {'family':<34} {size:>11} {'faces' if mesh else '':>6}"
                  f"  {'rms':>9}  params / centre / axis")

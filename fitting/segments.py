@@ -16,20 +16,21 @@ cut a face in two). Surfaces that meet tangentially (a fillet and the faces it r
 one region: no angle tells them apart.
 
 **Clouds** (:func:`cloud_regions`). Normals and surface variation ``l0 / (l0 + l1 + l2)``
-(the eigenvalues of each point's neighbourhood covariance, Open3D's ``estimate_covariances``
-over its :data:`NEIGHBOURS` nearest points) say where the cloud is smooth: a point is smooth
-when its variation is at most :data:`SMOOTH_VARIATION`, or when its variation times the
-square of its neighbourhood's reach (what noise alone gives, the same in dense and sparse
-parts) is at most :data:`VARIATION` times the cloud's median of it. Smooth points grow into
-regions through the k-nearest neighbour graph (scipy's ``cKDTree``) while neighbours'
-normals agree within ``angle`` (:data:`CLOUD_ANGLE`, unoriented normals). The points near an
-edge (not smooth: their neighbourhood straddles it) join the region of the neighbour whose
-normal agrees best, so an edge does not bridge two regions. This is region growing (Rabbani
-et al. 2006) done at once as connected components of the graph, not point by point. A cloud
-of more than :data:`REGION_POINTS` points is grown on that many of them (seeded), each other
-point taking the region of its nearest. Limits: noise over about a third of the points'
-spacing blurs edges into one region; a curved surface needs some 30 points around a circle
-of its radius.
+(the eigenvalues of each point's neighbourhood covariance, Open3D's
+``estimate_covariances`` over its :data:`COVARIANCE_NEIGHBOURS` nearest points) say where the
+cloud is smooth: a point is smooth when its variation is at most :data:`SMOOTH_VARIATION`, or
+when its variation times the square of its neighbourhood's reach (what noise alone gives,
+the same in dense and sparse parts) is at most :data:`VARIATION` times the cloud's median of
+it. Smooth points grow into regions through the graph of each point's :data:`NEIGHBOURS`
+nearest (scipy's ``cKDTree``) while neighbours' normals agree within ``angle``
+(:data:`CLOUD_ANGLE`, unoriented normals). The points near an edge (not smooth: their
+neighbourhood straddles it) join the region of the neighbour whose normal agrees best, so an
+edge does not bridge two regions. This is region growing (Rabbani et al. 2006) done at once
+as connected components of the graph, not point by point. A cloud of more than
+:data:`REGION_POINTS` points is grown on that many of them (seeded), each other point taking
+the region of its nearest. Limits: noise over about a third of the points' spacing blurs
+edges into one region; a curved surface needs some 30 points around a circle of its radius
+to be smooth.
 
 **Fitting a region** (:func:`fit_region`) runs :func:`meshmap.fitting.fit`:
 
@@ -80,8 +81,10 @@ CLOUD_ANGLE = 30.0
 ANGLE_RANGE = (0.0, 180.0)
 #: Vertices nearer than this fraction of the mesh's size are one vertex for connectivity.
 WELD = 1e-9
-#: Area-weighted samples on a mesh region's faces, for choosing its type.
+#: Area-weighted samples on a mesh region's faces, for choosing its type (of a flat
+#: region, whose plane any few points fix, FLAT_SAMPLES).
 SAMPLES = 4000
+FLAT_SAMPLES = 500
 #: Curved regions with fewer faces (mesh) or points (cloud) are listed, not fitted.
 MIN_FACES = 8
 MIN_POINTS = 200
@@ -90,8 +93,11 @@ MIN_SHARE = 0.002
 #: A region is flat when every vertex is within this fraction of the region's size of the
 #: plane through them.
 FLAT = 1e-9
-#: Neighbours of each cloud point (covariances and region growing).
+#: Neighbours of each cloud point in the growing graph, and in its covariance (normal and
+#: variation): twice as many, so that the points whose normals an edge bends (within the
+#: graph's reach of it) are within the covariance's reach and not smooth.
 NEIGHBOURS = 16
+COVARIANCE_NEIGHBOURS = 32
 #: Points per chunk of the neighbour search (bounds the memory of the gathers).
 CHUNK = 200_000
 #: Regions of a larger cloud are found on this many of its points (seeded), the others
@@ -146,7 +152,7 @@ class Segment:
         RMS, faces or points count, and what the fit used."""
         out: dict = {"index": self.index}
         if self.faces is not None:
-            out.update(faces=int(len(self.faces)), area=self.area)
+            out.update(faces=len(self.faces), area=self.area)
         else:
             out.update(points=int(self.count))
         f = self.fit
@@ -368,9 +374,10 @@ def _grow(p: Array, angle: float, neighbours: int) -> Array:
     k = min(neighbours, n - 1)
     if k < 3:
         raise InputError(f"{n} points are too few to find regions in")
-    normals, variation = cloud_normals(p, k + 1)
-    dist, nb = cKDTree(p).query(p, k + 1, workers=-1)
-    nb = nb[:, 1:]
+    kc = min(COVARIANCE_NEIGHBOURS * k // NEIGHBOURS, n - 1)
+    normals, variation = cloud_normals(p, kc + 1)
+    dist, nb = cKDTree(p).query(p, kc + 1, workers=-1)
+    nb = nb[:, 1:k + 1]
     # noise gives a variation of about sigma^2 / h^2 (h the neighbourhood's reach): scaled by
     # h^2 it is the same wherever the scan is denser or sparser
     noise = variation * dist[:, -1] ** 2
@@ -498,8 +505,9 @@ def fit_region(vertices: Array, faces: Array | None = None, *, seed: int = 0,
         kind = "plane" if _flat(vertices) else None
         return fit(vertices, type=kind, seed=seed), "points"
     rng = np.random.default_rng(seed)
-    cloud = sample_faces(vertices, faces, samples, rng)
     kind = "plane" if _flat(vertices) else None
+    # a flat region's plane is fixed by any few of its points: fewer samples, same plane
+    cloud = sample_faces(vertices, faces, FLAT_SAMPLES if kind else samples, rng)
     first = fit(cloud, type=kind, seed=seed)
     used = np.unique(faces)
     refined = refine_on(first, vertices[used])
