@@ -133,7 +133,7 @@ def summary(r: dict) -> str:
     mesh = r["kind"] == "mesh"
     what = (f"{r['faces']:,} faces" if mesh else
             f"{r['points']:,} points ({r['unassigned']:,} in no segment)")
-    lines = [(f"{r['scan']}: {what}, {len(segs)} segments (normals joined under"
+    lines = [(f"{r['scan']}: {what}, {len(segs)} segment{'' if len(segs) == 1 else 's'} (normals joined under"
              f" {r['angle']:g} degrees)")]
     size = "area" if mesh else "points"
     lines.append(f"  {'#':>4}  {'family':<34} {size:>11} {'faces' if mesh else '':>6}"

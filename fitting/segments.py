@@ -410,7 +410,10 @@ def sample_faces(vertices: Array, faces: Array, n: int, rng: np.random.Generator
     """``n`` points uniform by area on the triangles."""
     a, b, c = (vertices[faces[:, k]] for k in range(3))
     area = 0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1)
-    which = rng.choice(len(faces), size=n, p=area / area.sum())
+    total = float(area.sum())
+    if not 0 < total < math.inf:
+        raise InputError("the faces have no area to sample")
+    which = rng.choice(len(faces), size=n, p=area / total)
     u, w = rng.random(n), rng.random(n)
     flip = u + w > 1
     u, w = np.where(flip, 1 - u, u), np.where(flip, 1 - w, w)
@@ -657,6 +660,8 @@ def nearest_segment(segments: Segments, point: ArrayLike, vertices: ArrayLike,
 
         labels = segments.labels
         pts = np.asarray(vertices, dtype=np.float64)
+        if not (labels >= 0).any():
+            raise ParameterError("no point of the cloud is in a segment")
         tree = cKDTree(pts[labels >= 0])
         dist, j = tree.query(x[0])
         which = int(np.flatnonzero(labels >= 0)[j])

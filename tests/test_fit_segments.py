@@ -164,18 +164,20 @@ def _run(argv, capsys) -> str:
 
 
 def test_cli_near_picks_the_hole_and_writes_it(tmp_path, capsys):
-    """A point on the wall of the 0.194718 cross hole (axis along y at x = -0.5595, z = 0.5)."""
+    """A point on the wall of the corner hole r = 3.3782 at (39.8982, 47.7742), between its
+    rings (z = 0 and 9.1791)."""
     out = tmp_path / "s.json"
-    report = json.loads(_run(["fit", str(CAD / "featuretype.STL"), "--segments", "--near",
-                              f"{-0.5595 + 0.194718},0.3,0.5", "-o", str(out), "--json"],
+    report = json.loads(_run(["fit", str(CAD / "plate_holes.STL"), "--segments", "--near",
+                              f"{39.8982 + 3.3782},47.7742,2", "-o", str(out), "--json"],
                              capsys))
     seg = report["segments"][report["near"]["segment"]]
     assert seg["family"] == "circular cylinder"
-    assert abs(seg["params"]["a"] / 0.194718 - 1) < REL
+    assert abs(seg["params"]["a"] / 3.3782 - 1) < REL
+    assert np.hypot(seg["center"][0] - 39.8982, seg["center"][1] - 47.7742) < 1e-3
     assert report["near"]["distance"] < 1e-3
     surface = load_surface(out)
     assert surface.shape.name == "cylinder"
-    assert abs(surface.shape.params["a"] / 0.194718 - 1) < REL
+    assert abs(surface.shape.params["a"] / 3.3782 - 1) < REL
     assert json.loads(out.read_text())["segment"]["index"] == seg["index"]
 
 
