@@ -73,7 +73,10 @@ def add_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.add_argument("--seed", type=int, default=0,
                    help="seed of the subsampling, >= 0 (same seed, same result; default 0)")
-    p.add_argument("--near", metavar="X,Y,Z", help="a point on the part: with --radius, keep the points within R of it; with --cluster, keep the cluster nearest it; with --segments, the segment under it")
+    p.add_argument("--near", metavar="X,Y,Z",
+                   help="a point on the part: with --radius, keep the points within R of it;"
+                        " with --cluster, keep the cluster nearest it; with --segments, the"
+                        " segment under it")
     from meshmap.cli.options import add_mesh_args
 
     p.add_argument("--mesh", action="store_true",
@@ -88,6 +91,7 @@ def add_args(p: argparse.ArgumentParser) -> None:
                         " mesh's geodesic centre)")
     add_mesh_args(p, whole=True)
     add_scene_args(p)
+    _add_segment_args(p)
 
 
 def add_scene_args(p: argparse.ArgumentParser) -> None:
@@ -102,6 +106,13 @@ def add_scene_args(p: argparse.ArgumentParser) -> None:
     g.add_argument("--cluster", action="store_true",
                    help="keep one cluster of points (DBSCAN): the one nearest --near, else"
                         " the largest")
+
+
+def _add_segment_args(p: argparse.ArgumentParser) -> None:
+    """``--segments`` and ``--angle`` (:mod:`meshmap.cli.fit_segments`)."""
+    from meshmap.cli import fit_segments
+
+    fit_segments.add_args(p)
 
 
 def _targets(args: argparse.Namespace) -> list[tuple[str, str]]:
@@ -138,6 +149,7 @@ def check_args(args: argparse.Namespace) -> list[tuple[str, str]]:
             raise ParameterError(f"--{given[0]} applies with --mesh only")
     elif args.type is not None:
         raise ParameterError("--mesh flattens the mesh itself; drop --type")
+    _check_segments(args)
     scene_options(args)
     return targets
 
@@ -237,6 +249,13 @@ def _xyz(v) -> str:
     return ", ".join(f"{c:.6g}" for c in v)
 
 
+def _check_segments(args: argparse.Namespace) -> None:
+    """The options of ``--segments`` (:func:`meshmap.cli.fit_segments.check_args`)."""
+    from meshmap.cli import fit_segments
+
+    fit_segments.check_args(args)
+
+
 def run(args: argparse.Namespace) -> int:
     """Read, fit, write, report."""
     from meshmap.cli.progress import Progress
@@ -247,6 +266,10 @@ def run(args: argparse.Namespace) -> int:
     targets = check_args(args)
     if args.mesh:
         return run_mesh(args, targets)
+    if args.segments:
+        from meshmap.cli import fit_segments
+
+        return fit_segments.run(args, targets)
     bar = Progress()
     try:
         points = load_points(args.scan, seed=args.seed,
