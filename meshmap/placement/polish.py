@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from meshmap.placement import newton
 from meshmap.placement.extremes import Extremes
 from meshmap.placement.piecewise import window_maxima
 from meshmap.placement.problem import (
@@ -416,13 +417,28 @@ class _Tracked(_Cached):
             # scaled so its Hessian is Q / max eig(Q): SLSQP's first quasi-Newton matrix is I
             g[:d] = Q @ p / self.norm
             return 0.5 * float(p @ Q @ p) / self.norm, g
-        v1, j1 = self._pieces(z, "targets")
-        v2, j2 = self._pieces(z, "equal")
-        res, jac = np.concatenate(v1 + v2), np.concatenate(j1 + j2)
+        res, jac = self.residuals(z)
         reg = LEAST_SQUARES_WEIGHT * self.norm
         g = 2 * res @ jac
         g[:d] += 2 * reg * Q @ p
         return float(res @ res) + reg * float(p @ Q @ p), g
+
+    def residuals(self, z: Array) -> tuple[Array, Array]:
+        """Least squares: the flat targets' misses, the exact bounds' misses at their tracked
+        global extremes and the ridge lines' (zero where reached), with their Jacobian."""
+        v1, j1 = self._pieces(z, "targets")
+        v2, j2 = self._pieces(z, "equal")
+        _, _, e_val, e_jac = self.state(z)
+        sel = self.touch & (self.mode == "reach")
+        if e_val is not None and np.any(sel):
+            # the path's range must reach the line: side * (f - value) >= 0
+            gap = self.sign[sel] * (e_val[sel] - self.value[sel])
+            short = gap < 0
+            rows = np.zeros((int(sel.sum()), len(z)))
+            rows[:, : self.d] = np.where(short[:, None], self.sign[sel][:, None] * e_jac[sel],
+                                         0.0)
+            v2, j2 = v2 + [np.where(short, gap, 0.0)], j2 + [rows]
+        return _stack(v1 + v2, j1 + j2, len(z))
 
     def equalities(self, z: Array) -> tuple[Array, Array]:
         """Flat targets, exact bounds at their tracked extremes, the rigid norm."""
@@ -452,7 +468,9 @@ def _polish_tracked(problem: Problem, p: Array, th: Array, rounds: int = 8,
         shifts = target_shifts(problem, p, th)
         exact = _Tracked(problem, sol.extremes, sol.values, shifts, p_ref)
         z0 = np.r_[p, th]
-        res = _slsqp(exact, z0, len(p), (lo, hi), maxiter=maxiter, ftol=FTOL_TRACKED)
+        res = _newton(problem, exact, z0, len(p), (lo, hi))
+        if res is None:
+            res = _slsqp(exact, z0, len(p), (lo, hi), maxiter=maxiter, ftol=FTOL_TRACKED)
         z = res.x if np.all(np.isfinite(res.x)) else z0
         z = _project(exact, z, lo, hi)
         z[: len(p)] = problem.transform.feasible(z[: len(p)])
@@ -463,6 +481,19 @@ def _polish_tracked(problem: Problem, p: Array, th: Array, rounds: int = 8,
                                              converged=res.status == 0):
             break
     return sol
+
+
+def _newton(problem: Problem, task: _Tracked, z0: Array, d: int,
+            theta_range: tuple[float, float]) -> newton.Result | None:
+    """The round by :mod:`.newton` (no SciPy) where it converges, else None."""
+    last = task.last.copy()
+    if problem.combination.equations_constrained:
+        res = newton.kkt_solve(task, z0, problem.scale, d, theta_range)
+    else:
+        res = newton.gauss_newton(task, z0)
+    if res is None:  # SLSQP starts where the extremes were, not where Newton left them
+        task.last, task._key = last, None
+    return res
 
 
 def _touches(sol: Solution) -> Array:
