@@ -112,6 +112,9 @@ NEAR_FEASIBLE = 1e-3
 SAME_START = 1e-6
 #: A polished start that misses a goal by more than this many sizes has diverged.
 DIVERGED = 1e3
+#: Goals that every polished start misses by more than this (of the size) cannot be met: the
+#: solver goes straight to the least-squares compromise, without the constrained refinement.
+UNMET = 1e-2
 #: The pattern has no extent along a direction (a separable row cannot be aimed there) when
 #: its width along it is at most this fraction of the widest.
 NO_EXTENT = 1e-12

@@ -63,6 +63,33 @@ def test_fig2_exported_samples_attain_the_bounds(fig2):
     assert abs(pts[:, 1].min() - 0.5) < 1e-9
 
 
+def test_fig2_similarity_is_infeasible_and_goes_straight_to_the_compromise(monkeypatch):
+    """A similarity cannot make the round spiral 3 tall in z and pi/3 wide round the axis:
+    every polished start misses y min by more than 1, so no constrained refinement runs (it
+    took SLSQP's iteration limit 8 times over, for nothing), and the least-squares compromise
+    misses no more than that refinement did (E_cd 0.5560722, the version before)."""
+    from meshmap.placement import solver
+
+    regimes = []
+    refine = solver.refine
+
+    def spy(problem, sol):
+        regimes.append(problem.combination.name)
+        return refine(problem, sol)
+
+    monkeypatch.setattr(solver, "refine", spy)
+    placed = _place(make_pattern("spiral", {"alpha": 1.0, "omega": 2.0}),
+                    make_surface("cylinder", {"a": 1.0}),
+                    bounds=[Bound("z", -1, 2), Bound("y", 0.5, 1)],
+                    theta_range=(0, 6 * math.pi), transform="similarity")
+    assert placed.verdict == "infeasible"
+    assert regimes and set(regimes) == {"least squares"}
+    assert placed.E_cd <= 0.5560722
+    misses = [b["error"] for b in placed.bounds]
+    assert placed.E_cd == pytest.approx(sum(m * m for m in misses), rel=1e-12)
+    assert max(misses) == pytest.approx(0.7456, abs=1e-3)  # y min: the rest are met
+
+
 # --- Fig. 3: way points on a paraboloid ----------------------------------------------------------
 def test_fig3_waypoints_met_after_projection():
     surface = make_surface("paraboloid", {"a": 1.0})

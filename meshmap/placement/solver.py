@@ -23,7 +23,7 @@ from meshmap.placement.problem import (
 )
 from meshmap.placement.screening import screen, starts
 from meshmap.placement.separable import reaim, separable_rows
-from meshmap.tolerances import DIVERGED, NEAR_FEASIBLE, SAME_START
+from meshmap.tolerances import DIVERGED, NEAR_FEASIBLE, SAME_START, UNMET
 
 #: Starts for the screening, and how many of the best are polished (way points alone are
 #: cheap to polish, and their local optima many: more of them).
@@ -77,8 +77,14 @@ def solve(problem: Problem, seed: int = 0, n_starts: int = STARTS,
     # a polish that ran off (goals missed by a thousand sizes) is not worth refining
     kept = [c for c in polished if c.violation <= DIVERGED * problem.scale]
     polished = kept or polished[:1]
+    # goals no polished start comes near are not met by refining either: straight to the
+    # least-squares compromise
+    hopeless = (solution is None and problem.combination.equations_constrained
+                and min(c.violation for c in polished) > UNMET * problem.scale)
+    if hopeless:
+        solution = polished[0]
     # refine the best; while the result misses a goal, the next best too
-    for candidate in polished:
+    for candidate in [] if hopeless else polished:
         refined = refine(problem, candidate)
         if solution is None or rank_key(problem, refined) < rank_key(problem, solution):
             solution = refined
@@ -88,8 +94,12 @@ def solve(problem: Problem, seed: int = 0, n_starts: int = STARTS,
     if not problem.combination.settled(solution, problem.scale):
         # no start meets every goal: the best compromise is the least-squares one
         compromise = dataclasses.replace(problem, combination=LEAST_SQUARES)
-        fallback = min((refine(compromise, polish(compromise, c.p)) for c in polished[:2]),
-                       key=lambda x: rank_key(compromise, x))
+        # from the best two polished starts polished again in the least-squares sense, and from
+        # the best three refined as they are (their basins differ: any may be the best)
+        tried = [refine(compromise, polish(compromise, c.p)) for c in polished[:2]]
+        tried += [refine(compromise, evaluate(compromise, c.p, c.target_theta))
+                  for c in polished[:3]]
+        fallback = min(tried, key=lambda x: rank_key(compromise, x))
         if fallback.sse < solution.sse:
             solution = fallback
     solution.starts = n_starts
