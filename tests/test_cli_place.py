@@ -5,6 +5,8 @@ from __future__ import annotations
 import json
 import os
 import re
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -342,3 +344,17 @@ def test_the_choices_of_the_command_line_are_the_library_s():
     choices = {a.dest: tuple(a.choices) for a in place._actions if a.choices}
     assert choices["transform"] == tuple(TRANSFORMS)
     assert choices["objective"] == tuple(OBJECTIVES)
+
+
+def test_fig2_does_not_import_the_optimiser(tmp_path):
+    """Fig. 2 (separable bounds) is solved by Newton steps on its KKT conditions: the whole
+    command runs without importing scipy.optimize (about half a second of a run)."""
+    code = ("import sys; from meshmap.cli.main import main;"
+            " argv = 'place --surface cylinder --param a=1 --pattern spiral --pattern-param"
+            " omega=2 --theta 0:6pi --bounds z=-1:2 --bounds y=0.5:1 --json'.split();"
+            " assert main(argv) == 0; print('scipy.optimize' in sys.modules, file=sys.stderr)")
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=120, cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    assert json.loads(res.stdout)["placement"]["norm2"] == pytest.approx(2.2396276, abs=1e-6)
+    assert res.stderr.strip().splitlines()[-1] == "False"
