@@ -164,13 +164,13 @@ def main(argv: list[str] | None = None) -> int:
     for name, row in now.items():
         t = statistics.median(row["times"])
         line = (f"{name:30s} {t:7.3f} {row['verdict']:15s} {row['norm2']:11.8g}"
-                f" {row['E_cd']:8.2g} {row['max_error']:7.1e} {row['optimality']:10s}"
+                f" {row['E_cd']:8.4g} {row['max_error']:7.1e} {row['optimality']:10s}"
                 f" {row['method']:10s}")
         if name in before:
             b = before[name]
             tb = statistics.median(b["times"])
             line += (f" | {tb:7.3f} {t / tb:6.3f} {b['verdict']:15s} {b['norm2']:11.8g}"
-                     f" {b['E_cd']:8.2g} {b['method']:10s}")
+                     f" {b['E_cd']:8.4g} {b['method']:10s}")
         print(line, flush=True)
     return 0
 
