@@ -53,7 +53,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{name:10s} {statistics.median(t for t, _ in runs):8.3f}  "
               f"{'yes' if any(s for _, s in runs) else 'no'}")
     if theirs:
-        print(f"ratio {statistics.median(t for t, _ in ours) / statistics.median(t for t, _ in theirs):.3f}")
+        now = statistics.median(t for t, _ in ours)
+        print(f"ratio {now / statistics.median(t for t, _ in theirs):.3f}")
     return 0
 
 

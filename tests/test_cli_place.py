@@ -354,7 +354,7 @@ def test_fig2_does_not_import_the_optimiser(tmp_path):
             " omega=2 --theta 0:6pi --bounds z=-1:2 --bounds y=0.5:1 --json'.split();"
             " assert main(argv) == 0; print('scipy.optimize' in sys.modules, file=sys.stderr)")
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         timeout=120, cwd=tmp_path)
+                         timeout=120, cwd=tmp_path, check=False)
     assert res.returncode == 0, res.stderr
     assert json.loads(res.stdout)["placement"]["norm2"] == pytest.approx(2.2396276, abs=1e-6)
     assert res.stderr.strip().splitlines()[-1] == "False"

@@ -79,7 +79,8 @@ def solve(problem: Problem, seed: int = 0, n_starts: int = STARTS,
     polished = kept or polished[:1]
     # goals no polished start comes near are not met by refining either: straight to the
     # least-squares compromise
-    hopeless = (solution is None and problem.combination.equations_constrained
+    hopeless = (solution is None and bool(polished)
+                and problem.combination.equations_constrained
                 and min(c.violation for c in polished) > UNMET * problem.scale)
     if hopeless:
         solution = polished[0]
