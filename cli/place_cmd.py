@@ -151,6 +151,7 @@ def summary(r: dict) -> str:
         f"  ||K||^2     {pl['norm2']:.6g}",
         f"  E_cd        {pl['E_cd']:.3g}, worst error {pl['max_error']:.3g}",
         f"  solve       {1000 * pl['solve_time']:.0f} ms, {pl['starts']} starts, {pl['method']}",
+        f"  optimality  {optimality_words(pl.get('optimality'))}",
     ]
     for i, w in enumerate(pl["waypoints"], 1):
         lines.append(f"  way point {i:<2} offset {w['offset']:.3g}, theta {w['theta']:.6g},"
@@ -163,3 +164,13 @@ def summary(r: dict) -> str:
     lines += pieces_line(r)
     lines += distortion_lines(r)[:2]
     return "\n".join(lines + mesh_lines(r) + clearance_lines(r) + outputs_line(r)) + "\n"
+
+
+def optimality_words(opt: dict | None) -> str:
+    """The placement's certificate in words (``placement.optimality``)."""
+    if not opt:
+        return "best found (not certified)"
+    if opt.get("status") == "certified":
+        return (f"certified global optimum at resolution {opt['resolution']:.3g} in theta"
+                f" ({opt['local_minima']} distinct local minima found)")
+    return f"best found, not proven global: {opt.get('why', 'no certificate')}"

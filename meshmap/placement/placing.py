@@ -54,7 +54,12 @@ class Placement:
         The paper's condition error: the sum of squared goal errors.
     method : str
         How it was found: ``general`` (screening, polish, refinement), ``separable`` (each
-        row of K aimed by a global search) or ``way points`` (K in closed form).
+        row of K aimed by a global search), ``way points`` (K in closed form) or ``dense``
+        (a dense cover of the way points' thetas, certified).
+    optimality : dict
+        ``status``: ``certified`` (the global optimum at the stated ``resolution``, with the
+        count of distinct ``local_minima`` found) or ``best found`` (with ``why`` it is not
+        certified).
     """
 
     K: Array
@@ -73,6 +78,7 @@ class Placement:
     solve_time: float
     starts: int
     method: str = "general"
+    optimality: dict | None = None
 
     def as_dict(self) -> dict:
         """JSON-ready report (the path's own report is added by the caller)."""
@@ -92,6 +98,7 @@ class Placement:
             "solve_time": self.solve_time,
             "starts": self.starts,
             "method": self.method,
+            "optimality": self.optimality,
         }
 
     @property
@@ -306,4 +313,5 @@ def _report(problem: Problem, sol: Solution, K: Array, path: MappedPath, wps: li
         waypoints=wp_rows, bounds=bound_rows, equations=equations, dof=problem.transform.dof,
         verdict=verdict, E_cd=float(np.sum(errors_arr**2)), max_error=max_error,
         solve_time=sol.seconds, starts=sol.starts, method=sol.method,
+        optimality=sol.optimality,
     )

@@ -195,6 +195,9 @@ class Solution:
     seconds: float = 0.0
     #: How it was found: ``general``, ``separable`` or ``way points`` (see ``solver.solve``).
     method: str = "general"
+    #: Whether the placement is the proven optimum (see :mod:`.dense`): ``status`` is
+    #: ``certified`` or ``best found`` (with ``why``).
+    optimality: dict | None = None
 
 
 # ---------------------------------------------------------------------------------------------

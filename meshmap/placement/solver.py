@@ -10,7 +10,7 @@ import time
 
 import numpy as np
 
-from meshmap.placement import targets
+from meshmap.placement import dense, targets
 from meshmap.placement.combination import LEAST_SQUARES
 from meshmap.placement.polish import polish, refine
 from meshmap.placement.problem import (
@@ -41,7 +41,30 @@ def solve(problem: Problem, seed: int = 0, n_starts: int = STARTS,
     rows' directions, and the best is refined directly (polished first only if that fails).
     Way points alone (:mod:`.targets`): K is eliminated in closed form and the way points'
     thetas are searched from every start.
+
+    Where :mod:`.dense` applies (way points alone, affine or similarity K, at most as many
+    way points as parameters), its certified global optimum is returned instead; the
+    solution's ``optimality`` says which (``certified`` or ``best found`` with why).
     """
+    t0 = time.perf_counter()
+    why = dense.why_not(problem)
+    if why is None:
+        # way points alone: the dense method's certified optimum (starts are not needed)
+        found = dense.solve_dense(problem)
+        if found is not None:
+            found.starts = 0
+            found.seconds = time.perf_counter() - t0
+            return found
+        why = "no consistent thetas at the dense grid's resolution"
+    solution = _solve_local(problem, seed, n_starts, n_polished)
+    solution.optimality = {"status": "best found", "why": why}
+    solution.seconds = time.perf_counter() - t0
+    return solution
+
+
+def _solve_local(problem: Problem, seed: int, n_starts: int, n_polished: int | None
+                 ) -> Solution:
+    """The local searches of :func:`solve` (where the dense method does not apply)."""
     t0 = time.perf_counter()
     if n_polished is None:
         n_polished = POLISHED if problem.goals else POLISHED_TARGETS_ONLY

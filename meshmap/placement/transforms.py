@@ -78,6 +78,11 @@ class Transform(ABC):
     def params(self, M: ArrayLike, T: ArrayLike) -> Array:
         """Parameters of the family member nearest ``(M, T)`` (exact for members)."""
 
+    def params_many(self, M: Array, T: Array) -> Array:
+        """Parameters (N, size) of members ``(M, T)`` (N, 2, 2), (N, 2) of the family."""
+        return np.stack([self.params(m, t) for m, t in zip(M, T)]) if len(M) else \
+            np.zeros((0, self.size))
+
     @abstractmethod
     def _norm_matrix(self) -> Array:
         """``Q`` of ``||K||_F^2 = p^T Q p + 1``."""
@@ -153,6 +158,9 @@ class Affine(Transform):
         m, t = np.asarray(M, dtype=np.float64), np.asarray(T, dtype=np.float64)
         return np.array([m[0, 0], m[0, 1], t[0], m[1, 0], m[1, 1], t[1]])
 
+    def params_many(self, M: Array, T: Array) -> Array:
+        return np.stack([M[:, 0, 0], M[:, 0, 1], T[:, 0], M[:, 1, 0], M[:, 1, 1], T[:, 1]], -1)
+
     def _norm_matrix(self) -> Array:
         return np.eye(6)
 
@@ -194,6 +202,9 @@ class Similarity(Transform):
         m, t = np.asarray(M, dtype=np.float64), np.asarray(T, dtype=np.float64)
         a, b = self._rotation_part(0.5 * (m[0, 0] + m[1, 1]), 0.5 * (m[1, 0] - m[0, 1]))
         return np.array([a, b, t[0], t[1]])
+
+    def params_many(self, M: Array, T: Array) -> Array:
+        return np.stack([M[:, 0, 0], M[:, 1, 0], T[:, 0], T[:, 1]], -1)
 
     def _rotation_part(self, a: float, b: float) -> tuple[float, float]:
         """``(a, b)`` of the member nearest M's scaled-rotation part ``(a, b)``."""

@@ -1,0 +1,461 @@
+"""Way points alone, solved globally: a dense cover of the way points' thetas, certified.
+
+For fixed thetas the way points ``B(r(theta_i)) p = y_i`` are linear in ``p``. With ``m``
+the way points that fix a linear K (3 for affine, 2 for similarity: ``m = size / 2``):
+
+* ``k <= m``: every tuple of thetas is feasible and the least ``p^T Q p`` is closed-form
+  (``F(theta) = y^T S^-1 y``, :func:`meshmap.placement.targets._least_p`). The k-dimensional
+  box of thetas is covered by a grid of spacing ``h``; every grid local minimum (no better
+  neighbour among the ``3^k - 1`` around it) is refined (SLSQP on ``F``), the best kept.
+* ``m < k <= size``: K is fixed by the first ``m`` ("base") way points, and every other way
+  point j is met iff its target, taken back through K, lies on the pattern:
+  ``r(theta_j) = q_j(theta_base)``. ``q_j`` does not depend on K: it is the same
+  combination of the base pattern points as ``y_j`` is of the base targets (barycentric
+  coordinates for affine K, a complex ratio for similarity), so it is a cheap sum over the
+  grid. A base cell meets way point j when ``q_j`` is within ``tau_j`` of the pattern
+  (a raster of the pattern's samples answers that for the whole grid), where ``tau_j`` is
+  the most ``q_j`` moves within a cell (a Lipschitz bound: ``sum_i |Lambda_ji| L h / 2``
+  plus the samples' spacing, ``L = max |r'|``): every base cell that holds a consistent
+  tuple is kept. Each kept cell is projected onto the consistent set (Gauss-Newton,
+  minimum-norm steps, all cells at once), its local minima of ``F`` among its kept
+  neighbours are refined along the set (SLSQP with the misses as equalities), the best kept.
+
+The result is ``certified`` at the grid's spacing: every local minimum of ``F`` on the set
+whose basin (for the refinement) holds a grid point of that spacing is found, and the best
+of them is returned. See docs/maths.md (Dense way points).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from meshmap.placement import targets
+from meshmap.placement.problem import Array, Problem, Solution
+from meshmap.tolerances import DEPENDENT
+
+#: Grid points per theta for the free case (by the count of way points) and for the base
+#: way points of the constrained case (by the count of base way points).
+FREE_GRID = {1: 4096, 2: 384, 3: 64}
+BASE_GRID = {2: 384, 3: 48}
+#: Grid points evaluated at once (memory: a few hundred bytes each).
+CHUNK = 1 << 17
+#: Samples of the pattern for the raster of the membership test.
+CURVE_SAMPLES = 1 << 14
+#: Gauss-Newton steps of the projection onto the consistent set, and its acceptance (of the
+#: pattern's extent).
+PROJECTION_STEPS = 8
+PROJECTED_NEAR = 1e-9
+#: Steps of the batched descent along the set; the distinct minima within this share of the
+#: best objective are refined (at most this many).
+DESCENT_STEPS = 40
+DESCENDED = 256
+REFINED_SHARE = 0.25
+REFINED_MOST = 12
+#: SLSQP iterations of each refinement.
+REFINE_ITER = 200
+#: Refined minima closer than this (of the theta range) are one.
+SAME_MINIMUM = 1e-6
+
+
+def why_not(problem: Problem) -> str | None:
+    """None when the dense method applies to ``problem``, else why not (in words)."""
+    pr = problem
+    if pr.goals or any(t.waypoint is None for t in pr.targets):
+        return "bounds present"
+    if not pr.targets:
+        return "no way points"
+    if pr.transform.unit_scale:
+        return "rigid K is not covered by the dense method"
+    if len(pr.targets) > pr.transform.size:
+        return "too many way points for the dense method"
+    if pr.ordered:
+        return "ordered way points are not covered by the dense method"
+    if any(pr.periods):
+        return "periodic chart (the way points' copies are not covered)"
+    lo, hi = pr.theta_range
+    if len(pr.pattern.piece_ranges(lo, hi)) > 1:
+        return "pattern in pieces is not covered by the dense method"
+    return None
+
+
+def solve_dense(problem: Problem) -> Solution | None:
+    """The certified best placement (:attr:`Solution.optimality` says so), or None when no
+    tuple of thetas meets the way points at the grid's resolution."""
+    pr = problem
+    k, m = len(pr.targets), pr.transform.size // 2
+    y = np.array([t.target for t in pr.targets])
+    Qinv = np.linalg.inv(pr.Q)
+    if k <= m:
+        zs, n_grid, h = _free_minima(pr, Qinv, y)
+        refined = [targets._finish(pr, Qinv, z, y, REFINE_ITER) for z in zs]
+    else:
+        zs, n_grid, h, base = _constrained_minima(pr, y)
+        order = np.r_[base, [i for i in range(k) if i not in base]]
+        back = np.argsort(order)
+        refined = []
+        for z in zs:
+            x = targets._finish_constrained(
+                pr, z[order], lambda x: targets._square_p(pr, x, y[order]), 0, REFINE_ITER)
+            refined.append(targets._onto_goals(pr, x[back], y))
+    if not refined:
+        return None
+    sols = [_solution(pr, Qinv, z, y) for z in refined]
+    met = [s for s in sols if pr.met(s)]
+    if not met:
+        return None
+    distinct = _distinct([s.target_theta for s in met], pr.theta_range)
+    best = min(met, key=lambda s: s.objective)
+    lo, hi = pr.theta_range
+    return dataclasses.replace(best, method="dense", optimality={
+        "status": "certified",
+        "method": "dense grid over the way points' thetas",
+        "resolution": float(h),
+        "grid": f"{n_grid} per theta over [{lo:.6g}, {hi:.6g}]",
+        "local_minima": distinct,
+        "refined": len(refined),
+    })
+
+
+def _solution(pr: Problem, Qinv: Array, z: Array, y: Array) -> Solution:
+    """The evaluated placement for thetas ``z`` (a least-norm K for few way points, K from
+    the best-conditioned square system for more)."""
+    return targets._solution(pr, Qinv, z, y)
+
+
+def _distinct(thetas: list[Array], theta_range: tuple[float, float]) -> int:
+    """How many of the thetas differ by more than ``SAME_MINIMUM`` of the range."""
+    tol = SAME_MINIMUM * (theta_range[1] - theta_range[0])
+    kept: list[Array] = []
+    for t in thetas:
+        if all(np.max(np.abs(t - s)) > tol for s in kept):
+            kept.append(t)
+    return len(kept)
+
+
+def _axis(pr: Problem, n: int) -> tuple[Array, float]:
+    """``n`` cell centres over the theta range and their spacing."""
+    lo, hi = pr.theta_range
+    h = (hi - lo) / n
+    return lo + h * (np.arange(n) + 0.5), h
+
+
+def _grid_local_minima(values: Array, ok: Array) -> Array:
+    """Flat indices of the cells of a k-dim grid with no better neighbour (NaN/unmet: worst)."""
+    v = np.where(ok, values, np.inf)
+    k = v.ndim
+    padded = np.pad(v, 1, constant_values=np.inf)
+    is_min = ok.copy()
+    centre = tuple(slice(1, s + 1) for s in v.shape)
+    for offset in np.ndindex(*(3,) * k):
+        if all(o == 1 for o in offset):
+            continue
+        sl = tuple(slice(o, o + s) for o, s in zip(offset, v.shape))
+        is_min &= v <= padded[sl]
+    del centre
+    return np.flatnonzero(is_min)
+
+
+def _free_minima(pr: Problem, Qinv: Array, y: Array) -> tuple[list[Array], int, float]:
+    """Grid local minima of ``F`` over the k thetas (``k <= size / 2``)."""
+    k = len(pr.targets)
+    n = FREE_GRID[k]
+    axis, h = _axis(pr, n)
+    total = n**k
+    F = np.empty(total)
+    for start in range(0, total, CHUNK):
+        idx = np.arange(start, min(total, start + CHUNK))
+        theta = axis[np.stack(np.unravel_index(idx, (n,) * k), axis=-1)]
+        F[idx] = _free_F(pr, Qinv, theta, y)
+    F = F.reshape((n,) * k)
+    picks = _grid_local_minima(F, np.isfinite(F))
+    return [axis[np.array(np.unravel_index(i, (n,) * k))] for i in picks], n, h
+
+
+def _free_F(pr: Problem, Qinv: Array, theta: Array, y: Array) -> Array:
+    """``F(theta) = y^T S^-1 y`` for thetas (N, k); NaN where the way points are dependent."""
+    N, k = theta.shape
+    B = pr.transform.basis(pr.pattern(theta)).reshape(N, 2 * k, pr.transform.size)
+    S = B @ Qinv @ np.swapaxes(B, -1, -2)
+    yv = np.broadcast_to(y.ravel(), (N, 2 * k))
+    with np.errstate(all="ignore"):
+        scale = np.trace(S, axis1=-2, axis2=-1) / (2 * k)
+        ok = np.abs(np.linalg.det(S / scale[:, None, None])) > 1e-12
+        w = np.linalg.solve(np.where(ok[:, None, None], S, np.eye(2 * k)), yv[..., None])[..., 0]
+    return np.where(ok, np.einsum("nm,nm->n", w, yv), np.nan)
+
+
+# the constrained case --------------------------------------------------------------------
+
+def _complex(v: Array) -> Array:
+    return v[..., 0] + 1j * v[..., 1]
+
+
+def _coefficients(pr: Problem, y: Array, base: list[int]) -> list[list[Array]]:
+    """``Lambda[j][i]`` (2x2): ``q_j = sum_i Lambda[j][i] r(theta_base_i)`` for each other
+    way point j: the same combination of the base pattern points as ``y_j`` is of the base
+    targets (affine: barycentric coordinates, similarity: a complex ratio)."""
+    others = [j for j in range(len(y)) if j not in base]
+    out = []
+    if pr.transform.size == 6:
+        A = np.vstack([y[base].T, np.ones(3)])  # (3, 3)
+        for j in others:
+            lam = np.linalg.solve(A, np.r_[y[j], 1.0])
+            out.append([lam_i * np.eye(2) for lam_i in lam])
+    else:
+        y0, y1 = _complex(y[base[0]]), _complex(y[base[1]])
+        for j in others:
+            mu = (_complex(y[j]) - y0) / (y1 - y0)
+            out.append([_as_matrix(1 - mu), _as_matrix(mu)])
+    return out
+
+
+def _as_matrix(z: complex) -> Array:
+    return np.array([[z.real, -z.imag], [z.imag, z.real]])
+
+
+def _choose_base(pr: Problem, y: Array) -> list[int]:
+    """The ``m`` way points whose targets are the best-spread base (smallest combination
+    coefficients of the others: the tightest membership bounds)."""
+    from itertools import combinations
+
+    m, k = pr.transform.size // 2, len(y)
+    best, pick = np.inf, list(range(m))
+    for subset in combinations(range(k), m):
+        spread = (np.linalg.matrix_rank(np.vstack([y[list(subset)].T, np.ones(m)])) == m
+                  if m == 3 else np.linalg.norm(y[subset[0]] - y[subset[1]]) > 0)
+        if not spread:
+            continue
+        coef = _coefficients(pr, y, list(subset))
+        size = sum(sum(np.linalg.norm(c, 2) for c in row) for row in coef)
+        if size < best:
+            best, pick = size, list(subset)
+    return pick
+
+
+class _Distance:
+    """A lower bound on the distance from flat points to the pattern: the exact distance
+    transform of a raster of the pattern's dense samples, less a cell's diagonal and half
+    the samples' spacing."""
+
+    def __init__(self, samples: Array, step: float, cells: int = 1024) -> None:
+        from scipy.ndimage import distance_transform_edt
+
+        self.lo = samples.min(axis=0)
+        self.side = float(np.ptp(samples, axis=0).max()) / cells or 1.0
+        self.shape = np.floor((samples.max(axis=0) - self.lo) / self.side).astype(int) + 1
+        marked = np.ones(tuple(self.shape), dtype=bool)
+        c = np.floor((samples - self.lo) / self.side).astype(int)
+        marked[c[:, 0], c[:, 1]] = False
+        self.slack = np.sqrt(2) * self.side + 0.5 * step
+        self.dist = distance_transform_edt(marked) * self.side
+
+    def lower(self, q: Array) -> Array:
+        """Lower bounds (...,) on the distances of points ``q`` (..., 2) to the pattern."""
+        c = np.floor((q - self.lo) / self.side).astype(np.int64)
+        outside = np.maximum(np.maximum(-c, c - (self.shape - 1)), 0)  # cells beyond the raster
+        cc = np.clip(c, 0, self.shape - 1)
+        d = self.dist[cc[..., 0], cc[..., 1]] + self.side * np.linalg.norm(outside, axis=-1)
+        return d - self.slack
+
+
+def _constrained_minima(pr: Problem, y: Array):
+    """Base cells that hold a consistent tuple, projected onto the set; those with no better
+    kept neighbour (``m < k``)."""
+    from scipy.spatial import cKDTree
+
+    k, m = len(y), pr.transform.size // 2
+    base = _choose_base(pr, y)
+    others = [j for j in range(k) if j not in base]
+    coef = _coefficients(pr, y, base)
+    n = BASE_GRID[m]
+    axis, h = _axis(pr, n)
+    lo, hi = pr.theta_range
+    ts = np.linspace(lo, hi, CURVE_SAMPLES)
+    curve = pr.pattern(ts)
+    step = float(np.max(np.linalg.norm(np.diff(curve, axis=0), axis=-1)))
+    distance = _Distance(curve, step)
+    # within a cell each base theta is at most h/2 from its centre, so q_j moves at most
+    # sum_i |Lambda_ji| (h/2) max |r'| over the cell i (the fastest of fine samples in it,
+    # plus their spacing's worth of the next: a bound for the pattern's smooth pieces)
+    fine = lo + (hi - lo) * (np.arange(n * 32 + 1) / (n * 32))
+    speed = np.linalg.norm(pr.pattern.derivative(fine), axis=-1)
+    cell_speed = np.maximum(speed[:-1], speed[1:]).reshape(n, 32).max(axis=1) * 1.05
+    reach = 0.5 * h * cell_speed  # (n,)
+    norms = [np.array([np.linalg.norm(c, 2) for c in row]) for row in coef]
+    r_axis = pr.pattern(axis)  # (n, 2)
+    total = n**m
+    kept_idx, kept_q = [], []
+    for start in range(0, total, CHUNK):
+        idx = np.arange(start, min(total, start + CHUNK))
+        ijk = np.stack(np.unravel_index(idx, (n,) * m), axis=-1)
+        r = r_axis[ijk]  # (N, m, 2)
+        ok = np.ones(len(idx), dtype=bool)
+        qs = []
+        for row, nrm in zip(coef, norms):
+            q = sum(r[:, i] @ row[i].T for i in range(m))
+            ok &= distance.lower(q) <= reach[ijk] @ nrm
+            qs.append(q)
+        kept_idx.append(idx[ok])
+        kept_q.append(np.stack([q[ok] for q in qs], axis=1))
+    idx = np.concatenate(kept_idx)
+    if not len(idx):
+        return [], n, h, base
+    q = np.concatenate(kept_q)  # (N, k - m, 2)
+    # the other thetas: the nearest pattern sample to each q (then Gauss-Newton)
+    _, nearest = cKDTree(curve).query(q.reshape(-1, 2))
+    th_other = ts[nearest].reshape(len(idx), k - m)
+    th_base = axis[np.stack(np.unravel_index(idx, (n,) * m), axis=-1)]
+    z = np.concatenate([th_base, th_other], axis=1)
+    z, miss = _project(pr, z, coef)
+    extent = float(np.ptp(curve, axis=0).max())
+    good = miss <= PROJECTED_NEAR * max(extent, 1e-300) * 1e3
+    idx, z = idx[good], z[good]
+    if not len(idx):
+        return [], n, h, base
+    F = _constrained_F(pr, z, y, base, others)
+    picks = _kept_minima(idx, z, F, n, m, h)
+    picks = np.array(picks)[np.argsort(F[picks])][:DESCENDED]
+    z, F = _descend(pr, z[picks], F[picks], y, base, others, coef, h)
+    picks = _best_distinct(z, F, pr.theta_range)
+    full = np.empty_like(z)
+    full[:, base], full[:, others] = z[:, :m], z[:, m:]
+    return [full[i] for i in picks], n, h, base
+
+
+def _jacobian(pr: Problem, z: Array, coef: list[list[Array]]) -> Array:
+    """(N, 2 nj, k) derivatives of the misses ``r(theta_j) - q_j`` in ``z``."""
+    m, nj = len(coef[0]), len(coef)
+    dr = pr.pattern.derivative(z)
+    J = np.zeros((len(z), nj, 2, m + nj))
+    for j in range(nj):
+        for i in range(m):
+            J[:, j, :, i] = -dr[:, i] @ coef[j][i].T
+        J[:, j, :, m + j] = dr[:, m + j]
+    return J.reshape(len(z), 2 * nj, m + nj)
+
+
+def _project(pr: Problem, z: Array, coef: list[list[Array]],
+             steps: int = PROJECTION_STEPS) -> tuple[Array, Array]:
+    """Gauss-Newton (minimum-norm steps) of every row of ``z = [base thetas, other thetas]``
+    onto ``r(theta_j) = q_j(theta_base)``; the thetas and the remaining miss (max norm)."""
+    lo, hi = pr.theta_range
+    m = len(coef[0])
+    nj = len(coef)
+    for _ in range(steps):
+        r = pr.pattern(z)  # (N, k, 2)
+        g = np.stack([r[:, m + j] - sum(r[:, i] @ coef[j][i].T for i in range(m))
+                      for j in range(nj)], axis=1)  # (N, nj, 2)
+        J = _jacobian(pr, z, coef)
+        JJ = J @ np.swapaxes(J, 1, 2)
+        with np.errstate(all="ignore"):
+            w = np.linalg.solve(JJ + 1e-14 * np.trace(JJ, axis1=1, axis2=2)[:, None, None]
+                                * np.eye(2 * nj), g.reshape(len(z), 2 * nj, 1))
+        step = np.nan_to_num((np.swapaxes(J, 1, 2) @ w)[..., 0])
+        z = np.clip(z - step, lo, hi)
+    r = pr.pattern(z)
+    g = np.stack([r[:, m + j] - sum(r[:, i] @ coef[j][i].T for i in range(m))
+                  for j in range(nj)], axis=1)
+    return z, np.max(np.linalg.norm(g, axis=-1), axis=-1)
+
+
+def _constrained_F(pr: Problem, z: Array, y: Array, base: list[int], others: list[int]) -> Array:
+    """``p^T Q p`` of K fixed by the base way points at thetas ``z`` (N, k) (base first);
+    inf where their pattern points do not fix K."""
+    p, ok = _base_p(pr, pr.pattern(z[:, : len(base)]), y[base])
+    F = np.einsum("ni,ij,nj->n", p, pr.Q, p)
+    return np.where(ok & np.isfinite(F), F, np.inf)
+
+
+def _base_p(pr: Problem, r: Array, yb: Array) -> tuple[Array, Array]:
+    """Parameters (N, size) of the K taking the base pattern points ``r`` (N, m, 2) to the
+    base targets ``yb`` (m, 2), in closed form, and where they fix it."""
+    d0 = r[:, 1:] - r[:, :1]  # (N, m - 1, 2)
+    y0 = yb[1:] - yb[:1]
+    tr = pr.transform
+    if tr.size == 6:  # M [d1 d2] = [e1 e2]
+        det = d0[:, 0, 0] * d0[:, 1, 1] - d0[:, 1, 0] * d0[:, 0, 1]
+        ok = np.abs(det) > 1e-12 * np.max(np.abs(d0), axis=(1, 2)) ** 2
+        det = np.where(ok, det, 1.0)
+        inv = np.stack([np.stack([d0[:, 1, 1], -d0[:, 1, 0]], -1),
+                        np.stack([-d0[:, 0, 1], d0[:, 0, 0]], -1)], -2) / det[:, None, None]
+        M = y0.T @ inv  # (N, 2, 2): columns of D are d1, d2; inv is D^-1
+    else:  # a = e1 / d1 in complex numbers
+        dd = _complex(d0[:, 0])
+        ok = np.abs(dd) > 1e-12 * np.max(np.abs(d0), axis=(1, 2))
+        a = _complex(y0[0]) / np.where(ok, dd, 1.0)
+        M = np.stack([np.stack([a.real, -a.imag], -1), np.stack([a.imag, a.real], -1)], -2)
+    T = yb[0] - np.einsum("nij,nj->ni", M, r[:, 0])
+    return tr.params_many(M, T), ok
+
+
+def _descend(pr: Problem, z: Array, F: Array, y: Array, base: list[int], others: list[int],
+             coef: list[list[Array]], h: float) -> tuple[Array, Array]:
+    """Every row of ``z`` walked down ``F`` along the consistent set at once: steps along the
+    projected gradient (central differences), put back on the set by Gauss-Newton, kept when
+    ``F`` falls (the step grows by half, else halves)."""
+    k = z.shape[1]
+    lo, hi = pr.theta_range
+    step = np.full(len(z), h)
+    eps = 1e-6 * (hi - lo)
+    for _ in range(DESCENT_STEPS):
+        grad = np.empty_like(z)
+        for i in range(k):
+            e = np.zeros(k)
+            e[i] = eps
+            grad[:, i] = (_constrained_F(pr, np.clip(z + e, lo, hi), y, base, others)
+                          - _constrained_F(pr, np.clip(z - e, lo, hi), y, base, others)) / (2 * eps)
+        J = _jacobian(pr, z, coef)
+        JJ = J @ np.swapaxes(J, 1, 2)
+        with np.errstate(all="ignore"):
+            w = np.linalg.solve(JJ + 1e-14 * np.trace(JJ, axis1=1, axis2=2)[:, None, None]
+                                * np.eye(JJ.shape[1]), (J @ grad[..., None]))
+            d = grad - (np.swapaxes(J, 1, 2) @ w)[..., 0]
+            d = np.nan_to_num(-d / np.linalg.norm(d, axis=1, keepdims=True))
+        trial, miss = _project(pr, np.clip(z + step[:, None] * d, lo, hi), coef, 3)
+        Ft = _constrained_F(pr, trial, y, base, others)
+        better = (Ft < F) & (miss <= PROJECTED_NEAR * 1e3 * pr.scale)
+        z = np.where(better[:, None], trial, z)
+        F = np.where(better, Ft, F)
+        step = np.where(better, 1.5 * step, 0.5 * step)
+        if np.all(step < 1e-9 * (hi - lo)):
+            break
+    return z, F
+
+
+def _best_distinct(z: Array, F: Array, theta_range: tuple[float, float]) -> list[int]:
+    """Rows of distinct minima (thetas apart by ``SAME_MINIMUM`` of the range), best first,
+    those within ``REFINED_SHARE`` of the best objective (at most ``REFINED_MOST``)."""
+    tol = 1e3 * SAME_MINIMUM * (theta_range[1] - theta_range[0])
+    order = np.argsort(F)
+    kept: list[int] = []
+    for i in order:
+        if not np.isfinite(F[i]) or F[i] > (1 + REFINED_SHARE) * F[order[0]]:
+            break
+        if all(np.max(np.abs(z[i] - z[j])) > tol for j in kept):
+            kept.append(int(i))
+        if len(kept) == REFINED_MOST:
+            break
+    return kept
+
+
+def _kept_minima(idx: Array, z: Array, F: Array, n: int, m: int, h: float) -> list[int]:
+    """Rows of the kept cells with no better kept neighbour on the same branch (its projected
+    thetas within a few cells)."""
+    order = np.argsort(idx)
+    sidx = idx[order]
+    best = np.ones(len(idx), dtype=bool)
+    cells = np.stack(np.unravel_index(idx, (n,) * m), axis=-1)
+    for offset in np.ndindex(*(3,) * m):
+        if all(o == 1 for o in offset):
+            continue
+        nb = cells + np.array(offset) - 1
+        inside = np.all((nb >= 0) & (nb < n), axis=-1)
+        flat = np.ravel_multi_index(np.where(inside[:, None], nb, 0).T, (n,) * m)
+        pos = np.clip(np.searchsorted(sidx, flat), 0, len(sidx) - 1)
+        hit = inside & (sidx[pos] == flat)
+        j = order[pos]
+        same = hit & (np.max(np.abs(z[j] - z), axis=-1) <= 3 * h)
+        best &= ~(same & (F[j] < F))
+    return list(np.flatnonzero(best & np.isfinite(F)))
