@@ -150,7 +150,7 @@ def test_one_waypoint_goes_where_the_least_norm_puts_it(transform):
             "rigid": 3 + (w - rho) ** 2}[transform]
     placed = _place(pattern, make_surface("plane", {}), [[w, 0.0, 0.0]],
                     theta_range=(0, 6 * math.pi), transform=transform)
-    assert placed.waypoints[0]["distance"] < 1e-12 and placed.method == "way points"
+    assert placed.waypoints[0]["distance"] < 1e-12 and placed.method in ("way points", "dense")
     assert placed.waypoints[0]["theta"] == pytest.approx(6 * math.pi, abs=1e-9)
     assert abs(placed.norm2 - best) < 1e-12 * best
 

@@ -1,0 +1,147 @@
+"""The dense method for way points alone: the paper's cases certified, and never above a
+brute-force search written here independently of meshmap's solver."""
+
+from __future__ import annotations
+
+import math
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from meshmap import make_surface
+from meshmap.patterns import make_pattern
+from meshmap.placement import place
+from meshmap.tables import read_points
+from meshmap.tolerances import GOAL_MET
+
+DATA = Path(__file__).resolve().parent.parent / "data" / "waypoints"
+#: ||K||^2 of Fig. 3 before the dense method ("not proven global"), and the share below it
+#: an independent search reached.
+FIG3_BEFORE = 2.2222528
+FIG3_GAIN = 0.21
+
+
+def _place(*args, **kw):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return place(*args, **kw)
+
+
+def _met_on_path(result, size: float) -> float:
+    """The worst distance from the written path, at each way point's theta, to the projected
+    way point (the path's own samples: the thetas are among them)."""
+    path = result.path
+    worst = 0.0
+    for w in result.waypoints:
+        i = int(np.argmin(np.abs(path.parameter - w["theta"])))
+        assert abs(path.parameter[i] - w["theta"]) <= 1e-12 * (1 + abs(w["theta"]))
+        worst = max(worst, float(np.linalg.norm(path.points[i] - np.array(w["projected"]))))
+    return worst / size
+
+
+def _fig3(seed: int):
+    return _place(make_pattern("square_spiral", {"alpha": 1.0, "omega": 5.0}),
+                  make_surface("paraboloid", {"a": 1.0}),
+                  read_points(DATA / "paper-fig3-paraboloid.csv"),
+                  theta_range=(0, 4 * math.pi), project_waypoints_=True, seed=seed)
+
+
+def test_fig3_certified_below_the_local_optimum_from_every_seed():
+    results = [_fig3(seed) for seed in (0, 3)]
+    for r in results:
+        assert r.norm2 <= (1 - FIG3_GAIN) * FIG3_BEFORE
+        assert r.optimality["status"] == "certified"
+        assert r.optimality["local_minima"] >= 1 and r.optimality["resolution"] > 0
+        assert r.verdict == "feasible"
+        assert _met_on_path(r, 1.0) <= GOAL_MET
+        assert r.as_dict()["optimality"] == r.optimality
+    assert np.allclose(results[0].K, results[1].K, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("case, before", [
+    ("cone", 1.5297039), ("sphere-spiral", 2.1004221), ("sphere-rose", 1277.125)])
+def test_paper_cases_no_worse_and_certified(case, before):
+    sphere = make_surface("sphere", {"R": 38.1})
+    if case == "cone":
+        r = _place(make_pattern("spiral", {}), make_surface("cone", {"a": 1.0}),
+                   read_points(DATA / "paper-fig4-cone.csv"), project_waypoints_=True)
+    elif case == "sphere-spiral":
+        r = _place(make_pattern("spiral", {}), sphere,
+                   read_points(DATA / "paper-sphere-spiral.csv"), project_waypoints_=True)
+    else:
+        r = _place(make_pattern("rose", {}), sphere,
+                   read_points(DATA / "paper-sphere-rose.csv"), project_waypoints_=True)
+    assert r.norm2 <= before * (1 + 1e-7)
+    assert r.optimality["status"] == "certified"
+    assert r.verdict == "feasible"
+    assert _met_on_path(r, r.path.surface.size) <= GOAL_MET
+
+
+def test_bounds_are_best_found_with_why():
+    from meshmap.placement import Bound
+
+    r = _place(make_pattern("spiral", {"alpha": 1.0, "omega": 1.0}),
+               make_surface("cylinder", {"a": 1.0}), bounds=[Bound("z", -1, 2), Bound("y", 0.5, 1)],
+               theta_range=(0, 6 * math.pi))
+    assert r.optimality == {"status": "best found", "why": "bounds present"}
+
+
+def test_too_many_way_points_are_best_found():
+    # seven way points for the six of an affine K: over-determined
+    surface = make_surface("plane", {})
+    pts = [[math.cos(a), math.sin(a), 0.0] for a in np.linspace(0, 5, 7)]
+    r = _place(make_pattern("spiral", {}), surface, pts)
+    assert r.optimality["status"] == "best found"
+    assert r.optimality["why"] == "too many way points for the dense method"
+
+
+# the property: never above an independent brute force ------------------------------------
+
+SURFACES = ["plane", "sphere", "ellipsoid", "paraboloid", "hyperbolic-paraboloid"]
+
+
+def _brute_force(pattern, uv: np.ndarray, theta_range, n: int) -> float:
+    """The least ||K||^2 over a plain grid of ``n`` thetas per way point, K by numpy's
+    least-norm least squares (an affine K: 6 unknowns, 2 equations per way point)."""
+    k = len(uv)
+    axis = np.linspace(*theta_range, n)
+    grid = np.stack(np.meshgrid(*[axis] * k, indexing="ij"), -1).reshape(-1, k)
+    r = pattern(grid)  # (N, k, 2)
+    A = np.zeros((len(grid), 2 * k, 6))
+    A[:, 0::2, 0], A[:, 0::2, 1], A[:, 0::2, 2] = r[..., 0], r[..., 1], 1.0
+    A[:, 1::2, 3], A[:, 1::2, 4], A[:, 1::2, 5] = r[..., 0], r[..., 1], 1.0
+    b = uv.ravel()
+    best = np.inf
+    for i in range(0, len(grid), 4096):  # pinv of a stack is numpy's least-norm lstsq
+        x = np.einsum("nij,j->ni", np.linalg.pinv(A[i: i + 4096]), b)
+        ok = np.max(np.abs(np.einsum("nij,nj->ni", A[i: i + 4096], x) - b), axis=1) < 1e-9
+        if np.any(ok):
+            best = min(best, float(np.min(np.sum(x[ok] ** 2, axis=1))))
+    return best + 1.0
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_never_above_a_brute_force(seed):
+    rng = np.random.default_rng(seed)
+    from meshmap.surfaces import shape_class
+
+    name = SURFACES[seed % len(SURFACES)]
+    params = {} if name == "plane" else shape_class(name).random_params(1.0, rng)
+    surface = make_surface(name, params)
+    pattern = make_pattern("spiral", {"alpha": 0.1, "omega": 1.0})
+    theta_range = (0.0, 2 * math.pi)
+    k = 2 + seed % 2
+    M = rng.normal(scale=1.0, size=(2, 2))
+    T = rng.normal(scale=0.3, size=2)
+    known_norm2 = float(np.sum(M**2) + np.sum(T**2) + 1)
+    theta = rng.uniform(*theta_range, size=k)
+    uv = pattern(theta) @ M.T + T
+    points = surface.point(uv)
+    brute = _brute_force(pattern, surface.inverse(points), theta_range, 96 if k == 2 else 28)
+    assert brute < known_norm2  # the known K is not the optimum
+    r = _place(pattern, surface, points, theta_range=theta_range)
+    assert r.optimality["status"] == "certified"
+    assert r.verdict == "feasible"
+    assert r.norm2 <= brute * (1 + 1e-9)
