@@ -45,7 +45,7 @@ CHUNK = 1 << 17
 CURVE_SAMPLES = 1 << 14
 #: Gauss-Newton steps of the projection onto the consistent set, and its acceptance (of the
 #: pattern's extent).
-PROJECTION_STEPS = 8
+PROJECTION_STEPS = 6
 PROJECTED_NEAR = 1e-9
 #: Steps of the batched descent along the set; the distinct minima within this share of the
 #: best objective are refined (at most this many).
@@ -54,7 +54,7 @@ DESCENDED = 256
 REFINED_SHARE = 0.25
 REFINED_MOST = 12
 #: SLSQP iterations of each refinement.
-REFINE_ITER = 200
+REFINE_ITER = 60
 #: Refined minima closer than this (of the theta range) are one.
 SAME_MINIMUM = 1e-6
 
@@ -249,7 +249,12 @@ class _Distance:
         c = np.floor((samples - self.lo) / self.side).astype(int)
         marked[c[:, 0], c[:, 1]] = False
         self.slack = np.sqrt(2) * self.side + 0.5 * step
-        self.dist = distance_transform_edt(marked) * self.side
+        dist, near = distance_transform_edt(marked, return_indices=True)
+        self.dist = dist * self.side
+        # the sample in each marked cell, and for every cell the nearest marked cell's
+        owner = np.zeros(tuple(self.shape), dtype=np.int64)
+        owner[c[:, 0], c[:, 1]] = np.arange(len(samples))
+        self.nearest = owner[near[0], near[1]]
 
     def lower(self, q: Array) -> Array:
         """Lower bounds (...,) on the distances of points ``q`` (..., 2) to the pattern."""
@@ -259,12 +264,16 @@ class _Distance:
         d = self.dist[cc[..., 0], cc[..., 1]] + self.side * np.linalg.norm(outside, axis=-1)
         return d - self.slack
 
+    def nearest_sample(self, q: Array) -> Array:
+        """The index of a pattern sample near each point ``q`` (..., 2) (in the nearest
+        marked cell: a start for Gauss-Newton)."""
+        c = np.clip(np.floor((q - self.lo) / self.side).astype(np.int64), 0, self.shape - 1)
+        return self.nearest[c[..., 0], c[..., 1]]
+
 
 def _constrained_minima(pr: Problem, y: Array):
     """Base cells that hold a consistent tuple, projected onto the set; those with no better
     kept neighbour (``m < k``)."""
-    from scipy.spatial import cKDTree
-
     k, m = len(y), pr.transform.size // 2
     base = _choose_base(pr, y)
     others = [j for j in range(k) if j not in base]
@@ -304,7 +313,7 @@ def _constrained_minima(pr: Problem, y: Array):
         return [], n, h, base
     q = np.concatenate(kept_q)  # (N, k - m, 2)
     # the other thetas: the nearest pattern sample to each q (then Gauss-Newton)
-    _, nearest = cKDTree(curve).query(q.reshape(-1, 2))
+    nearest = distance.nearest_sample(q.reshape(-1, 2))
     th_other = ts[nearest].reshape(len(idx), k - m)
     th_base = axis[np.stack(np.unravel_index(idx, (n,) * m), axis=-1)]
     z = np.concatenate([th_base, th_other], axis=1)
