@@ -11,8 +11,15 @@ from quiet_place import place_quietly as _place
 
 from meshmap import make_surface
 from meshmap.patterns import make_pattern
-from meshmap.placement import Bound, targets
+from meshmap.placement import Bound, dense, targets
 from meshmap.placement import solver as solver_module
+
+
+@pytest.fixture(autouse=True)
+def local_search_only(monkeypatch):
+    """These tests are of the local search over the thetas: the dense method
+    (tests/test_place_dense.py), which would otherwise run first, is off."""
+    monkeypatch.setattr(dense, "why_not", lambda problem: "off in this test")
 
 
 @pytest.fixture
