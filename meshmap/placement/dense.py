@@ -45,13 +45,13 @@ CHUNK = 1 << 17
 CURVE_SAMPLES = 1 << 14
 #: Gauss-Newton steps of the projection onto the consistent set, and its acceptance (of the
 #: pattern's extent).
-PROJECTION_STEPS = 6
+PROJECTION_STEPS = 5
 PROJECTED_NEAR = 1e-9
 #: Steps of the batched descent along the set; the distinct minima within this share of the
 #: best objective are refined (at most this many).
 DESCENT_STEPS = 40
 DESCENDED = 256
-REFINED_SHARE = 0.25
+REFINED_SHARE = 0.05
 REFINED_MOST = 12
 #: SLSQP iterations of each refinement.
 REFINE_ITER = 60
