@@ -33,7 +33,6 @@ import numpy as np
 
 from meshmap.placement import targets
 from meshmap.placement.problem import Array, Problem, Solution
-from meshmap.tolerances import DEPENDENT
 
 #: Grid points per theta for the free case (by the count of way points) and for the base
 #: way points of the constrained case (by the count of base way points).
@@ -147,13 +146,11 @@ def _grid_local_minima(values: Array, ok: Array) -> Array:
     k = v.ndim
     padded = np.pad(v, 1, constant_values=np.inf)
     is_min = ok.copy()
-    centre = tuple(slice(1, s + 1) for s in v.shape)
     for offset in np.ndindex(*(3,) * k):
         if all(o == 1 for o in offset):
             continue
         sl = tuple(slice(o, o + s) for o, s in zip(offset, v.shape))
         is_min &= v <= padded[sl]
-    del centre
     return np.flatnonzero(is_min)
 
 
