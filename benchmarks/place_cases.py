@@ -7,7 +7,7 @@ found it (``general``, ``separable`` or ``way points``). With ``--baseline CHECK
 cases run on another checkout of meshmap (a subprocess with ``PYTHONPATH=CHECKOUT``, one pass
 of it after each pass of this one) and both columns are printed with the ratio of the times::
 
-    git worktree add /tmp/place-baseline 6c2e6c0     # (or git archive ... | tar -x)
+    git worktree add /tmp/place-baseline BASE     # BASE: an older commit or branch
     python benchmarks/place_cases.py --baseline /tmp/place-baseline [--repeat 3]
 
 ``--json`` prints one JSON object per case instead of the table (what the baseline's
