@@ -83,9 +83,8 @@ def run(args: argparse.Namespace, targets: list[tuple[str, str]]) -> int:
                                      progress=bar)
             repairs = list(mesh.repairs)
         else:
-            from meshmap.fitting import load_points
-
             from meshmap.cli.fit_cmd import scene_steps
+            from meshmap.fitting import load_points
 
             vertices, faces, repairs = load_points(args.scan, min_points=0), None, []
             vertices, scene = scene_steps(args, vertices)

@@ -10,13 +10,11 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-from pathlib import Path
-
 import struct
+from pathlib import Path
 
 import numpy as np
 import pytest
-
 from triangulated import triangulated_cylinder  # (registers the tests' triangulated kind)
 
 from meshmap.cli.main import main
