@@ -194,8 +194,9 @@ def scene_options(args: argparse.Namespace) -> dict:
         out["radius"] = radius
     if center is not None:
         if args.radius is None and not args.cluster and not segments:
-            raise ParameterError("--near needs --radius (keep a ball of points) or --cluster"
-                                 " (keep the cluster nearest it)")
+            raise ParameterError("--near needs --radius (keep a ball of points), --cluster"
+                                 " (keep the cluster nearest it) or --segments (the segment"
+                                 " under it)")
         out["center"] = center
     return out
 

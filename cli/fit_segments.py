@@ -28,18 +28,13 @@ def add_args(p: argparse.ArgumentParser) -> None:
 
 def check_args(args: argparse.Namespace) -> None:
     """The options of ``--segments``, each error one line, before the scan is read."""
-    from meshmap.cli.options import parse_point
     from meshmap.errors import ParameterError
     from meshmap.fitting.segments import check_angle
 
-    near = parse_point(args.near, "--near")
     if not args.segments:
+        # (--near without --segments, --radius or --cluster: meshmap.cli.fit_cmd.scene_options)
         if args.angle is not None:
             raise ParameterError("--angle applies with --segments only")
-        # --near also selects with the scene options (--radius, --cluster)
-        if near is not None and not args.cluster and args.radius is None:
-            raise ParameterError("--near applies with --segments (the segment under the"
-                                 " point), --radius or --cluster")
         return
     if args.mesh:
         raise ParameterError("--segments fits each smooth region; --mesh flattens the whole"
