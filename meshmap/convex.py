@@ -1,0 +1,122 @@
+"""Second-order cone programs through cvxpy, for the fits within a tolerance.
+
+Both tolerance fits (a spline within a distance of its points, a placement within a radius of
+its way points) are, for fixed parameters of the points, the same convex program::
+
+    minimise    ||E x - e||^2
+    subject to  ||A_i x - b_i|| <= r_i      (one small block of rows per point)
+                C x = c                     (optional)
+
+:func:`solve_within` builds it with cvxpy and solves it with Clarabel, an interior-point
+solver with second-order cones and quadratic objectives of its own (no epigraph rewriting),
+which cvxpy installs and uses by default for such problems: it reaches cvxpy's default
+accuracy (1e-8) where the first-order SCS stops near 1e-4 of it, and OSQP takes no cones at
+all (``benchmarks/bench_within.py --solvers`` measures the three). cvxpy is imported here
+only, and only when a tolerance fit runs: its import costs about half a second.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy import sparse
+
+from meshmap.errors import ParameterError
+
+Array = NDArray[np.float64]
+
+#: The solver cvxpy is asked for (see the module docstring for why).
+SOLVER = "CLARABEL"
+
+
+@dataclass(frozen=True)
+class ConeSolution:
+    """The solution of :func:`solve_within`.
+
+    Attributes
+    ----------
+    x : (N,) float
+        The minimiser.
+    residual : (n,) float
+        ``||A_i x - b_i||`` of each block.
+    objective : float
+        ``||E x - e||^2``.
+    seconds : float
+        Time of cvxpy's build and the solver's run.
+    """
+
+    x: Array
+    residual: Array
+    objective: float
+    seconds: float
+
+
+def solve_within(E: sparse.spmatrix | Array, e: Array, A: sparse.spmatrix | Array, b: Array,
+                 block: int, radius: Array, C: sparse.spmatrix | Array | None = None,
+                 c: Array | None = None, solver: str = SOLVER) -> ConeSolution:
+    """Minimise ``||E x - e||^2`` with every block of ``A x - b`` within its radius.
+
+    Parameters
+    ----------
+    E, e : (m, N), (m,)
+        The objective's rows.
+    A, b : (n * block, N), (n * block,)
+        The constrained rows, ``block`` consecutive rows a point.
+    block : int
+        Rows a point.
+    radius : (n,) float
+        Each point's radius (>= 0).
+    C, c : (k, N), (k,), optional
+        Equality constraints.
+    solver : str
+        cvxpy's name of the solver (``SOLVER`` unless a benchmark compares).
+
+    Returns
+    -------
+    ConeSolution
+
+    Raises
+    ------
+    ParameterError
+        When the program has no solution within the radii (infeasible) or the solver fails.
+    """
+    import time
+
+    start = time.perf_counter()
+    cp = _cvxpy()
+    n_x = E.shape[1]
+    x = cp.Variable(n_x)
+    n = len(radius)
+    rows = cp.reshape(A @ x - b, (n, block), order="C")
+    constraints = [cp.norm(rows, 2, axis=1) <= np.asarray(radius, dtype=np.float64)]
+    if C is not None and C.shape[0]:
+        constraints.append(C @ x == c)
+    problem = cp.Problem(cp.Minimize(cp.sum_squares(E @ x - e)), constraints)
+    try:
+        problem.solve(solver=solver)
+    except cp.error.SolverError as exc:
+        raise ParameterError(f"the convex solver {solver} failed: {exc}") from None
+    if problem.status not in ("optimal", "optimal_inaccurate") or x.value is None:
+        raise ParameterError(
+            f"no solution within the tolerances ({problem.status}): the points cannot all be"
+            " met; raise the tolerance")
+    value = np.asarray(x.value, dtype=np.float64)
+    residual = np.linalg.norm((A @ value - b).reshape(n, block), axis=1)
+    objective = float(np.sum((E @ value - e) ** 2))
+    return ConeSolution(value, residual, objective, time.perf_counter() - start)
+
+
+def _cvxpy():
+    """cvxpy, imported on first use, with its Clarabel solver checked."""
+    try:
+        import cvxpy
+    except ImportError:  # pragma: no cover - a dependency of meshmap
+        raise ParameterError("the tolerance fits need cvxpy: pip install cvxpy") from None
+    return cvxpy
+
+
+def installed_solvers() -> list[str]:
+    """The cone solvers cvxpy can use on this machine."""
+    return list(_cvxpy().installed_solvers())
