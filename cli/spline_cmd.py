@@ -32,6 +32,7 @@ EPILOG = """examples:
   meshmap spline loop.csv --surface cylinder --param a=20 --closed --spacing 0.5 --json
   meshmap spline probes.csv --surface surface.json --project --knots centripetal
   meshmap spline probes.csv --surface blade.stl --project --csv path.csv
+  meshmap spline probes.csv --surface cylinder --project --within 0.1 --json
 
 The points are projected onto the surface (each offset is reported; offsets above --tolerance
 are refused unless --project), back-projected to flat coordinates in a chart that keeps them
@@ -39,6 +40,13 @@ clear of seams and singular points, interpolated by a cubic spline in (u, v) and
 the path lies on the surface and passes through the (projected) points, which are among the
 samples. Without --param, the family's parameters are estimated from the points, with the
 surface in standard position.
+
+With --within TOL (or --within-file, one tolerance a point) the path need not pass through
+the points: it is the spline of least bending energy whose nearest point to each projected
+point is within TOL of it (3D distance, on the surface), solved as a convex program (cvxpy
+with Clarabel); each point's deviation, the constraints that are active, and the bending
+energy and sharpest turn beside the interpolating spline's are reported. TOL = 0 is the
+interpolating spline.
 """
 
 
@@ -69,6 +77,13 @@ def add_args(p: argparse.ArgumentParser) -> None:
                         " (default 1e-3 of the points' extent)")
     p.add_argument("--project", action="store_true",
                    help="accept points farther than --tolerance (projected; offsets reported)")
+    within = p.add_mutually_exclusive_group()
+    within.add_argument("--within", type=float, metavar="TOL",
+                        help="the smoothest path within this distance of every projected point"
+                             " (instead of through them; 0: through them)")
+    within.add_argument("--within-file", metavar="FILE",
+                        help="like --within, one tolerance a point: a column (header optional:"
+                             " within), a row for each row of POINTS.csv")
     add_output_args(p)
 
 
@@ -80,9 +95,13 @@ def run(args: argparse.Namespace) -> int:
 
     if args.closed and args.bc:
         raise ParameterError("--closed makes a periodic spline; --bc does not apply")
-    inputs = [args.points, *surface_inputs(args), *stage_inputs(args)]
+    inputs = [args.points, *surface_inputs(args), *stage_inputs(args),
+              *([args.within_file] if args.within_file else [])]
     targets = output_targets(args, inputs)
     points = read_points(args.points)
+    within = args.within
+    if args.within_file:
+        within, every_row = read_within(args.points, args.within_file)
     params = parse_assignments(args.param, "--param")
     estimated = None
     if not is_surface_file(args.surface):
@@ -98,10 +117,11 @@ def run(args: argparse.Namespace) -> int:
     from meshmap.mesh.build import points_reach
 
     def job(surface):
-        return fit_spline(surface, points, knots=args.knots, bc=args.bc or "not-a-knot",
+        return fit_spline(surface, every_row if args.within_file else points,
+                          knots=args.knots, bc=args.bc or "not-a-knot",
                           closed=args.closed, samples=args.samples, spacing=args.spacing,
                           tolerance=args.tolerance, project=args.project,
-                          keep_chart=args.center is not None)
+                          keep_chart=args.center is not None, within=within)
 
     centre = points.mean(axis=0)
     given = parse_point(args.center, "--center")
@@ -117,11 +137,26 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
+def read_within(points_file: str, within_file: str):
+    """Per-point tolerances and the points file's every row (NaN rows included, so that
+    the spline drops a point and its tolerance together)."""
+    from meshmap.errors import InputError
+    from meshmap.tables import load_table
+
+    rows = load_table(points_file, ("x", "y", "z"), what="points file").values
+    tol = load_table(within_file, ("within",), what="tolerance file").values[:, 0]
+    if len(tol) != len(rows):
+        raise InputError(f"tolerance file {within_file!r} holds {len(tol)} rows for the"
+                         f" {len(rows)} rows of the points file")
+    return tol, rows
+
+
 def summary(r: dict) -> str:
     """Human-readable summary of a spline report."""
     estimated = r.get("estimate")
     lines = [
-        f"spline through {len(r['points'])} points on {surface_line(r)}"
+        f"spline {'within' if r.get('within') else 'through'} {len(r['points'])} points on"
+        f" {surface_line(r)}"
         f"{', parameters estimated from the points' if estimated else ''}",
         f"  chart       {r['chart']}",
         f"  points      largest offset from the surface {r['max_offset']:.3g}",
@@ -131,4 +166,25 @@ def summary(r: dict) -> str:
     ]
     if estimated:
         lines.append(f"  estimate    rms distance of the points {estimated['rms']:.3g}")
+    lines += within_lines(r)
     return "\n".join(lines + mesh_lines(r) + clearance_lines(r) + outputs_line(r)) + "\n"
+
+
+def within_lines(r: dict) -> list[str]:
+    """The summary of a spline within a tolerance (none for an interpolating one)."""
+    w = r.get("within")
+    if not w:
+        return []
+    tol = [p["within"] for p in r["points"]]
+    lo, hi = min(tol), max(tol)
+    tol_text = f"{hi:.3g}" if lo == hi else f"{lo:.3g} to {hi:.3g}"
+    return [
+        f"  within      tolerance {tol_text}: largest deviation {w['max_deviation']:.3g},"
+        f" {w['active']} of {len(tol)} points on their tolerance (active)",
+        f"  smoother    bending energy {w['bending_energy']:.4g}, the interpolating spline's"
+        f" {w['bending_energy_interpolating']:.4g} ({w['smoother']:.3g}x);"
+        f" sharpest turn {w['max_turn_deg']:.3g} deg, the interpolating spline's"
+        f" {w['max_turn_deg_interpolating']:.3g} deg",
+        f"  solver      {w['solver']} through cvxpy, {w['alternations']} solves,"
+        f" {w['solver_seconds']:.2f} s",
+    ]

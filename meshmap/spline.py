@@ -8,6 +8,7 @@ the surface exactly, passes through the projected points, and is C2 in ``(u, v)`
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import numbers
 import warnings
@@ -31,14 +32,15 @@ KNOTS = ("chord", "centripetal")
 BOUNDARY = ("not-a-knot", "natural", "clamped")
 
 
-def drop_repeats(points: Array, tol: float) -> Array:
-    """Drop consecutive points closer than ``tol`` to their predecessor, with a warning."""
+def drop_repeats(points: Array, tol: float) -> NDArray[np.bool_]:
+    """Which points to keep: not those closer than ``tol`` to their predecessor (a warning
+    counts them)."""
     keep = np.ones(len(points), dtype=bool)
     keep[1:] = np.linalg.norm(np.diff(points, axis=0), axis=1) > tol
     dropped = int(np.sum(~keep))
     if dropped:
         warnings.warn(f"dropped {dropped} duplicate consecutive point(s)", stacklevel=3)
-    return points[keep]
+    return keep
 
 
 def unwrap(uv: Array, domain: Domain) -> Array:
@@ -239,8 +241,9 @@ def fit_spline(
     tolerance: float | None = None,
     project: bool = False,
     keep_chart: bool = False,
+    within: float | ArrayLike | None = None,
 ) -> SplinePath:
-    """A cubic spline on ``surface`` through ``points``, sampled.
+    """A cubic spline on ``surface`` through ``points`` (or within a distance of them), sampled.
 
     Parameters
     ----------
@@ -268,11 +271,18 @@ def fit_spline(
     keep_chart : bool
         Use the surface's chart as it is centred, instead of choosing the centre (and, if
         needed, the map) that keeps the points clear of seams and singular points.
+    within : float or (n,) float, optional
+        Instead of passing through the points: the spline of least bending energy whose
+        nearest point to each projected point is within this 3D distance of it (one for all,
+        or one a point; 0 passes the point exactly). Solved as a convex program
+        (:mod:`meshmap.smoothing`); the report's ``within`` compares it with the
+        interpolating spline.
 
     Returns
     -------
     SplinePath
-        The input points are among the samples.
+        The input points (or, with ``within``, their nearest curve points) are among the
+        samples.
     """
     pts = as_points(points, "points")
     if pts.ndim != 2:
@@ -283,14 +293,17 @@ def fit_spline(
         raise ParameterError(f"unknown end condition {bc!r} (choose {', '.join(BOUNDARY)})")
     if samples is not None and spacing is not None:
         raise ParameterError("give either samples or spacing, not both")
+    within_arr = None if within is None else _check_within(within, len(pts))
     finite = np.all(np.isfinite(pts), axis=1)
     if not np.all(finite):
         warnings.warn(f"dropped {int(np.sum(~finite))} row(s) with NaN or inf", stacklevel=2)
-        pts = pts[finite]
-    extent = float(np.linalg.norm(np.ptp(pts, axis=0))) if len(pts) else 0.0
-    pts = drop_repeats(pts, REPEATED_POINT * max(extent, surface.size))
-    if closed and len(pts) > 2 and np.linalg.norm(pts[-1] - pts[0]) <= REPEATED_POINT * extent:
-        pts = pts[:-1]
+    index = np.flatnonzero(finite)
+    extent = float(np.linalg.norm(np.ptp(pts[index], axis=0))) if len(index) else 0.0
+    index = index[drop_repeats(pts[index], REPEATED_POINT * max(extent, surface.size))]
+    if closed and len(index) > 2 and (np.linalg.norm(pts[index[-1]] - pts[index[0]])
+                                      <= REPEATED_POINT * extent):
+        index = index[:-1]
+    pts = pts[index]
     need = 3 if closed else 2
     if len(pts) < need:
         raise InputError(f"a {'closed ' if closed else ''}spline needs at least {need} distinct"
@@ -318,37 +331,91 @@ def fit_spline(
     else:
         drift = np.zeros(2)
         spline = CubicSpline(t, uv, bc_type=bc, axis=0)
-    curve = SplineCurve(surface_c, spline, t, drift)
-    theta = _sample_t(curve, samples, spacing)
-    uv_s = curve.flat(theta)
-    points_s, normals_s, jac = surface_c.evaluate(uv_s)
     end_bc = "periodic" if closed else bc
+    base = {"chart": note, "knots": knots, "bc": end_bc, "max_offset": float(offsets.max())}
+    parts = dict(surface=surface_c, pts=pts, projected=projected, offsets=offsets, t=t, uv=uv,
+                 drift=drift, closed=closed, knots=knots, bc=end_bc, note=note,
+                 samples=samples, spacing=spacing)
+    interpolating = _spline_path(spline, t[:-1] if closed else t, base, **parts)
+    if within_arr is None:
+        return interpolating
+    from meshmap.convex import SOLVER
+    from meshmap.smoothing import smoothest_within
+
+    tol_pts = within_arr[index] if within_arr.ndim else np.full(len(pts), float(within_arr))
+    fit = smoothest_within(surface_c, t, uv[: len(pts)], projected, tol_pts, bc, closed, drift)
+    path = _spline_path(fit.spline, fit.point_t, base, **parts)
+    report = dict(path.report)
+    for row, d, a, r in zip(report["points"], fit.deviation, fit.active, tol_pts):
+        row.update(deviation=float(d), active=bool(a), within=float(r))
+    report["within"] = {
+        "solver": SOLVER,
+        "alternations": fit.alternations,
+        "solver_seconds": fit.solver_seconds,
+        "max_deviation": float(fit.deviation.max()),
+        "active": int(np.sum(fit.active)),
+        "bending_energy": fit.energy,
+        "bending_energy_interpolating": fit.energy_interpolating,
+        "smoother": (fit.energy_interpolating / fit.energy if fit.energy > 0 else math.inf),
+        "max_turn_deg": path.max_turn_deg,
+        "max_turn_deg_interpolating": interpolating.max_turn_deg,
+    }
+    return dataclasses.replace(path, report=report,
+                               name=path.name.replace("spline through", "spline within"))
+
+
+def _check_within(within: float | ArrayLike, n: int) -> Array:
+    """The tolerance(s) of a spline within its points: one finite distance >= 0, or one a
+    point."""
+    arr = np.asarray(within, dtype=np.float64) if not isinstance(within, str) else None
+    if arr is None or arr.ndim > 1 or (arr.ndim == 1 and len(arr) != n):
+        raise ParameterError(f"the tolerance within the points must be a distance or one a"
+                             f" point ({n}), got {within!r}")
+    bad = ~(np.isfinite(arr) & (arr >= 0))
+    if np.any(bad):
+        which = f" (point {int(np.flatnonzero(bad)[0]) + 1})" if arr.ndim else ""
+        value = arr.flat[int(np.flatnonzero(bad.ravel())[0])]
+        raise ParameterError(f"the tolerance within the points must be a distance >= 0{which},"
+                             f" got {value:g}")
+    return arr
+
+
+def _spline_path(spline: CubicSpline, point_t: Array, base: dict, *, surface: Surface,
+                 pts: Array, projected: Array, offsets: Array, t: Array, uv: Array,
+                 drift: Array, closed: bool, knots: str, bc: str, note: str,
+                 samples: int | None, spacing: float | None) -> SplinePath:
+    """The sampled path of ``spline`` (knots ``t``), each point's curve parameter among the
+    samples."""
+    curve = SplineCurve(surface, spline, t, drift)
+    breaks = np.unique(np.concatenate([t[[0, -1]], point_t]))
+    theta = _sample_t(curve, samples, spacing, breaks)
+    uv_s = curve.flat(theta)
+    points_s, normals_s, jac = surface.evaluate(uv_s)
     report = {
-        "chart": note,
-        "knots": knots,
-        "bc": end_bc,
+        **base,
         "points": [
             {"input": p.tolist(), "projected": q.tolist(), "offset": float(d), "t": float(k)}
-            for p, q, d, k in zip(pts, projected, offsets, t)
+            for p, q, d, k in zip(pts, projected, offsets, point_t)
         ],
-        "max_offset": float(offsets.max()),
     }
+    report = {k: report[k] for k in ("chart", "knots", "bc", "points", "max_offset")}
     return SplinePath(
-        surface=surface_c, parameter_name="t", parameter=theta, uv=uv_s, points=points_s,
+        surface=surface, parameter_name="t", parameter=theta, uv=uv_s, points=points_s,
         normals=normals_s,
         tangents=unit_tangents(np.einsum("...ij,...j->...i", jac, curve.flat_derivative(theta)),
                                points_s),
         distortion=distortion(jac, points_s, uv_s), report=report, closed=closed,
         name=f"{'closed ' if closed else ''}spline through {len(pts)} points",
         curve=curve, input_points=pts, projected=projected, offsets=offsets, knot_t=t,
-        knot_uv=uv, is_input=np.isin(theta, t[:-1] if closed else t), knots=knots, bc=end_bc,
+        knot_uv=uv, is_input=np.isin(theta, point_t), knots=knots, bc=bc,
         chart_note=note,
     )
 
 
-def _sample_t(curve: SplineCurve, samples: int | None, spacing: float | None) -> Array:
-    """The samples' parameters, evenly spaced on the surface within each interval."""
-    t = curve.knot_t
+def _sample_t(curve: SplineCurve, samples: int | None, spacing: float | None,
+              breaks: Array) -> Array:
+    """The samples' parameters, evenly spaced on the surface between ``breaks``."""
+    t = breaks
     n_int = len(t) - 1
     if spacing is not None:
         if not (isinstance(spacing, numbers.Real) and math.isfinite(spacing) and spacing > 0):
