@@ -42,8 +42,6 @@ class ConeSolution:
         The minimiser.
     residual : (n,) float
         ``||A_i x - b_i||`` of each block.
-    slab : (j,) float
-        ``|G x - g|`` of each slab row (empty without slabs).
     objective : float
         ``||E x - e||^2``.
     seconds : float
@@ -52,15 +50,13 @@ class ConeSolution:
 
     x: Array
     residual: Array
-    slab: Array
     objective: float
     seconds: float
 
 
 def solve_within(E: sparse.spmatrix | Array, e: Array, A: sparse.spmatrix | Array, b: Array,
                  block: int, radius: Array, C: sparse.spmatrix | Array | None = None,
-                 c: Array | None = None, slab: tuple | None = None,
-                 solver: str = SOLVER) -> ConeSolution:
+                 c: Array | None = None, solver: str = SOLVER) -> ConeSolution:
     """Minimise ``||E x - e||^2`` with every block of ``A x - b`` within its radius.
 
     Parameters
@@ -75,8 +71,6 @@ def solve_within(E: sparse.spmatrix | Array, e: Array, A: sparse.spmatrix | Arra
         Each point's radius (>= 0).
     C, c : (k, N), (k,), optional
         Equality constraints.
-    slab : (G, g, s), optional
-        Rows with ``|G x - g| <= s`` each, ``G`` (j, N).
     solver : str
         cvxpy's name of the solver (``SOLVER`` unless a benchmark compares).
 
@@ -100,8 +94,6 @@ def solve_within(E: sparse.spmatrix | Array, e: Array, A: sparse.spmatrix | Arra
     constraints = [cp.norm(rows, 2, axis=1) <= np.asarray(radius, dtype=np.float64)]
     if C is not None and C.shape[0]:
         constraints.append(C @ x == c)
-    if slab is not None and slab[0].shape[0]:
-        constraints.append(cp.abs(slab[0] @ x - slab[1]) <= slab[2])
     problem = cp.Problem(cp.Minimize(cp.sum_squares(E @ x - e)), constraints)
     try:
         with warnings.catch_warnings():  # "may be inaccurate": the callers check the result
@@ -116,8 +108,7 @@ def solve_within(E: sparse.spmatrix | Array, e: Array, A: sparse.spmatrix | Arra
     value = np.asarray(x.value, dtype=np.float64)
     residual = np.linalg.norm((A @ value - b).reshape(n, block), axis=1)
     objective = float(np.sum((E @ value - e) ** 2))
-    slab_value = np.abs(slab[0] @ value - slab[1]) if slab is not None else np.zeros(0)
-    return ConeSolution(value, residual, slab_value, objective, time.perf_counter() - start)
+    return ConeSolution(value, residual, objective, time.perf_counter() - start)
 
 
 def _cvxpy():

@@ -30,7 +30,6 @@ from numpy.typing import NDArray
 from scipy import sparse
 from scipy.interpolate import CubicSpline
 
-from meshmap.errors import ParameterError
 from meshmap.surface import Surface
 
 Array = NDArray[np.float64]
@@ -50,12 +49,6 @@ ACTIVE = 1e-5
 #: A radius is corrected to slightly under the tolerance times the ratio of the first-order
 #: distance to the true one, so that the correction converges from inside.
 UNDER = 1e-6
-#: Inside the curve, the distance across it is held within the radius and the whole distance
-#: within this multiple of it (a point slides along the curve); at an open curve's ends the
-#: whole distance within the radius.
-LOOSE = 2.0
-#: A parameter within this fraction of the range of an open curve's end is at the end.
-INNER = 1e-9
 #: Gauss-Legendre points an interval for the bending energy.
 GAUSS = 3
 #: Samples a window at each level of the nearest-parameter search (three levels).
@@ -177,13 +170,6 @@ class SplineSpace:
                 self._rows([], [], [-hn * one, (hm + hn) * one, -hm * one],
                            [last - 2, last - 1, last], 1)]
 
-    def inner(self, tau: Array) -> NDArray[np.bool_]:
-        """Parameters inside the curve, not at an open curve's ends."""
-        if self.periodic:
-            return np.ones(len(tau), dtype=bool)
-        margin = INNER * (self.t[-1] - self.t[0])
-        return (tau > self.t[0] + margin) & (tau < self.t[-1] - margin)
-
     def wrapped(self, delta: Array) -> Array:
         """Differences of parameters (a loop's reduced by its period)."""
         if not self.periodic:
@@ -245,7 +231,8 @@ def nearest_parameters(surface: Surface, flat, targets: Array, start: Array, t: 
 
 
 def smoothest_within(surface: Surface, t: Array, uv: Array, targets: Array, tolerance: Array,
-                     bc: str, periodic: bool, drift: Array) -> WithinFit:
+                     bc: str, periodic: bool, drift: Array, slide: bool = True,
+                     solver: str | None = None) -> WithinFit:
     """The spline of least bending energy within ``tolerance`` of each target.
 
     Parameters
@@ -262,57 +249,64 @@ def smoothest_within(surface: Surface, t: Array, uv: Array, targets: Array, tole
         Each point's tolerance (>= 0; 0 is passed exactly, at its knot).
     bc, periodic, drift
         End conditions; a loop is periodic, drifting by ``drift`` over its length.
+    slide : bool
+        Let each point's parameter follow its nearest curve point (the default); False keeps
+        the knots' parameters (one convex program, its tolerance to the curve's point at the
+        knot). With sliding, a tolerance going to 0 gives a curve through the points at least
+        as smooth as the interpolating spline, not necessarily that spline: tolerance 0 itself
+        pins each point at its knot.
+    solver : str, optional
+        cvxpy's name of the cone solver (default :data:`meshmap.convex.SOLVER`; the benchmark
+        compares others).
 
     Returns
     -------
     WithinFit
 
-    Raises
-    ------
-    ParameterError
-        When a point stays out of its tolerance (not seen in the tests: a guard).
+    The curve returned is the smoothest of those found within every tolerance (the
+    interpolating spline if no solve gave a better one).
     """
     n = len(targets)
     data = np.vstack([uv - (t[:n] / t[-1])[:, None] * drift, uv[:1]]) if periodic else uv
     exact = CubicSpline(t, data, bc_type="periodic" if periodic else bc, axis=0)
     program = _Program(surface, SplineSpace(t, bc, periodic), uv, targets, tolerance, drift)
+    program.solver = solver
     energy_exact = program.energy(exact)
     tau = t[:n].copy()
     if not np.any(program.free):
         return WithinFit(exact, tau, np.zeros(n), np.zeros(n, dtype=bool), energy_exact,
                          energy_exact, 0, 0.0)
-    program.scale = energy_exact if energy_exact > 0 else 1.0  # the objective near 1
     spline, radius = exact, tolerance.copy()
     seconds, solves, last, polish = 0.0, 0, math.inf, False
+    # the smoothest curve within every tolerance so far: the interpolating one to start with
+    best = (energy_exact, exact, tau, np.zeros(n), np.zeros(n, dtype=bool))
     while solves < MAX_ALTERNATIONS + (MAX_POLISH if polish else 0):
-        spline, objective, first_order, took = program.solve(spline, tau, radius, polish)
+        spline, objective, first_order, took = program.solve(spline, tau, radius)
         seconds, solves = seconds + took, solves + 1
-        active = first_order >= (1 - ACTIVE) * radius
-        point_t = program.nearest(spline, tau)
+        active = program.free & (first_order >= (1 - ACTIVE) * radius)
+        point_t = program.nearest(spline, tau) if slide else tau
         deviation = program.deviation(spline, point_t)
+        within = not np.any(deviation > tolerance)
+        if within:
+            energy = program.energy(spline)
+            if energy < best[0]:
+                best = (energy, spline, point_t, deviation, active)
         moved = float(np.max(np.abs(program.space.wrapped(point_t - tau))))
         settled = (polish or solves >= MAX_ALTERNATIONS or moved <= SETTLED * program.span
                    or abs(last - objective) <= SETTLED_ENERGY * last < math.inf)
         last = objective
-        if settled and not np.any(deviation > tolerance):
+        if settled and within:
             break
-        if settled and polish:
-            # hold the parameters; correct each radius by the ratio of the first-order
-            # distance to the true one at the same parameter
-            true = program.deviation(spline, tau)
-            ratio = np.where(true > 0, first_order / np.where(true > 0, true, 1.0), 1.0)
-            radius = np.where(program.free, tolerance * np.clip(ratio, 0.5, 2.0) * (1 - UNDER),
-                              0.0)
-        else:
+        # each radius corrected by the ratio of its first-order distance to the true one at
+        # the same parameter; once settled, the parameters are held while the radii converge
+        true = program.deviation(spline, tau)
+        ratio = np.where(true > 0, first_order / np.where(true > 0, true, 1.0), 1.0)
+        radius = np.where(program.free, tolerance * np.clip(ratio, 0.5, 2.0) * (1 - UNDER), 0.0)
+        if not settled:
             tau = point_t
         polish = polish or settled
-    if np.any(deviation > tolerance):
-        worst = int(np.argmax(deviation - tolerance))
-        raise ParameterError(
-            f"point {worst + 1} stays {deviation[worst]:.6g} from the smoothest curve found,"
-            f" over its tolerance {tolerance[worst]:.6g}, after {solves} solves")
-    return WithinFit(spline, point_t, deviation, active & program.free, program.energy(spline),
-                     energy_exact, solves, seconds)
+    energy, spline, point_t, deviation, active = best
+    return WithinFit(spline, point_t, deviation, active, energy, energy_exact, solves, seconds)
 
 
 class _Program:
@@ -324,7 +318,7 @@ class _Program:
         self.free = tolerance > 0
         self.drift, self.length, self.span = drift, space.t[-1], space.t[-1] - space.t[0]
         self.unit = float(np.max(tolerance)) if np.any(self.free) else 1.0
-        self.scale = 1.0
+        self.solver: str | None = None
         self.continuity = space.equations()
         self.nodes, self.weights = gauss_nodes(space.t)
         # the tangent plane at each projected point, in an orthonormal frame: |R d| = |J d|
@@ -353,44 +347,43 @@ class _Program:
             out = np.mod(out, self.span)
         return out
 
-    def solve(self, spline: CubicSpline, tau: Array, radius: Array, whole: bool
+    def solve(self, spline: CubicSpline, tau: Array, radius: Array
               ) -> tuple[CubicSpline, float, Array, float]:
         """Solve with the metric frozen along ``spline`` and the points at ``tau``.
 
-        Inside the curve the distance across it is held within the radius (the point may
-        slide along it; the next parameters follow it) and the whole distance within
-        ``LOOSE`` times the radius; at an open curve's ends, or with ``whole``, the whole
-        distance within the radius. Returns the spline, the objective, each point's
-        first-order distance and the solver's time.
+        Returns the spline, the objective, each point's first-order distance and the
+        solver's time.
         """
         from meshmap.convex import solve_within
 
         space, f, unit = self.space, self.free, self.unit
         jac = self.surface.jacobian(self.flat(spline)(self.nodes))
-        E = _blocks(jac * np.sqrt(self.weights / self.scale)[:, None, None]) @ space.second(
-            self.nodes)
+        E = _blocks(jac * np.sqrt(self.weights)[:, None, None]) @ space.second(self.nodes)
         target = (self.uv[f] - (tau[f] / self.length)[:, None] * self.drift).ravel()
-        value = space.value(tau[f])
         Rb = _blocks(self.frame[f] / unit)
-        A, b = Rb @ value, Rb @ target
-        along = np.einsum("nij,nj->ni", self.frame[f],
-                          spline(tau[f], 1) + self.drift / self.length)
-        normal = np.stack([-along[:, 1], along[:, 0]], -1) / np.linalg.norm(
-            along, axis=1, keepdims=True)
-        inner = np.zeros(int(np.sum(f)), dtype=bool) if whole else space.inner(tau[f])
-        across = (_blocks(normal[:, None, :]) @ Rb)[inner]
-        cone = np.where(inner, LOOSE, 1.0) * radius[f] / unit
+        A, b = Rb @ space.value(tau[f]), Rb @ target
         fixed = ~f
         C = sparse.vstack([self.continuity, space.value(tau[fixed])]).tocsr()
         c = np.concatenate([np.zeros(self.continuity.shape[0]),
                             (self.uv[fixed] - (tau[fixed] / self.length)[:, None]
                              * self.drift).ravel()])
-        sol = solve_within(E, np.zeros(E.shape[0]), A, b, 2, cone, C, c,
-                           slab=(across @ value, across @ target, radius[f][inner] / unit))
+        # each equation in units of its largest coefficient (the C2 rows mix 6 / h and h);
+        # the solver's unknowns a step from the current spline, values in units of the
+        # tolerance and second derivatives in units of the current ones; the objective in
+        # units of the current energy (a noisy interpolant's is many times the solution's)
+        rows = 1.0 / np.maximum(abs(C).max(axis=1).toarray().ravel(), 1e-300)
+        C, c = sparse.diags(rows) @ C, rows * c
+        x0 = space.x_of(spline)
+        half = space.size // 2
+        m_unit = max(float(np.sqrt(np.mean(x0[half:] ** 2))), unit / self.span**2)
+        D = sparse.diags(np.concatenate([np.full(half, unit), np.full(half, m_unit)]))
+        norm = max(float(np.sum((E @ x0) ** 2)), 1e-300)
+        sol = solve_within((E @ D) / np.sqrt(norm), -(E @ x0) / np.sqrt(norm), A @ D,
+                           b - A @ x0, 2, radius[f] / unit, C @ D, c - C @ x0,
+                           **({"solver": self.solver} if self.solver else {}))
         first_order = np.zeros(len(tau))
         first_order[f] = sol.residual * unit
-        first_order[np.flatnonzero(f)[inner]] = sol.slab * unit
-        return space.spline(sol.x), sol.objective, first_order, sol.seconds
+        return space.spline(x0 + D @ sol.x), sol.objective * norm, first_order, sol.seconds
 
 
 def _blocks(mats: Array) -> sparse.csr_matrix:

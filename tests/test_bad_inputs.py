@@ -29,6 +29,10 @@ FILES = {
     "p.csv": "u,v\n0,0\n1,0\n1,1\n0,1\n",
     "w.csv": POINTS,
     "points.csv": POINTS,
+    "tol.csv": "within\n0.1\n0.1\n0.1\n0.1\n",
+    "tol-short.csv": "0.1\n0.1\n0.1\n",
+    "tol-nan.csv": "0.1\nnan\n0.1\n0.1\n",
+    "tol-negative.csv": "0.1\n0.1\n-0.5\n0.1\n",
     "scan.xyz": (DATA / "scans" / "sphere-cap.xyz").read_text(),
     "nan-centre.json": '{"type": "sphere", "params": {"R": 1}, "center": [NaN, 0, 0]}',
     "list-type.json": '{"type": ["sphere"], "params": {"R": 1}}',
@@ -398,6 +402,22 @@ CASES.update({
                                                  "--remove-planes"],
 })
 
+
+CASES.update({
+    "spline --within -1": ["spline", "points.csv", *SPHERE, "--within", "-1"],
+    "spline --within nan": ["spline", "points.csv", *SPHERE, "--within", "nan"],
+    "spline --within inf": ["spline", "points.csv", *SPHERE, "--within", "inf"],
+    "spline --within-file too short": ["spline", "points.csv", *SPHERE, "--within-file",
+                                       "tol-short.csv"],
+    "spline --within-file with nan": ["spline", "points.csv", *SPHERE, "--within-file",
+                                      "tol-nan.csv"],
+    "spline --within-file negative": ["spline", "points.csv", *SPHERE, "--within-file",
+                                      "tol-negative.csv"],
+    "spline --within-file missing": ["spline", "points.csv", *SPHERE, "--within-file",
+                                     "none.csv"],
+    "spline --within-file over the points": ["spline", "points.csv", *SPHERE, "--within-file",
+                                             "tol.csv", "--csv", "tol.csv"],
+})
 
 def _snapshot(folder: Path) -> dict[str, str]:
     return {p.name: hashlib.sha256(p.read_bytes()).hexdigest()
