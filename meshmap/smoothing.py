@@ -30,6 +30,7 @@ from numpy.typing import NDArray
 from scipy import sparse
 from scipy.interpolate import CubicSpline
 
+from meshmap.errors import ParameterError
 from meshmap.surface import Surface
 
 Array = NDArray[np.float64]
@@ -75,6 +76,8 @@ class WithinFit:
         Convex solves made.
     solver_seconds : float
         Time in the convex solver (cvxpy's build included).
+    stopped : str
+        Why the alternation stopped early (a later solve failed), or empty.
     """
 
     spline: CubicSpline
@@ -85,6 +88,7 @@ class WithinFit:
     energy_interpolating: float
     alternations: int
     solver_seconds: float
+    stopped: str
 
 
 class SplineSpace:
@@ -275,13 +279,19 @@ def smoothest_within(surface: Surface, t: Array, uv: Array, targets: Array, tole
     tau = t[:n].copy()
     if not np.any(program.free):
         return WithinFit(exact, tau, np.zeros(n), np.zeros(n, dtype=bool), energy_exact,
-                         energy_exact, 0, 0.0)
+                         energy_exact, 0, 0.0, "")
     spline, radius = exact, tolerance.copy()
-    seconds, solves, last, polish = 0.0, 0, math.inf, False
+    seconds, solves, last, polish, stopped = 0.0, 0, math.inf, False, ""
     # the smoothest curve within every tolerance so far: the interpolating one to start with
     best = (energy_exact, exact, tau, np.zeros(n), np.zeros(n, dtype=bool))
     while solves < MAX_ALTERNATIONS + (MAX_POLISH if polish else 0):
-        spline, objective, first_order, took = program.solve(spline, tau, radius)
+        try:
+            spline, objective, first_order, took = program.solve(spline, tau, radius)
+        except ParameterError as exc:
+            if solves == 0:  # the interpolating spline is feasible: the solver failed
+                raise
+            stopped = f"solve {solves + 1} failed ({exc}); the smoothest curve so far is kept"
+            break
         seconds, solves = seconds + took, solves + 1
         active = program.free & (first_order >= (1 - ACTIVE) * radius)
         point_t = program.nearest(spline, tau) if slide else tau
@@ -306,7 +316,8 @@ def smoothest_within(surface: Surface, t: Array, uv: Array, targets: Array, tole
             tau = point_t
         polish = polish or settled
     energy, spline, point_t, deviation, active = best
-    return WithinFit(spline, point_t, deviation, active, energy, energy_exact, solves, seconds)
+    return WithinFit(spline, point_t, deviation, active, energy, energy_exact, solves, seconds,
+                     stopped)
 
 
 class _Program:

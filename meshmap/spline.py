@@ -360,6 +360,9 @@ def fit_spline(
         "max_turn_deg": path.max_turn_deg,
         "max_turn_deg_interpolating": interpolating.max_turn_deg,
     }
+    if fit.stopped:
+        warnings.warn(f"the tolerance fit stopped early: {fit.stopped}", stacklevel=2)
+        report["within"]["stopped"] = fit.stopped
     return dataclasses.replace(path, report=report,
                                name=path.name.replace("spline through", "spline within"))
 

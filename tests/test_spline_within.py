@@ -276,3 +276,30 @@ def test_cli_tolerances_from_a_file(tmp_path, capsys):
     with pytest.raises(SystemExit):  # one or the other
         main([*argv, "--within", "0.1"])
     assert "not allowed with" in capsys.readouterr().err
+
+
+def test_a_failed_later_solve_keeps_the_smoothest_curve_so_far(monkeypatch):
+    import meshmap.smoothing as smoothing
+
+    surface = make_surface("sphere", {"R": 10.0})
+    pts, sigma = noisy_points(surface, 30, 0.005)
+    solve = smoothing._Program.solve
+    calls = []
+
+    def failing(self, *args):
+        calls.append(1)
+        if len(calls) == 3:
+            raise ParameterError("no solution within the tolerances (infeasible)")
+        return solve(self, *args)
+
+    monkeypatch.setattr(smoothing._Program, "solve", failing)
+    with pytest.warns(UserWarning, match="stopped early: solve 3 failed"):
+        path = fit_spline(surface, pts, project=True, within=2 * sigma)
+    w = path.report["within"]
+    assert w["alternations"] == 2 and "solve 3 failed" in w["stopped"]
+    assert w["max_deviation"] <= 2 * sigma and w["smoother"] > 1
+    calls.clear()
+    monkeypatch.setattr(smoothing._Program, "solve",
+                        lambda self, *a: (_ for _ in ()).throw(ParameterError("failed")))
+    with pytest.raises(ParameterError, match="failed"):  # the first solve: no result at all
+        fit_spline(surface, pts, project=True, within=2 * sigma)
