@@ -15,9 +15,9 @@ squares of linear functions of ``x`` when ``J`` is frozen at the current curve (
 three an interval). Each point's distance to the curve's point at its parameter ``tau_i`` is
 ``|J_i (s(tau_i) - uv_i)|`` to first order, a second-order cone in ``x``. The program is
 solved (:func:`meshmap.convex.solve_within`), each point re-projected to its nearest curve
-parameter, the metric refreshed, each cone's radius corrected by the ratio of the tolerance
-to the true 3D distance found, and solved again, until every point is within its tolerance
-of the curve and the parameters settle.
+parameter, the metric refreshed, each cone's radius corrected by the ratio of its first-order
+distance to the true 3D one, and solved again, until the energy settles and every point is
+within its tolerance of the curve (docs/maths.md, "Splines within a tolerance").
 """
 
 from __future__ import annotations
@@ -52,8 +52,10 @@ ACTIVE = 1e-5
 UNDER = 1e-6
 #: Gauss-Legendre points an interval for the bending energy.
 GAUSS = 3
-#: Samples a window at each level of the nearest-parameter search (three levels).
+#: The nearest-parameter search: samples a window at each level, and levels (each around the
+#: previous level's best: the last step is 5e-7 of the five knot intervals searched).
 SEARCH = 33
+LEVELS = 5
 
 
 @dataclass(frozen=True)
@@ -215,7 +217,7 @@ def nearest_parameters(surface: Surface, flat, targets: Array, start: Array, t: 
                        periodic: bool) -> Array:
     """Each target's nearest curve parameter, within two knot intervals of ``start``.
 
-    Three levels of :data:`SEARCH` samples, each around the previous level's best.
+    :data:`LEVELS` levels of :data:`SEARCH` samples, each around the previous level's best.
     """
     span = t[-1] - t[0]
     knots = np.concatenate([t[:-1] - span, t, t[1:] + span]) if periodic else t
@@ -223,7 +225,7 @@ def nearest_parameters(surface: Surface, flat, targets: Array, start: Array, t: 
     lo = knots[np.clip(idx - 2, 0, len(knots) - 1)]
     hi = knots[np.clip(idx + 3, 0, len(knots) - 1)]
     f = np.linspace(0.0, 1.0, SEARCH)
-    for _ in range(3):
+    for _ in range(LEVELS):
         cand = lo[:, None] + f[None] * (hi - lo)[:, None]
         pts = surface.point(flat(cand.ravel())).reshape(len(targets), SEARCH, 3)
         best = np.argmin(np.sum((pts - targets[:, None]) ** 2, axis=-1), axis=1)
