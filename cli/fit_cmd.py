@@ -259,6 +259,8 @@ def _check_segments(args: argparse.Namespace) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Read, fit, write, report."""
+    import numpy as np
+
     from meshmap.cli.progress import Progress
     from meshmap.export.atomic import AtomicOutputs
     from meshmap.export.json import dumps
@@ -275,10 +277,30 @@ def run(args: argparse.Namespace) -> int:
     try:
         points = load_points(args.scan, seed=args.seed,
                              progress=lambda d, t: bar("reading", d, t))
+        mesh = mesh_triangles(args.scan)
+        fitted_on = "points"
+        if mesh is not None:  # a mesh is fitted by samples of its faces, not its vertices
+            from meshmap.fitting.segments import fit_face_samples, sample_faces
+
+            vertices, faces = mesh
+            points = sample_faces(vertices, faces, face_sample_count(len(vertices)),
+                                  np.random.default_rng(args.seed))
+            fitted_on, sampled = "face samples", len(points)
         points, scene = scene_steps(args, points)
-        result = fit(points, type=args.type, seed=args.seed, progress=bar)
+        if mesh is not None and not scene:
+            used = vertices[np.unique(faces)]
+            result, fitted_on = fit_face_samples(points, used, seed=args.seed, type=args.type,
+                                                 progress=bar)
+            if fitted_on == "vertices":  # the fit's inliers and RMS are the vertices'
+                points = used
+        else:
+            result = fit(points, type=args.type, seed=args.seed, progress=bar)
         report = result.as_dict()
         report["scan"] = args.scan
+        report["fitted_on"] = fitted_on
+        if mesh is not None:
+            report["mesh_faces"] = {"vertices": len(mesh[0]), "faces": len(mesh[1]),
+                                    "samples": sampled}
         report["scene"] = scene
         report["suggest"] = suggest_report(result, points, args)
         report["quadric"] = serves_report(result, points, args)
@@ -306,6 +328,7 @@ def summary(r: dict) -> str:
     share = 100.0 * r["inliers"] / r["points"] if r["points"] else 0.0
     lines = [
         f"{r['scan']}: {r['points']:,} points",
+        *mesh_fit_lines(r),
         *scene_lines(r),
         f"  type        {r['family']} ({s['type']})",
         f"  params      {params}",
@@ -330,6 +353,19 @@ def summary(r: dict) -> str:
     for path in r.get("outputs", []):
         lines.append(f"  wrote       {path}")
     return "\n".join(lines) + "\n"
+
+
+def mesh_fit_lines(r: dict) -> list[str]:
+    """How a mesh was fitted: by samples of its faces, refined on its vertices or not."""
+    m = r.get("mesh_faces")
+    if not m:
+        return []
+    head = (f"  fitted on   {m['samples']:,} samples of its {m['faces']:,} faces, by area (not on"
+            f" its {m['vertices']:,} vertices)")
+    if r["fitted_on"] == "vertices":
+        return [head, "  refined     on the vertices, which fit closer (the facets are chords of"
+                      " the surface)"]
+    return [head]
 
 
 def ambiguity_lines(r: dict) -> list[str]:
@@ -370,6 +406,38 @@ def serves_report(result, points, args: argparse.Namespace) -> dict:
         f" meshmap map --surface {args.scan}{cloud} ..., or meshmap fit {args.scan} --mesh"
         f"{cloud} -o surface.json") if not out["serves"] else ""
     return out
+
+
+#: A mesh of at most this many faces is fitted by area-weighted samples of its faces (a larger
+#: one, a scan, by its vertices, which are dense and even there) ...
+MAX_SAMPLED_FACES = 2_000_000
+#: ... this many samples at least, or one a vertex up to ``MAX_FACE_SAMPLES``.
+MIN_FACE_SAMPLES = 20_000
+MAX_FACE_SAMPLES = 1_000_000
+
+
+def face_sample_count(vertices: int) -> int:
+    """The samples of a mesh's faces a fit takes."""
+    return min(max(MIN_FACE_SAMPLES, vertices), MAX_FACE_SAMPLES)
+
+
+def mesh_triangles(path: str):
+    """A mesh scan's vertices and triangles when its fit samples its faces, else None (a
+    point cloud, or a mesh of more than ``MAX_SAMPLED_FACES`` faces)."""
+    if not _has_faces(path):
+        return None
+    import numpy as np
+
+    from meshmap.mesh.io import read_triangles
+
+    vertices, faces = read_triangles(path, f"scan {path!r}")
+    ok = np.isfinite(vertices).all(axis=1)
+    faces = faces[ok[faces].all(axis=1)]  # (non-finite vertices were dropped with a warning)
+    vertices, index = np.unique(vertices, axis=0, return_inverse=True)  # an STL's corners
+    faces = index.reshape(-1)[faces]
+    if not 0 < len(faces) <= MAX_SAMPLED_FACES:
+        return None
+    return vertices, faces
 
 
 def _has_faces(path: str) -> bool:

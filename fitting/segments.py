@@ -482,7 +482,7 @@ def refine_on(result, points: Array):
 
 
 def fit_region(vertices: Array, faces: Array | None = None, *, seed: int = 0,
-               samples: int = SAMPLES):
+               samples: int = SAMPLES, type: str | None = None):
     """Fit one region: a mesh region (``faces`` given) or cloud points (``vertices`` only).
 
     Parameters
@@ -495,6 +495,9 @@ def fit_region(vertices: Array, faces: Array | None = None, *, seed: int = 0,
         Seed of the face sampling and of the fit.
     samples : int
         Area-weighted samples of a mesh region's faces.
+    type : str, optional
+        The family (as :func:`meshmap.fitting.fit` takes it); default: chosen by the fit
+        (a flat region: a plane).
 
     Returns
     -------
@@ -502,21 +505,49 @@ def fit_region(vertices: Array, faces: Array | None = None, *, seed: int = 0,
     fitted_on : str
         ``"vertices"``, ``"face samples"`` or ``"points"`` (see the module documentation).
     """
+    from meshmap.fitting.pipeline import fit
+
+    flat = _flat(vertices)
+    kind = type if type is not None else ("plane" if flat else None)
+    if faces is None:
+        return fit(vertices, type=kind, seed=seed), "points"
+    # a flat region's plane is fixed by any few of its points: fewer samples, same plane
+    cloud = sample_faces(vertices, faces, FLAT_SAMPLES if flat and type is None else samples,
+                         np.random.default_rng(seed))
+    return fit_face_samples(cloud, vertices[np.unique(faces)], seed=seed, type=kind)
+
+
+def fit_face_samples(cloud: Array, vertices: Array, *, seed: int = 0, type: str | None = None,
+                     progress=None):
+    """Fit a mesh by samples of its faces, refined on its vertices where they fit closer.
+
+    Parameters
+    ----------
+    cloud : (m, 3) float
+        Area-weighted samples of the faces (:func:`sample_faces`).
+    vertices : (n, 3) float
+        The vertices the faces use.
+    seed : int
+        Seed of the fit.
+    type : str, optional
+        The family; default: chosen by the fit.
+    progress : callable, optional
+        The fit's progress callback.
+
+    Returns
+    -------
+    fit : Fit
+    fitted_on : str
+        ``"vertices"`` (the refinement on the vertices is kept: they fit closer than the
+        samples, as a CAD mesh's do) or ``"face samples"``.
+    """
     from meshmap.fitting.pipeline import fit, surface_distances
 
-    if faces is None:
-        kind = "plane" if _flat(vertices) else None
-        return fit(vertices, type=kind, seed=seed), "points"
-    rng = np.random.default_rng(seed)
-    kind = "plane" if _flat(vertices) else None
-    # a flat region's plane is fixed by any few of its points: fewer samples, same plane
-    cloud = sample_faces(vertices, faces, FLAT_SAMPLES if kind else samples, rng)
-    first = fit(cloud, type=kind, seed=seed)
-    used = np.unique(faces)
-    refined = refine_on(first, vertices[used])
+    first = fit(cloud, type=type, seed=seed, progress=progress)
+    refined = refine_on(first, vertices)
     if refined is not None:
-        r = surface_distances(first.surface, vertices[used])
-        if refined.rms <= first.rms and np.count_nonzero(refined.inliers) == len(used) \
+        r = surface_distances(first.surface, vertices)
+        if refined.rms <= first.rms and np.count_nonzero(refined.inliers) == len(vertices) \
                 or refined.rms <= 0.5 * float(np.sqrt(np.mean(r ** 2))):
             return refined, "vertices"
     return first, "face samples"

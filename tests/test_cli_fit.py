@@ -73,14 +73,44 @@ def test_png_picture(tmp_path, capsys):
     assert str(picture) in out
 
 
-def test_coarse_mesh_is_sampled(capsys):
+def test_coarse_mesh_is_sampled_on_its_faces_and_refined_on_its_vertices(capsys):
     code, out, err = run(capsys, "fit", SCANS / "pin-coarse.stl", "--type", "cylinder",
                          "--json")
     assert code == 0, err
     doc = json.loads(out)
-    # a 24-gon prism of radius 20: its flats are 19.83 from the axis
-    assert 19.8 < doc["surface"]["params"]["a"] < 20.0
-    assert doc["points"] > 5000  # vertices plus area-weighted samples
+    # a 24-gon prism of radius 20: its flats are 19.83 from the axis, so the face samples
+    # sit inside; its corners are on the designed cylinder, which the vertices give
+    assert doc["mesh_faces"] == {"vertices": 50, "faces": 96, "samples": 20_000}
+    assert doc["fitted_on"] == "vertices" and doc["points"] == 50
+    assert doc["surface"]["params"]["a"] == pytest.approx(20.0, rel=1e-6)
+
+
+def test_a_large_cad_mesh_is_fitted_by_its_faces_not_its_vertices(tmp_path, capsys):
+    """A short cylinder of 2,600 segments: its 5,200 vertices lie on two circles, which a
+    sphere passes through too (the vertices alone are ambiguous); its faces cover the
+    cylinder."""
+    import trimesh
+
+    n, radius, height = 2600, 10.0, 4.0
+    phi = np.linspace(0, 2 * np.pi, n, endpoint=False)
+    ring = np.column_stack([radius * np.cos(phi), radius * np.sin(phi)])
+    v = np.vstack([np.column_stack([ring, np.zeros(n)]),
+                   np.column_stack([ring, np.full(n, height)])])
+    i = np.arange(n)
+    j = (i + 1) % n
+    f = np.vstack([np.stack([i, j, n + i], -1), np.stack([j, n + j, n + i], -1)])
+    trimesh.Trimesh(v, f, process=False).export(tmp_path / "ring.stl")
+    code, out, err = run(capsys, "fit", tmp_path / "ring.stl", "--json")
+    assert code == 0, err
+    doc = json.loads(out)
+    assert doc["family"] == "circular cylinder" and doc["fitted_on"] == "vertices"
+    assert doc["surface"]["params"]["a"] == pytest.approx(radius, rel=1e-6)
+    assert doc["mesh_faces"]["samples"] == 20_000 and not doc.get("ambiguity")
+    # the vertices alone (a point cloud of them) are ambiguous
+    np.savetxt(tmp_path / "vertices.xyz", v)
+    code, out, err = run(capsys, "fit", tmp_path / "vertices.xyz", "--json")
+    assert code == 0, err
+    assert json.loads(out)["ambiguity"]
 
 
 def _write(path: Path, data: bytes | str) -> Path:

@@ -91,6 +91,13 @@ def read_mesh(path: str | os.PathLike[str], unit: float = 1.0) -> Mesh:
                      unit=unit, label=label)
 
 
+def read_triangles(path: str | os.PathLike[str], label: str) -> tuple[Array, Index]:
+    """A mesh file's vertices and triangles as written: no repair, no check of its topology
+    (what a fit samples its faces from). ``label`` names the file in messages."""
+    _check_file(path, label)
+    return _READERS[_extension(path, label)](path, label)
+
+
 def file_sha256(path: str | os.PathLike[str]) -> str:
     """SHA-256 of a file's bytes, as hex."""
     h = hashlib.sha256()
