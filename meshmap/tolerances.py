@@ -147,3 +147,15 @@ DEPENDENT_GRID = 1e10
 #: A grid start must pass every other way point within this fraction of the placed pattern's
 #: size (scaled by the square root of its objective over the least one).
 GRID_NEAR = 0.05
+
+# --- placement: way points within a radius ---------------------------------------------------
+
+#: A way point's cone constraint is active (tight) when its linearised distance is within this
+#: fraction of its linearised radius.
+WITHIN_ACTIVE = 1e-6
+#: A way point whose true distance came out above the radius has its linearised radius
+#: shrunk by the ratio of the two, times ``1 - WITHIN_SHRINK`` (the solver's own accuracy).
+WITHIN_SHRINK = 1e-7
+#: The alternation stops once no way point's theta moves more than this fraction of
+#: ``1 + |theta|`` (and every way point is within the radius).
+WITHIN_SETTLED = 1e-9

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+import math
 import warnings
 from dataclasses import dataclass
 
@@ -25,6 +27,7 @@ from meshmap.placement.goals import AXES, Bound, BoundSide, Waypoint, bound_side
 from meshmap.placement.problem import ExtremeGoal, FlatTarget, Problem, Solution
 from meshmap.placement.solver import solve
 from meshmap.placement.transforms import Transform, transform_family
+from meshmap.placement.within import Within, place_within
 from meshmap.surface import Surface
 from meshmap.tolerances import AXIS_ALIGNED, COLLAPSED, GOAL_MET, RANK_ONE
 
@@ -79,10 +82,13 @@ class Placement:
     starts: int
     method: str = "general"
     optimality: dict | None = None
+    waypoint_radius: float | None = None
+    exact: dict | None = None
+    within: dict | None = None
 
     def as_dict(self) -> dict:
         """JSON-ready report (the path's own report is added by the caller)."""
-        return {
+        out = {
             "K": self.K.tolist(),
             "transform": self.transform,
             "objective": self.objective,
@@ -100,6 +106,10 @@ class Placement:
             "method": self.method,
             "optimality": self.optimality,
         }
+        if self.waypoint_radius is not None:
+            out.update(waypoint_radius=self.waypoint_radius, exact=self.exact,
+                       within=self.within)
+        return out
 
     @property
     def toolpath(self) -> MappedPath:
@@ -124,6 +134,7 @@ def place(
     solver_samples: int = 2000,
     seed: int = 0,
     starts: int = 32,
+    waypoint_radius: float | None = None,
 ) -> Placement:
     """Find K so that the mapped pattern passes through way points and meets bounds.
 
@@ -159,6 +170,12 @@ def place(
     starts : int
         Starts of the search; more find better placements where there are many local optima
         (several way points), at a cost in time.
+    waypoint_radius : float, optional
+        R >= 0: pass each way point within R (the 3D distance from its projection to the
+        nearest point of the path) with the least objective, instead of exactly
+        (:mod:`meshmap.placement.within`: the exact placement first, then cone programs for
+        fixed thetas). None or 0: exactly, the placement as without it. Affine or similarity
+        K, way points without bounds.
 
     Returns
     -------
@@ -169,7 +186,9 @@ def place(
     ParameterError
         Way points off the surface, bounds outside it, on a pattern of several pieces or at
         a piecewise-linear surface's extreme reached on no point or straight ridge, no goals,
-        or a placement that would collapse the pattern.
+        a placement that would collapse the pattern, or a way point radius that is not a
+        finite length >= 0, comes without way points, with bounds or a rigid K, or cannot be
+        met.
     UnknownNameError
         An unknown transform or objective.
     """
@@ -181,6 +200,7 @@ def place(
                 bytes_each=SOLVER_SAMPLE_BYTES)
     check_count(starts, "starts", minimum=1, limit=MAX_STARTS, bytes_each=START_BYTES)
     check_count(seed, "seed", minimum=0, limit=2**63 - 1)
+    radius = _check_radius(waypoint_radius, waypoints, bounds, tr)
     if theta_range is None:
         theta_range = pattern.default_theta
     theta_range = (float(theta_range[0]), float(theta_range[1]))
@@ -215,13 +235,75 @@ def place(
         combination=LEAST_SQUARES if over else CONSTRAINED, periods=periods, scale=surface.size,
     )
     sol = solve(problem, seed=seed, n_starts=starts)
+    exact = found = None
+    if radius:
+        exact = sol
+        sol, found = _solve_within(problem, sol, wps, radius)
     K = tr.K(sol.p)
     extent = pattern(np.linspace(*theta_range, 257))
     flat = _check_not_collapsed(K, float(np.ptp(extent, axis=0).max()), surface.size)
     extra = [sol.target_theta] + [e.theta[e.best: e.best + 1] for e in sol.extremes]
     path = map_pattern(surface, pattern, theta_range, samples=samples, K=K,
                        include_theta=np.concatenate(extra), allow_flat=flat)
-    return _report(problem, sol, K, path, wps, sides, bounds_mode, objective, equations, over)
+    placed = _report(problem, sol, K, path, wps, sides, bounds_mode, objective, equations, over)
+    return placed if found is None else _within_report(placed, tr.K(exact.p), exact, found,
+                                                       radius)
+
+
+def _check_radius(radius: float | None, waypoints: ArrayLike | None, bounds: list | None,
+                  tr: Transform) -> float:
+    """The way point radius as a float (0 for none), or a one-line refusal."""
+    if radius is None:
+        return 0.0
+    try:
+        value = float(radius)
+    except (TypeError, ValueError):
+        raise ParameterError(f"the way point radius must be a length, got {radius!r}") from None
+    if not (math.isfinite(value) and value >= 0):
+        raise ParameterError(f"the way point radius must be a finite length >= 0, got {radius}")
+    if waypoints is None:
+        raise ParameterError("a way point radius needs way points (--waypoints)")
+    if value > 0 and bounds:
+        raise ParameterError("a way point radius with bounds is not supported: give way points"
+                             " alone, or no radius")
+    if value > 0 and tr.unit_scale:
+        raise ParameterError(f"a way point radius needs K linear in its parameters: a {tr.name}"
+                             " K is not (a^2 + b^2 = 1); use --transform similarity or affine")
+    return value
+
+
+def _solve_within(problem: Problem, sol: Solution, wps: list[Waypoint], radius: float
+                  ) -> tuple[Solution, Within]:
+    """The exact solution ``sol`` moved to the least objective within ``radius``."""
+    k = len(wps)
+    found = place_within(problem, sol.p, sol.target_theta[:k], np.array([w.uv for w in wps]),
+                         np.array([w.projected for w in wps]), radius)
+    return dataclasses.replace(
+        sol, p=found.p, target_theta=found.theta, objective=found.objective,
+        seconds=sol.seconds + found.seconds, method="within radius",
+        optimality={"status": "best found",
+                    "why": "convex only for fixed thetas: started from the exact placement's"
+                           " thetas, alternated with re-projections"}), found
+
+
+def _within_report(placed: Placement, K: Array, exact: Solution, found: Within, radius: float
+                   ) -> Placement:
+    """The placement's report with each way point's radius, distance and activity, the
+    misses measured beyond the radius, and the exact placement beside it."""
+    errors = []
+    for row, r_lin, active in zip(placed.waypoints, found.linear_radius, found.active):
+        row.update(radius=radius, active=bool(active), linear_radius=float(r_lin))
+        errors.append(max(0.0, row["distance"] - radius))
+    errors_arr = np.array(errors)
+    max_error = float(np.max(errors_arr))
+    return dataclasses.replace(
+        placed, verdict="feasible" if max_error <= GOAL_MET * placed.path.surface.size
+        else "infeasible", E_cd=float(errors_arr @ errors_arr), max_error=max_error,
+        waypoint_radius=radius,
+        exact={"K": K.tolist(), "norm2": float(np.sum(K**2)), "objective_value": exact.objective,
+               "method": exact.method, "optimality": exact.optimality,
+               "solve_time": exact.seconds},
+        within=found.report())
 
 
 def _side_goals(sides: list[BoundSide], mode: str, periods: tuple[float | None, float | None]

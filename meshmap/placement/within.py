@@ -1,0 +1,283 @@
+"""Way points within a radius: the least objective with each way point passed within R.
+
+The exact placement (:func:`meshmap.placement.place`) passes every way point; measured way
+points are not exact, so a user may instead ask that the path pass within a distance R of
+each. For fixed thetas the placed pattern is linear in K's parameters ``p``
+(``uv_j = B(r(theta_j)) p``), and "within R", linearised in the tangent plane at the way
+point's flat coordinates ``w_j``, is a second-order cone::
+
+    minimise    p^T Q p                        (the objective; ||E p||^2 with E^T E = Q)
+    subject to  ||J(w_j) (B_j p - w_j - s_j)|| <= r_j      (s_j: a multiple of the periods)
+
+solved by :func:`meshmap.convex.solve_within`. It starts from the exact placement's ``p`` and
+thetas (where that ``p`` is feasible: the first solve is never worse) and alternates:
+
+1. solve the cone program for the current thetas and linearised radii ``r_j`` (R at first);
+2. measure each way point's true distance: the nearest point of the placed path in 3D (a
+   dense search of the path's samples, refined by golden sections);
+3. re-project each theta to the nearest point in the cone's own metric (so the last ``p``
+   stays feasible and, for the same radii, the objective cannot rise), and shrink ``r_j`` of a
+   way point whose true distance came out above R (the linearisation's error);
+
+until every true distance is at most R and the thetas settle. The best ``p`` whose true
+distances are all within R is returned (the exact placement when no cone solution is).
+Convex only for fixed thetas: the result is the best found, not a certified optimum.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from meshmap.convex import SOLVER, solve_within
+from meshmap.errors import ParameterError
+from meshmap.placement.problem import Array, Problem
+from meshmap.tolerances import WITHIN_ACTIVE, WITHIN_SETTLED, WITHIN_SHRINK
+
+#: Most cone programs solved by the alternation (each takes a few tens of milliseconds).
+CONE_PROGRAMS = 40
+#: Largest step of a theta in the joint proposal, a fraction of the theta range (halved
+#: whenever a proposal raised the objective).
+TRUST = 3e-3
+#: Golden-section steps refining each nearest theta (the bracket shrinks by 0.618 a step).
+GOLDEN_STEPS = 60
+_GOLDEN = (np.sqrt(5.0) - 1.0) / 2.0
+
+
+@dataclass
+class Within:
+    """The placement within the radius.
+
+    Attributes
+    ----------
+    p : (size,) float
+        K's parameters.
+    theta : (k,) float
+        Each way point's nearest theta on the placed path (in 3D).
+    distance : (k,) float
+        The true distance from each projected way point to the path's point at ``theta``.
+    linear_radius : (k,) float
+        Each way point's radius in the last cone program that gave ``p``.
+    active : (k,) bool
+        Each way point's cone constraint is tight (to ``WITHIN_ACTIVE`` of its radius).
+    objective : float
+        ``p^T Q p + c``.
+    rounds : int
+        Cone programs solved (a round of the alternation solves one to three).
+    from_cone : bool
+        ``p`` is a cone program's solution (False: the exact placement's ``p`` was the best
+        within the radius).
+    seconds : float
+    """
+
+    p: Array
+    theta: Array
+    distance: Array
+    linear_radius: Array
+    active: Array
+    objective: float
+    rounds: int
+    from_cone: bool
+    seconds: float = 0.0
+
+    def report(self) -> dict:
+        """The alternation's figures for the placement's report (``placement.within``)."""
+        return {"rounds": self.rounds, "from_cone": self.from_cone, "solver": SOLVER,
+                "solve_time": self.seconds}
+
+
+def place_within(problem: Problem, p0: Array, theta0: Array, uv: Array, projected: Array,
+                 radius: float) -> Within:
+    """The least objective with each way point within ``radius`` (see the module docstring).
+
+    Parameters
+    ----------
+    problem : Problem
+        The placement problem of way points alone (no bounds), for a family linear in ``p``.
+    p0, theta0 : (size,), (k,) float
+        The exact placement's parameters and its way points' thetas.
+    uv, projected : (k, 2), (k, 3) float
+        The way points' flat coordinates and their projections onto the surface.
+    radius : float
+        R > 0.
+
+    Returns
+    -------
+    Within
+
+    Raises
+    ------
+    ParameterError
+        When no cone program from the exact thetas has a solution and the exact placement
+        itself misses a way point by more than R.
+    """
+    t0 = time.perf_counter()
+    surface = problem.surface
+    jac = surface.jacobian(uv)  # (k, 3, 2)
+    metric = np.einsum("kai,kaj->kij", jac, jac)
+    E = np.linalg.cholesky(problem.Q).T  # ||E p||^2 = p^T Q p
+
+    def true_cost(p: Array):
+        def cost(th: Array) -> Array:
+            d = surface.point(problem.flat(p, th)) - projected[:, None, :]
+            return np.sum(d * d, axis=-1)
+        return cost
+
+    def cone_cost(p: Array):
+        def cost(th: Array) -> Array:
+            d = surface.domain().reduce(problem.flat(p, th) - uv[:, None, :])
+            return np.einsum("kmi,kij,kmj->km", d, metric, d)
+        return cost
+
+    def objective(p: Array) -> float:
+        return float(p @ problem.Q @ p) + problem.q0
+
+    k = len(uv)
+    r = np.full(k, float(radius))
+    best: Within | None = None
+    d0 = np.sqrt(true_cost(p0)(theta0[:, None])[:, 0])
+    if np.all(d0 <= radius):
+        best = Within(p0, theta0, d0, r.copy(), np.zeros(k, bool), objective(p0), 0, False)
+    solves = 0
+
+    def at(theta: Array, p_ref: Array) -> tuple[Array, Array, float]:
+        nonlocal solves
+        solves += 1
+        p, residual, _ = _cone(problem, E, jac, uv, p_ref, theta, r, radius)
+        return p, residual, objective(p)
+
+    theta = theta0
+    try:
+        p, residual, value = at(theta, p0)
+    except ParameterError:
+        if best is None:
+            raise ParameterError(
+                f"no placement passes every way point within {radius:.6g} (from the exact"
+                " placement's thetas): raise --waypoint-radius") from None
+        p, residual, value = best.p, np.zeros(k), best.objective
+    largest = TRUST * (problem.theta_range[1] - problem.theta_range[0])
+    trust, settled = largest, False
+    while True:
+        th3, d2 = _nearest(problem, true_cost(p), theta)
+        d = np.sqrt(d2)
+        if np.all(d <= radius) and (best is None or value <= best.objective):
+            best = Within(p, th3, d, r.copy(), residual >= (1 - WITHIN_ACTIVE) * r, value,
+                          0, True)
+        far = ~(d <= radius)
+        if solves >= CONE_PROGRAMS or (settled and not np.any(far)):
+            break
+        try:
+            if np.any(far):
+                # the linearisation missed: shrink those radii, solve again at these thetas
+                r[far] *= np.where(np.isfinite(d[far]), radius / d[far], 0.5) * (
+                    1 - WITHIN_SHRINK)
+                p, residual, value = at(theta, p)
+                continue
+            new_theta, (p_new, res_new, new_value), joint = _step(
+                problem, E, jac, uv, p, theta, r, radius, trust, cone_cost, at, value)
+        except ParameterError:
+            break
+        trust = min(2 * trust, largest) if joint else 0.25 * trust
+        moved = np.max(np.abs(new_theta - theta) / (1 + np.abs(theta)))
+        settled = moved <= WITHIN_SETTLED or value - new_value <= WITHIN_SETTLED * abs(value)
+        theta, p, residual, value = new_theta, p_new, res_new, new_value
+    rounds = solves
+    if best is None:
+        raise ParameterError(
+            f"no placement found within {radius:.6g} of every way point in {rounds} cone"
+            " programs (the linearised distances kept missing): raise --waypoint-radius")
+    best.rounds = rounds
+    best.seconds = time.perf_counter() - t0
+    return best
+
+
+def _step(problem: Problem, E: Array, jac: Array, uv: Array, p: Array, theta: Array, r: Array,
+          radius: float, trust: float, cone_cost, at, value: float):
+    """The next thetas and the cone program's solution there: a joint step of ``p`` and the
+    thetas (within ``trust``) where it lowers the objective, else each theta re-projected
+    to the nearest point of the path in the cone's metric (``p`` stays feasible, so the
+    objective cannot rise)."""
+    near, _ = _nearest(problem, cone_cost(p), theta)
+    try:
+        p_joint, _, stepped = _cone(problem, E, jac, uv, p, near, r, radius, trust)
+        proposed, _ = _nearest(problem, cone_cost(p_joint), stepped)
+        found = at(proposed, p)
+        if found[2] < value:
+            return proposed, found, True
+    except ParameterError:
+        pass
+    return near, at(near, p), False
+
+
+def _cone(problem: Problem, E: Array, jac: Array, uv: Array, p_ref: Array, theta: Array,
+          r: Array, radius: float, trust: float | None = None
+          ) -> tuple[Array, Array, Array]:
+    """Solve the cone program for fixed thetas: ``(p, each cone's linearised distance,
+    theta)``; with ``trust``, the thetas move too (``theta + delta``, ``|delta| <= trust``,
+    the path linear in ``delta`` at ``p_ref``: a proposal of better thetas).
+
+    The program is solved for ``x = (p - p_ref) / s`` with its cone rows in units of R, and
+    its objective scaled to about 1: for a small R the feasible set is a small ball around
+    ``p_ref``, and in these units the solver's tolerances are fractions of R, not of p.
+    """
+    tr = problem.transform
+    k, d = len(uv), tr.size
+    basis = tr.basis(problem.pattern(theta))  # (k, 2, size)
+    shift = problem.shift(np.einsum("kjd,d->kj", basis, p_ref) - uv)
+    A = np.einsum("kij,kjd->kid", jac, basis).reshape(3 * k, d)
+    b = np.einsum("kij,kj->ki", jac, uv + shift).reshape(3 * k)
+    s = radius / max(float(np.max(np.linalg.norm(A, axis=0))), np.finfo(float).tiny)
+    g = s * float(np.linalg.norm(E, 2))
+    c = 1.0 / np.sqrt(g * (float(np.linalg.norm(E @ p_ref)) + g))
+    rows, rhs, radii = A * (s / radius), (b - A @ p_ref) / radius, r / radius
+    objective = c * s * E
+    if trust is not None:
+        # each theta's step: the path's point moves by J M r'(theta) delta
+        along = np.einsum("kij,kj->ki", jac,
+                          problem.pattern.derivative(theta) @ tr.linear_part(p_ref).T)
+        steps = np.zeros((3 * k, k))
+        steps[np.arange(3 * k), np.repeat(np.arange(k), 3)] = (along * (trust / radius)).ravel()
+        box = np.zeros((3 * k, d + k))
+        box[3 * np.arange(k), d + np.arange(k)] = 1.0
+        rows = np.vstack([np.hstack([rows, steps]), box])
+        rhs = np.concatenate([rhs, np.zeros(3 * k)])
+        radii = np.concatenate([radii, np.ones(k)])
+        objective = np.hstack([objective, np.zeros((len(E), k))])
+    sol = solve_within(objective, -c * (E @ p_ref), rows, rhs, 3, radii)
+    p = p_ref + s * sol.x[:d]
+    theta_out = theta if trust is None else theta + trust * sol.x[d:]
+    residual = np.linalg.norm((A @ p - b).reshape(k, 3), axis=1)
+    return p, residual, theta_out
+
+
+def _nearest(problem: Problem, cost, theta: Array) -> tuple[Array, Array]:
+    """Each way point's theta of least ``cost`` (squared distances, ``(k, m) -> (k, m)``):
+    the nearest of the solver's samples (on the pattern's pieces), refined by golden sections
+    between its neighbours. With ``ordered`` way points, each searches only between the
+    midpoints to its neighbours' current thetas, so the order is kept."""
+    grid = problem.theta
+    k, n = len(theta), len(grid)
+    values = cost(np.broadcast_to(grid, (k, n)))
+    values = np.where(np.isnan(values), np.inf, values)
+    lo = np.full(k, -np.inf)
+    hi = np.full(k, np.inf)
+    if problem.ordered and k > 1:
+        mids = 0.5 * (theta[1:] + theta[:-1])
+        lo[1:], hi[:-1] = mids, mids
+        values = np.where((grid >= lo[:, None]) & (grid <= hi[:, None]), values, np.inf)
+    i = np.argmin(values, axis=1)
+    rows = np.arange(k)
+    best_t, best_v = grid[i], values[rows, i]
+    a = np.maximum(grid[np.maximum(i - 1, 0)], lo)
+    b = np.minimum(grid[np.minimum(i + 1, n - 1)], hi)
+    for _ in range(GOLDEN_STEPS):
+        left, right = b - _GOLDEN * (b - a), a + _GOLDEN * (b - a)
+        f = cost(np.stack([left, right], axis=1))
+        lower = ~(f[:, 0] > f[:, 1])
+        a, b = np.where(lower, a, left), np.where(lower, right, b)
+    t = 0.5 * (a + b)
+    v = cost(t[:, None])[:, 0]
+    keep = (v < best_v) & ~problem.pattern.on_travel(t)
+    return np.where(keep, t, best_t), np.where(keep, v, best_v)
