@@ -42,6 +42,9 @@ EPILOG = """examples:
                 --transform similarity --csv path.csv
   meshmap place --surface cone --param a=1 --pattern spiral \\
                 --waypoints data/waypoints/paper-fig4-cone.csv --project-waypoints --json
+  meshmap place --surface sphere --param R=38.1 --pattern rose \\
+                --waypoints data/waypoints/paper-sphere-rose.csv --project-waypoints \\
+                --waypoint-radius 0.5
   meshmap place --surface panel.stl --pattern rose --waypoints picked.csv \
                 --project-waypoints --csv path.csv
 
@@ -53,7 +56,9 @@ exact, the extremes equal the bounds; inside, the path stays within them). A bou
 surface's own extreme (y=1 on a unit cylinder) means the path reaches that rim. Each goal's
 miss is reported; the verdict is feasible (every goal met to 1e-9 of the surface's size),
 infeasible, or over-determined (more equations than K's degrees of freedom: a way point counts
-1, an exact bound side 1; affine K has 6, similarity 4, rigid 3).
+1, an exact bound side 1; affine K has 6, similarity 4, rigid 3). With --waypoint-radius R each
+way point is passed within R instead (measured points are never exact): the least objective
+for fixed thetas is a cone program, alternated with re-projections from the exact placement.
 """
 
 
@@ -80,6 +85,11 @@ def add_args(p: argparse.ArgumentParser) -> None:
     goals.add_argument("--project-waypoints", action="store_true",
                        help="accept way points farther off than the tolerance (projected onto"
                             " the surface; offsets reported)")
+    goals.add_argument("--waypoint-radius", type=float, metavar="R",
+                       help="pass each way point within R (a length >= 0: the distance from"
+                            " its projection to the nearest point of the path) with the least"
+                            " objective, instead of exactly (0: exactly, as without it); affine"
+                            " or similarity K, way points without bounds")
     solver = p.add_argument_group("solver")
     solver.add_argument("--transform", choices=("affine", "similarity", "rigid"),
                         default="affine",
@@ -102,7 +112,8 @@ def add_args(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Read the goals, place, report, write."""
-    from meshmap.placement import parse_bound, place
+    from meshmap.placement import parse_bound, place, transform_family
+    from meshmap.placement.within import check_radius
     from meshmap.tables import read_points
 
     inputs = surface_inputs(args) + pattern_inputs(args) + ([args.waypoints] if args.waypoints
@@ -111,6 +122,8 @@ def run(args: argparse.Namespace) -> int:
     bounds = [parse_bound(text) for text in args.bounds or []]
     pattern, theta = pattern_from_args(args)
     waypoints = read_points(args.waypoints) if args.waypoints else None
+    check_radius(args.waypoint_radius, waypoints is not None, bool(bounds),
+                 transform_family(args.transform))
 
     def job(surface):
         return place(
@@ -119,6 +132,7 @@ def run(args: argparse.Namespace) -> int:
             ordered=args.ordered, waypoint_tolerance=args.waypoint_tolerance,
             project_waypoints_=args.project_waypoints, samples=args.samples,
             solver_samples=args.solver_samples, seed=args.seed, starts=args.starts,
+            waypoint_radius=args.waypoint_radius,
         )
 
     from meshmap.mesh.build import flat_reach, points_reach
@@ -154,8 +168,16 @@ def summary(r: dict) -> str:
         f"  optimality  {optimality_words(pl.get('optimality'))}",
     ]
     for i, w in enumerate(pl["waypoints"], 1):
+        within = "" if "radius" not in w else (
+            f" of radius {w['radius']:.6g} ({'active' if w['active'] else 'inactive'})")
         lines.append(f"  way point {i:<2} offset {w['offset']:.3g}, theta {w['theta']:.6g},"
-                     f" distance {w['distance']:.3g}")
+                     f" distance {w['distance']:.6g}{within}")
+    if pl.get("exact"):
+        exact = pl["exact"]["norm2"]
+        lines.append(f"  exact       ||K||^2 {exact:.6g} through every way point; within"
+                     f" {pl['waypoint_radius']:.6g}: {pl['norm2']:.6g}"
+                     f" ({100 * (pl['norm2'] - exact) / exact:+.3g}%),"
+                     f" {pl['within']['rounds']} cone programs")
     for b in pl["bounds"]:
         lines.append(f"  bound {b['axis']} {b['side']}   target {b['target']:.6g}, achieved"
                      f" {b['achieved']:.9g}, error {b['error']:.3g} ({b['kind']}, {b['mode']})")

@@ -399,6 +399,18 @@ CASES.update({
 })
 
 
+# --- place --waypoint-radius -----------------------------------------------------------------
+_WITHIN = ["place", *SPHERE, *SPIRAL, "--waypoints", "w.csv", "--waypoint-radius"]
+CASES.update({
+    "place --waypoint-radius -1": [*_WITHIN, "-1"],
+    "place --waypoint-radius nan": [*_WITHIN, "nan"],
+    "place --waypoint-radius inf": [*_WITHIN, "inf"],
+    "place --waypoint-radius with --transform rigid": [*_WITHIN, "0.5", "--transform", "rigid"],
+    "place --waypoint-radius with --bounds": [*_WITHIN, "0.5", "--bounds", "z=0:30"],
+    "place --waypoint-radius without --waypoints": ["place", *SPHERE, *SPIRAL, "--bounds",
+                                                    "z=0:30", "--waypoint-radius", "0.5"],
+})
+
 def _snapshot(folder: Path) -> dict[str, str]:
     return {p.name: hashlib.sha256(p.read_bytes()).hexdigest()
             for p in sorted(folder.iterdir()) if p.is_file()}

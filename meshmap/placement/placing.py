@@ -27,7 +27,7 @@ from meshmap.placement.goals import AXES, Bound, BoundSide, Waypoint, bound_side
 from meshmap.placement.problem import ExtremeGoal, FlatTarget, Problem, Solution
 from meshmap.placement.solver import solve
 from meshmap.placement.transforms import Transform, transform_family
-from meshmap.placement.within import Within, place_within
+from meshmap.placement.within import Within, check_radius, place_within
 from meshmap.surface import Surface
 from meshmap.tolerances import AXIS_ALIGNED, COLLAPSED, GOAL_MET, RANK_ONE
 
@@ -200,7 +200,7 @@ def place(
                 bytes_each=SOLVER_SAMPLE_BYTES)
     check_count(starts, "starts", minimum=1, limit=MAX_STARTS, bytes_each=START_BYTES)
     check_count(seed, "seed", minimum=0, limit=2**63 - 1)
-    radius = _check_radius(waypoint_radius, waypoints, bounds, tr)
+    radius = check_radius(waypoint_radius, waypoints is not None, bool(bounds), tr)
     if theta_range is None:
         theta_range = pattern.default_theta
     theta_range = (float(theta_range[0]), float(theta_range[1]))
@@ -248,28 +248,6 @@ def place(
     placed = _report(problem, sol, K, path, wps, sides, bounds_mode, objective, equations, over)
     return placed if found is None else _within_report(placed, tr.K(exact.p), exact, found,
                                                        radius)
-
-
-def _check_radius(radius: float | None, waypoints: ArrayLike | None, bounds: list | None,
-                  tr: Transform) -> float:
-    """The way point radius as a float (0 for none), or a one-line refusal."""
-    if radius is None:
-        return 0.0
-    try:
-        value = float(radius)
-    except (TypeError, ValueError):
-        raise ParameterError(f"the way point radius must be a length, got {radius!r}") from None
-    if not (math.isfinite(value) and value >= 0):
-        raise ParameterError(f"the way point radius must be a finite length >= 0, got {radius}")
-    if waypoints is None:
-        raise ParameterError("a way point radius needs way points (--waypoints)")
-    if value > 0 and bounds:
-        raise ParameterError("a way point radius with bounds is not supported: give way points"
-                             " alone, or no radius")
-    if value > 0 and tr.unit_scale:
-        raise ParameterError(f"a way point radius needs K linear in its parameters: a {tr.name}"
-                             " K is not (a^2 + b^2 = 1); use --transform similarity or affine")
-    return value
 
 
 def _solve_within(problem: Problem, sol: Solution, wps: list[Waypoint], radius: float

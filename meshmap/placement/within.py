@@ -26,6 +26,7 @@ Convex only for fixed thetas: the result is the best found, not a certified opti
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
 
@@ -34,6 +35,7 @@ import numpy as np
 from meshmap.convex import SOLVER, solve_within
 from meshmap.errors import ParameterError
 from meshmap.placement.problem import Array, Problem
+from meshmap.placement.transforms import Transform
 from meshmap.tolerances import WITHIN_ACTIVE, WITHIN_SETTLED, WITHIN_SHRINK
 
 #: Most cone programs solved by the alternation (each takes a few tens of milliseconds).
@@ -86,6 +88,43 @@ class Within:
         """The alternation's figures for the placement's report (``placement.within``)."""
         return {"rounds": self.rounds, "from_cone": self.from_cone, "solver": SOLVER,
                 "solve_time": self.seconds}
+
+
+def check_radius(radius: float | None, waypoints: bool, bounds: bool, transform: Transform
+                 ) -> float:
+    """The way point radius as a float (0 for none), or a one-line refusal.
+
+    Parameters
+    ----------
+    radius : float or None
+    waypoints, bounds : bool
+        Whether the placement has way points, bounds.
+    transform : Transform
+
+    Raises
+    ------
+    ParameterError
+        A radius that is not a finite length >= 0, or one > 0 without way points, with
+        bounds or with a rigid K.
+    """
+    if radius is None:
+        return 0.0
+    try:
+        value = float(radius)
+    except (TypeError, ValueError):
+        raise ParameterError(f"the way point radius must be a length, got {radius!r}") from None
+    if not (math.isfinite(value) and value >= 0):
+        raise ParameterError(f"the way point radius must be a finite length >= 0, got {radius}")
+    if not waypoints:
+        raise ParameterError("a way point radius needs way points (--waypoints)")
+    if value > 0 and bounds:
+        raise ParameterError("a way point radius with bounds is not supported: give way points"
+                             " alone, or no radius")
+    if value > 0 and transform.unit_scale:
+        raise ParameterError(f"a way point radius needs K linear in its parameters: a"
+                             f" {transform.name} K is not (a^2 + b^2 = 1); use --transform"
+                             " similarity or affine")
+    return value
 
 
 def place_within(problem: Problem, p0: Array, theta0: Array, uv: Array, projected: Array,
