@@ -137,7 +137,7 @@ def test_a_tiny_radius_converges_to_the_exact_placement(exact):
     tiny = _rose(waypoint_radius=radius)
     assert tiny.within["from_cone"]  # the cone program's solution, not the exact one kept
     assert not np.array_equal(tiny.K, exact.K)
-    assert np.max(np.abs(tiny.K - exact.K)) <= 1e-6 * np.max(np.abs(exact.K))
+    assert np.max(np.abs(tiny.K - exact.K)) <= 1e-6
     assert tiny.norm2 <= exact.norm2
     assert np.all(_sample_distances(tiny.path.points, tiny) <= radius * (1 + SAMPLED))
 
