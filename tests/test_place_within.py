@@ -165,6 +165,18 @@ def test_affine_on_a_periodic_cylinder():
     assert np.all(_sample_distances(placed.path.points, placed) <= 0.05 * (1 + SAMPLED))
 
 
+def test_ordered_way_points_keep_their_order():
+    cylinder = make_surface("cylinder", {"a": 1.0})
+    pattern = make_pattern("spiral", {"alpha": 1.0, "omega": 1.0})
+    K = np.array([[0.05, -0.02, 0.3], [0.03, 0.06, -0.2], [0, 0, 1]])
+    pts = cylinder.point(pattern(np.array([2.0, 7.0, 11.0, 15.0])) @ K[:2, :2].T + K[:2, 2])
+    placed = _place(pattern, cylinder, pts, theta_range=(0, 6 * math.pi), solver_samples=800,
+                    ordered=True, waypoint_radius=0.05)
+    thetas = [w["theta"] for w in placed.waypoints]
+    assert thetas == sorted(thetas)
+    assert np.all(_sample_distances(placed.path.points, placed) <= 0.05 * (1 + SAMPLED))
+
+
 def test_shape_objective_on_the_paraboloid():
     args = (make_pattern("square_spiral", {"alpha": 1.0, "omega": 5.0}),
             make_surface("paraboloid", {"a": 1.0}), read_points(DATA / "paper-fig3-paraboloid.csv"))
@@ -250,3 +262,39 @@ def test_cli_json_summary_and_written_samples(tmp_path, capsys):
     text = summary(doc)
     assert "exact       ||K||^2 1277.13 through every way point; within 0.5:" in text
     assert text.count("of radius 0.5 (") == 4
+
+
+# --- the cone program itself -----------------------------------------------------------------------
+@pytest.mark.parametrize("radius", [1e-6, 0.5, 3.0])
+def test_cone_program_against_slsqp_for_fixed_thetas(exact, radius):
+    """The cone program (solved in units of R about the last p) has the optimum SLSQP finds
+    for the same linearised constraints and thetas, written here from the definitions, to
+    Clarabel's accuracy (1e-8), and meets its cones to 1e-4 of R even at R = 1e-6 (solved
+    for p itself, unscaled, it misses them by 9% of R there)."""
+    from meshmap.placement import transform_family
+    from meshmap.placement.problem import Problem
+    from meshmap.placement.within import _cone
+
+    surface, pattern = make_surface("sphere", SPHERE), make_pattern("rose", {})
+    tr = transform_family("affine")
+    Q, q0 = tr.objective("paper")
+    problem = Problem(pattern=pattern, surface=surface, transform=tr, Q=Q, q0=q0,
+                      theta_range=(0, 2 * math.pi), targets=[], goals=[], samples=200)
+    uv = surface.inverse(np.array([w["projected"] for w in exact.waypoints]))
+    theta = np.array([w["theta"] for w in exact.waypoints])
+    jac = surface.jacobian(uv)
+    p0 = _params(exact.K)
+    r = np.full(len(uv), radius)
+    p, residual, _ = _cone(problem, np.linalg.cholesky(Q).T, jac, uv, p0, theta, r, radius)
+
+    def gap(q):  # r_j^2 - ||J_j (B_j q - w_j)||^2, from K's rows
+        k = q.reshape(2, 3)
+        delta = pattern(theta) @ k[:, :2].T + k[:, 2] - uv
+        return radius**2 - np.sum(np.einsum("kij,kj->ki", jac, delta) ** 2, axis=1)
+
+    ref = minimize(lambda q: q @ q, p0, jac=lambda q: 2 * q, method="SLSQP",
+                   constraints=[{"type": "ineq", "fun": gap}],
+                   options={"maxiter": 500, "ftol": 1e-15})
+    assert np.all(residual <= radius * (1 + 1e-4))
+    assert np.all(gap(ref.x) >= -1e-3 * radius**2)  # (SLSQP's own accuracy)
+    assert abs(p @ p - ref.fun) <= 1e-8 * ref.fun

@@ -227,7 +227,9 @@ def place(
             f"over-determined: {equations} equations (way points count 1 each, exact bounds 1"
             f" each) for the {tr.dof} degrees of freedom of"
             f" {'an' if tr.name[0] in 'aeiou' else 'a'} {tr.name} K; solving in the"
-            " least-squares sense, each miss is reported", UserWarning, stacklevel=2)
+            " least-squares sense, each miss is reported"
+            + ("; the placement within the way point radius starts from it" if radius else ""),
+            UserWarning, stacklevel=2)
     problem = Problem(
         pattern=pattern, surface=surface, transform=tr, Q=Q, q0=q0, theta_range=theta_range,
         targets=targets, goals=goals, across=across, ordered=ordered, samples=solver_samples,

@@ -14,14 +14,18 @@ thetas (where that ``p`` is feasible: the first solve is never worse) and altern
 
 1. solve the cone program for the current thetas and linearised radii ``r_j`` (R at first);
 2. measure each way point's true distance: the nearest point of the placed path in 3D (a
-   dense search of the path's samples, refined by golden sections);
-3. re-project each theta to the nearest point in the cone's own metric (so the last ``p``
-   stays feasible and, for the same radii, the objective cannot rise), and shrink ``r_j`` of a
-   way point whose true distance came out above R (the linearisation's error);
+   dense search of the solver's samples, refined by golden sections); a way point whose true
+   distance came out above R (the linearisation's error) has its ``r_j`` shrunk by the ratio,
+   and the same thetas are solved again;
+3. otherwise propose the next thetas: each re-projected to its nearest point in the cone's
+   own metric (the last ``p`` stays feasible there, so the objective cannot rise), then a
+   joint step of ``p`` and the thetas (the path linear in each theta's step, within a trust
+   region) whose thetas are kept where the cone program there is lower;
 
-until every true distance is at most R and the thetas settle. The best ``p`` whose true
-distances are all within R is returned (the exact placement when no cone solution is).
-Convex only for fixed thetas: the result is the best found, not a certified optimum.
+until every true distance is at most R and the thetas or the objective settle, or
+``CONE_PROGRAMS`` have been solved. The best ``p`` whose true distances are all within R is
+returned (the exact placement's when no cone solution is). Convex only for fixed thetas: the
+result is the best found, not a certified optimum.
 """
 
 from __future__ import annotations
@@ -40,8 +44,9 @@ from meshmap.tolerances import WITHIN_ACTIVE, WITHIN_SETTLED, WITHIN_SHRINK
 
 #: Most cone programs solved by the alternation (each takes a few tens of milliseconds).
 CONE_PROGRAMS = 40
-#: Largest step of a theta in the joint proposal, a fraction of the theta range (halved
-#: whenever a proposal raised the objective).
+#: Largest step of a theta in the joint proposal, a fraction of the theta range (the trust
+#: region is doubled up to it after a proposal that lowered the objective, quartered after
+#: one that did not).
 TRUST = 3e-3
 #: Golden-section steps refining each nearest theta (the bracket shrinks by 0.618 a step).
 GOLDEN_STEPS = 60
