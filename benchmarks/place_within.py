@@ -46,7 +46,7 @@ def main() -> None:
     print(f"sphere rose (R = 38.1 mm), medians of {args.repeat} runs")
     print(f"{'transform':<11} {'R mm':>5} {'exact s':>8} {'within s':>9} {'cone s':>7}"
           f" {'programs':>8} {'||K||^2 exact':>14} {'||K||^2 within':>15} {'change':>8}"
-          f" {'worst d/R':>10}")
+          f" {'worst d/R':>13}")
     for transform in args.transforms:
         exact_times = []
         for _ in range(args.repeat):
@@ -63,7 +63,7 @@ def main() -> None:
                   f" {statistics.median(walls):>9.2f} {statistics.median(cones):>7.2f}"
                   f" {placed.within['rounds']:>8d} {exact.norm2:>14.7f} {placed.norm2:>15.7f}"
                   f" {100 * (placed.norm2 - exact.norm2) / exact.norm2:>7.2f}%"
-                  f" {worst:>10.7f}")
+                  f" {worst:>13.10f}")
 
 
 if __name__ == "__main__":

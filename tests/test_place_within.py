@@ -100,7 +100,7 @@ def test_a_local_optimum_no_worse_than_an_independent_search(within, exact):
     radius, placed = within
     reference = _slsqp_reference(exact, radius)
     assert reference < exact.norm2
-    assert placed.norm2 <= reference * (1 + 1e-4)
+    assert placed.norm2 <= reference * (1 + 1e-5)
 
 
 def test_active_constraints_are_the_ones_at_the_radius(within):
@@ -280,17 +280,20 @@ def test_cone_program_against_slsqp_for_fixed_thetas(exact, radius):
     Q, q0 = tr.objective("paper")
     problem = Problem(pattern=pattern, surface=surface, transform=tr, Q=Q, q0=q0,
                       theta_range=(0, 2 * math.pi), targets=[], goals=[], samples=200)
-    uv = surface.inverse(np.array([w["projected"] for w in exact.waypoints]))
+    projected = np.array([w["projected"] for w in exact.waypoints])
     theta = np.array([w["theta"] for w in exact.waypoints])
-    jac = surface.jacobian(uv)
-    p0 = _params(exact.K)
-    r = np.full(len(uv), radius)
-    p, residual, _ = _cone(problem, np.linalg.cholesky(Q).T, jac, uv, p0, theta, r, radius)
+    # a start off the way points, so the linearisation's point is not the way point itself
+    p0 = _params(exact.K) * (1 + 1e-4)
+    y = pattern(theta) @ p0.reshape(2, 3)[:, :2].T + p0.reshape(2, 3)[:, 2]
+    at, jac = surface.point(y), surface.jacobian(y)
+    r = np.full(len(theta), radius)
+    p, residual, _ = _cone(problem, np.linalg.cholesky(Q).T, projected, p0, theta, r, radius)
 
-    def gap(q):  # r_j^2 - ||J_j (B_j q - w_j)||^2, from K's rows
+    def gap(q):  # r_j^2 - ||S(y_j) - x_j + J(y_j) (B_j q - y_j)||^2, from K's rows
         k = q.reshape(2, 3)
-        delta = pattern(theta) @ k[:, :2].T + k[:, 2] - uv
-        return radius**2 - np.sum(np.einsum("kij,kj->ki", jac, delta) ** 2, axis=1)
+        delta = pattern(theta) @ k[:, :2].T + k[:, 2] - y
+        model = at - projected + np.einsum("kij,kj->ki", jac, delta)
+        return radius**2 - np.sum(model**2, axis=1)
 
     ref = minimize(lambda q: q @ q, p0, jac=lambda q: 2 * q, method="SLSQP",
                    constraints=[{"type": "ineq", "fun": gap}],

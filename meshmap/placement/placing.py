@@ -255,7 +255,7 @@ def _solve_within(problem: Problem, sol: Solution, wps: list[Waypoint], radius: 
                   ) -> tuple[Solution, Within]:
     """The exact solution ``sol`` moved to the least objective within ``radius``."""
     k = len(wps)
-    found = place_within(problem, sol.p, sol.target_theta[:k], np.array([w.uv for w in wps]),
+    found = place_within(problem, sol.p, sol.target_theta[:k],
                          np.array([w.projected for w in wps]), radius)
     return dataclasses.replace(
         sol, p=found.p, target_theta=found.theta, objective=found.objective,

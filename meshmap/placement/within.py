@@ -3,29 +3,33 @@
 The exact placement (:func:`meshmap.placement.place`) passes every way point; measured way
 points are not exact, so a user may instead ask that the path pass within a distance R of
 each. For fixed thetas the placed pattern is linear in K's parameters ``p``
-(``uv_j = B(r(theta_j)) p``), and "within R", linearised in the tangent plane at the way
-point's flat coordinates ``w_j``, is a second-order cone::
+(``uv_j = B(r(theta_j)) p``), and "within R", the distance from the way point ``x_j`` to the
+path's point linearised at a point ``y_j`` of the path (J the surface's 3x2 Jacobian there),
+is a second-order cone::
 
     minimise    p^T Q p                        (the objective; ||E p||^2 with E^T E = Q)
-    subject to  ||J(w_j) (B_j p - w_j - s_j)|| <= r_j      (s_j: a multiple of the periods)
+    subject to  ||S(y_j) - x_j + J(y_j) (B_j p - y_j)|| <= r_j
 
 solved by :func:`meshmap.convex.solve_within`. It starts from the exact placement's ``p`` and
-thetas (where that ``p`` is feasible: the first solve is never worse) and alternates:
+thetas (that ``p`` is feasible there: the first solve is never worse) and alternates:
 
-1. solve the cone program for the current thetas and linearised radii ``r_j`` (R at first);
+1. solve the cone program linearised at the last ``p``'s path points at the current thetas,
+   with radii ``r_j = R``;
 2. measure each way point's true distance: the nearest point of the placed path in 3D (a
    dense search of the solver's samples, refined by golden sections); a way point whose true
    distance came out above R (the linearisation's error) has its ``r_j`` shrunk by the ratio,
-   and the same thetas are solved again;
-3. otherwise propose the next thetas: each re-projected to its nearest point in the cone's
-   own metric (the last ``p`` stays feasible there, so the objective cannot rise), then a
-   joint step of ``p`` and the thetas (the path linear in each theta's step, within a trust
-   region) whose thetas are kept where the cone program there is lower;
+   and the program is solved again;
+3. move to the nearest thetas (at the last ``p`` the linearised distance there is the true
+   one, at most R: that ``p`` stays feasible, so the objective cannot rise but by the
+   linearisation's error), proposing first the thetas of a joint step of ``p`` and the thetas
+   (the path linear in each theta's step, within a trust region), kept where the cone
+   program there is lower;
 
-until every true distance is at most R and the thetas or the objective settle, or
-``CONE_PROGRAMS`` have been solved. The best ``p`` whose true distances are all within R is
-returned (the exact placement's when no cone solution is). Convex only for fixed thetas: the
-result is the best found, not a certified optimum.
+until the thetas or the objective settle, or ``CONE_PROGRAMS`` have been solved. At a fixed
+point the linearised distances are the true ones, so it meets the first-order conditions of
+the true problem. The best ``p`` whose true distances are all within R is returned (the exact
+placement's when no cone solution is). Convex only for fixed thetas: the result is the best
+found, not a certified optimum.
 """
 
 from __future__ import annotations
@@ -66,13 +70,14 @@ class Within:
     distance : (k,) float
         The true distance from each projected way point to the path's point at ``theta``.
     linear_radius : (k,) float
-        Each way point's radius in the last cone program that gave ``p``.
+        Each way point's radius in the cone program that gave ``p`` (R, or less where the
+        linearisation's error was taken off).
     active : (k,) bool
         Each way point's cone constraint is tight (to ``WITHIN_ACTIVE`` of its radius).
     objective : float
         ``p^T Q p + c``.
     rounds : int
-        Cone programs solved (a round of the alternation solves one to three).
+        Cone programs solved (a round of the alternation solves two or more).
     from_cone : bool
         ``p`` is a cone program's solution (False: the exact placement's ``p`` was the best
         within the radius).
@@ -132,7 +137,7 @@ def check_radius(radius: float | None, waypoints: bool, bounds: bool, transform:
     return value
 
 
-def place_within(problem: Problem, p0: Array, theta0: Array, uv: Array, projected: Array,
+def place_within(problem: Problem, p0: Array, theta0: Array, projected: Array,
                  radius: float) -> Within:
     """The least objective with each way point within ``radius`` (see the module docstring).
 
@@ -142,8 +147,8 @@ def place_within(problem: Problem, p0: Array, theta0: Array, uv: Array, projecte
         The placement problem of way points alone (no bounds), for a family linear in ``p``.
     p0, theta0 : (size,), (k,) float
         The exact placement's parameters and its way points' thetas.
-    uv, projected : (k, 2), (k, 3) float
-        The way points' flat coordinates and their projections onto the surface.
+    projected : (k, 3) float
+        The way points' projections onto the surface.
     radius : float
         R > 0.
 
@@ -158,120 +163,106 @@ def place_within(problem: Problem, p0: Array, theta0: Array, uv: Array, projecte
         itself misses a way point by more than R.
     """
     t0 = time.perf_counter()
-    surface = problem.surface
-    jac = surface.jacobian(uv)  # (k, 3, 2)
-    metric = np.einsum("kai,kaj->kij", jac, jac)
     E = np.linalg.cholesky(problem.Q).T  # ||E p||^2 = p^T Q p
+    k = len(projected)
+    solves = 0
 
     def true_cost(p: Array):
         def cost(th: Array) -> Array:
-            d = surface.point(problem.flat(p, th)) - projected[:, None, :]
+            d = problem.surface.point(problem.flat(p, th)) - projected[:, None, :]
             return np.sum(d * d, axis=-1)
-        return cost
-
-    def cone_cost(p: Array):
-        def cost(th: Array) -> Array:
-            d = surface.domain().reduce(problem.flat(p, th) - uv[:, None, :])
-            return np.einsum("kmi,kij,kmj->km", d, metric, d)
         return cost
 
     def objective(p: Array) -> float:
         return float(p @ problem.Q @ p) + problem.q0
 
-    k = len(uv)
-    r = np.full(k, float(radius))
-    best: Within | None = None
-    d0 = np.sqrt(true_cost(p0)(theta0[:, None])[:, 0])
-    if np.all(d0 <= radius):
-        best = Within(p0, theta0, d0, r.copy(), np.zeros(k, bool), objective(p0), 0, False)
-    solves = 0
-
-    def at(theta: Array, p_ref: Array) -> tuple[Array, Array, float]:
+    def within_at(theta: Array, p_ref: Array) -> Within | None:
+        """The cone program linearised at ``p_ref``'s path points at ``theta``, its radii
+        shrunk until every true distance is within R (None when it has no solution)."""
         nonlocal solves
-        solves += 1
-        p, residual, _ = _cone(problem, E, jac, uv, p_ref, theta, r, radius)
-        return p, residual, objective(p)
+        r = np.full(k, float(radius))
+        while solves < CONE_PROGRAMS:
+            solves += 1
+            try:
+                p, residual, _ = _cone(problem, E, projected, p_ref, theta, r, radius)
+            except ParameterError:
+                return None
+            near, d2 = _nearest(problem, true_cost(p), theta)
+            d = np.sqrt(d2)
+            far = ~(d <= radius)
+            if not np.any(far):
+                return Within(p, near, d, r, residual >= (1 - WITHIN_ACTIVE) * r, objective(p),
+                              0, True)
+            # the linearisation's error: shrink those radii, solve again
+            r[far] *= np.where(np.isfinite(d[far]), radius / d[far], 0.5) * (1 - WITHIN_SHRINK)
+        return None
 
-    theta = theta0
-    try:
-        p, residual, value = at(theta, p0)
-    except ParameterError:
-        if best is None:
+    d0 = np.sqrt(true_cost(p0)(theta0[:, None])[:, 0])
+    exact = None
+    if np.all(d0 <= radius):
+        exact = Within(p0, theta0, d0, np.full(k, float(radius)), np.zeros(k, bool),
+                       objective(p0), 0, False)
+    current = within_at(theta0, p0)
+    if current is None:
+        if exact is None:
             raise ParameterError(
                 f"no placement passes every way point within {radius:.6g} (from the exact"
-                " placement's thetas): raise --waypoint-radius") from None
-        p, residual, value = best.p, np.zeros(k), best.objective
+                " placement's thetas): raise --waypoint-radius")
+        current = exact
     largest = TRUST * (problem.theta_range[1] - problem.theta_range[0])
-    trust, settled = largest, False
-    while True:
-        th3, d2 = _nearest(problem, true_cost(p), theta)
-        d = np.sqrt(d2)
-        if np.all(d <= radius) and (best is None or value <= best.objective):
-            best = Within(p, th3, d, r.copy(), residual >= (1 - WITHIN_ACTIVE) * r, value,
-                          0, True)
-        far = ~(d <= radius)
-        if solves >= CONE_PROGRAMS or (settled and not np.any(far)):
-            break
+    trust = largest
+    while solves < CONE_PROGRAMS:
+        # a joint step of p and the thetas proposes new thetas; where the cone program there
+        # is not lower, each theta at its nearest point (the last p is feasible there: the
+        # objective cannot rise but by the linearisation's error)
+        found = None
         try:
-            if np.any(far):
-                # the linearisation missed: shrink those radii, solve again at these thetas
-                r[far] *= np.where(np.isfinite(d[far]), radius / d[far], 0.5) * (
-                    1 - WITHIN_SHRINK)
-                p, residual, value = at(theta, p)
-                continue
-            new_theta, (p_new, res_new, new_value), joint = _step(
-                problem, E, jac, uv, p, theta, r, radius, trust, cone_cost, at, value)
+            p_joint, _, stepped = _cone(problem, E, projected, current.p, current.theta,
+                                        np.full(k, float(radius)), radius, trust)
+            solves += 1
+            proposed, _ = _nearest(problem, true_cost(p_joint), stepped)
+            found = within_at(proposed, current.p)
         except ParameterError:
-            break
+            pass
+        joint = found is not None and found.objective < current.objective
+        if not joint:
+            found = within_at(current.theta, current.p)
         trust = min(2 * trust, largest) if joint else 0.25 * trust
-        moved = np.max(np.abs(new_theta - theta) / (1 + np.abs(theta)))
-        settled = moved <= WITHIN_SETTLED or value - new_value <= WITHIN_SETTLED * abs(value)
-        theta, p, residual, value = new_theta, p_new, res_new, new_value
-    rounds = solves
-    if best is None:
-        raise ParameterError(
-            f"no placement found within {radius:.6g} of every way point in {rounds} cone"
-            " programs (the linearised distances kept missing): raise --waypoint-radius")
-    best.rounds = rounds
-    best.seconds = time.perf_counter() - t0
-    return best
+        if found is None or not found.objective < current.objective:
+            break
+        moved = np.max(np.abs(found.theta - current.theta) / (1 + np.abs(current.theta)))
+        gain = current.objective - found.objective
+        current = found
+        if moved <= WITHIN_SETTLED or gain <= WITHIN_SETTLED * abs(current.objective):
+            break
+    if exact is not None and exact.objective < current.objective:
+        current = exact
+    current.rounds = solves
+    current.seconds = time.perf_counter() - t0
+    return current
 
 
-def _step(problem: Problem, E: Array, jac: Array, uv: Array, p: Array, theta: Array, r: Array,
-          radius: float, trust: float, cone_cost, at, value: float):
-    """The next thetas and the cone program's solution there: a joint step of ``p`` and the
-    thetas (within ``trust``) where it lowers the objective, else each theta re-projected
-    to the nearest point of the path in the cone's metric (``p`` stays feasible, so the
-    objective cannot rise)."""
-    near, _ = _nearest(problem, cone_cost(p), theta)
-    try:
-        p_joint, _, stepped = _cone(problem, E, jac, uv, p, near, r, radius, trust)
-        proposed, _ = _nearest(problem, cone_cost(p_joint), stepped)
-        found = at(proposed, p)
-        if found[2] < value:
-            return proposed, found, True
-    except ParameterError:
-        pass
-    return near, at(near, p), False
-
-
-def _cone(problem: Problem, E: Array, jac: Array, uv: Array, p_ref: Array, theta: Array,
+def _cone(problem: Problem, E: Array, projected: Array, p_ref: Array, theta: Array,
           r: Array, radius: float, trust: float | None = None
           ) -> tuple[Array, Array, Array]:
     """Solve the cone program for fixed thetas: ``(p, each cone's linearised distance,
     theta)``; with ``trust``, the thetas move too (``theta + delta``, ``|delta| <= trust``,
     the path linear in ``delta`` at ``p_ref``: a proposal of better thetas).
 
-    The program is solved for ``x = (p - p_ref) / s`` with its cone rows in units of R, and
-    its objective scaled to about 1: for a small R the feasible set is a small ball around
-    ``p_ref``, and in these units the solver's tolerances are fractions of R, not of p.
+    Each way point's distance is linearised at the path's point ``y_j = S(B_j p_ref)``:
+    ``||S(y_j) - x_j + J(y_j) (B_j p - y_j)||``, the true distance at ``p_ref`` and its
+    first-order change (no period shift: ``y_j`` is on the path). The program is solved for
+    ``x = (p - p_ref) / s`` with its cone rows in units of R, and its objective scaled to
+    about 1: for a small R the feasible set is a small ball around ``p_ref``, and in these
+    units the solver's tolerances are fractions of R, not of p.
     """
     tr = problem.transform
-    k, d = len(uv), tr.size
+    k, d = len(projected), tr.size
     basis = tr.basis(problem.pattern(theta))  # (k, 2, size)
-    shift = problem.shift(np.einsum("kjd,d->kj", basis, p_ref) - uv)
+    at = np.einsum("kjd,d->kj", basis, p_ref)
+    points, jac = problem.surface.point_and_jacobian(at)
     A = np.einsum("kij,kjd->kid", jac, basis).reshape(3 * k, d)
-    b = np.einsum("kij,kj->ki", jac, uv + shift).reshape(3 * k)
+    b = (np.einsum("kij,kj->ki", jac, at) - (points - projected)).reshape(3 * k)
     s = radius / max(float(np.max(np.linalg.norm(A, axis=0))), np.finfo(float).tiny)
     g = s * float(np.linalg.norm(E, 2))
     c = 1.0 / np.sqrt(g * (float(np.linalg.norm(E @ p_ref)) + g))
