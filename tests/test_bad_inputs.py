@@ -402,7 +402,7 @@ CASES.update({
                                                  "--remove-planes"],
 })
 
-
+# --- spline --within ---------------------------------------------------------------------------
 CASES.update({
     "spline --within -1": ["spline", "points.csv", *SPHERE, "--within", "-1"],
     "spline --within nan": ["spline", "points.csv", *SPHERE, "--within", "nan"],
@@ -418,6 +418,19 @@ CASES.update({
     "spline --within-file over the points": ["spline", "points.csv", *SPHERE, "--within-file",
                                              "tol.csv", "--csv", "tol.csv"],
 })
+
+# --- place --waypoint-radius -----------------------------------------------------------------
+_WITHIN = ["place", *SPHERE, *SPIRAL, "--waypoints", "w.csv", "--waypoint-radius"]
+CASES.update({
+    "place --waypoint-radius -1": [*_WITHIN, "-1"],
+    "place --waypoint-radius nan": [*_WITHIN, "nan"],
+    "place --waypoint-radius inf": [*_WITHIN, "inf"],
+    "place --waypoint-radius with --transform rigid": [*_WITHIN, "0.5", "--transform", "rigid"],
+    "place --waypoint-radius with --bounds": [*_WITHIN, "0.5", "--bounds", "z=0:30"],
+    "place --waypoint-radius without --waypoints": ["place", *SPHERE, *SPIRAL, "--bounds",
+                                                    "z=0:30", "--waypoint-radius", "0.5"],
+})
+
 
 def _snapshot(folder: Path) -> dict[str, str]:
     return {p.name: hashlib.sha256(p.read_bytes()).hexdigest()
