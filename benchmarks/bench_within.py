@@ -56,6 +56,10 @@ def timed(fn, repeat: int):
 
 
 def compare(sizes: list[int], repeat: int) -> None:
+    t0 = time.perf_counter()
+    import cvxpy  # noqa: F401 - imported once a command: not part of the timings
+
+    print(f"cvxpy imported in {time.perf_counter() - t0:.2f} s")
     print(f"{'surface':9s} {'points':>6s} {'interp s':>9s} {'within s':>9s} {'ratio':>6s}"
           f" {'solves':>6s} {'solver s':>8s} {'dev/TOL':>8s} {'energy /':>9s}"
           f" {'turn deg':>14s} {'rms to truth':>14s}")
