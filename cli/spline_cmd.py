@@ -99,9 +99,7 @@ def run(args: argparse.Namespace) -> int:
               *([args.within_file] if args.within_file else [])]
     targets = output_targets(args, inputs)
     points = read_points(args.points)
-    within = args.within
-    if args.within_file:
-        within, every_row = read_within(args.points, args.within_file)
+    within = read_within(args.points, args.within_file) if args.within_file else args.within
     params = parse_assignments(args.param, "--param")
     estimated = None
     if not is_surface_file(args.surface):
@@ -117,8 +115,7 @@ def run(args: argparse.Namespace) -> int:
     from meshmap.mesh.build import points_reach
 
     def job(surface):
-        return fit_spline(surface, every_row if args.within_file else points,
-                          knots=args.knots, bc=args.bc or "not-a-knot",
+        return fit_spline(surface, points, knots=args.knots, bc=args.bc or "not-a-knot",
                           closed=args.closed, samples=args.samples, spacing=args.spacing,
                           tolerance=args.tolerance, project=args.project,
                           keep_chart=args.center is not None, within=within)
@@ -138,8 +135,10 @@ def run(args: argparse.Namespace) -> int:
 
 
 def read_within(points_file: str, within_file: str):
-    """Per-point tolerances and the points file's every row (NaN rows included, so that
-    the spline drops a point and its tolerance together)."""
+    """The tolerance of each finite row of the points file (a row dropped for NaN drops its
+    tolerance too), from a file of one a row."""
+    import numpy as np
+
     from meshmap.errors import InputError
     from meshmap.tables import load_table
 
@@ -148,7 +147,7 @@ def read_within(points_file: str, within_file: str):
     if len(tol) != len(rows):
         raise InputError(f"tolerance file {within_file!r} holds {len(tol)} rows for the"
                          f" {len(rows)} rows of the points file")
-    return tol, rows
+    return tol[np.all(np.isfinite(rows), axis=1)]
 
 
 def summary(r: dict) -> str:

@@ -3,7 +3,9 @@
 The points are projected onto the surface, back-projected to flat coordinates ``(u, v)`` in a
 chart chosen to keep them clear of its singular points and seams, unwrapped across periodic
 seams, interpolated by a cubic spline in ``(u, v)`` (scipy), and mapped back. The path lies on
-the surface exactly, passes through the projected points, and is C2 in ``(u, v)``.
+the surface exactly, passes through the projected points, and is C2 in ``(u, v)``. With
+``within``, the spline is instead the smoothest within a distance of the points
+(:mod:`meshmap.smoothing`).
 """
 
 from __future__ import annotations
@@ -193,7 +195,8 @@ class SplinePath(Toolpath):
     knot_uv : (n, 2) float
         Flat coordinates of the points.
     is_input : (m,) bool
-        Which samples are the (projected) input points.
+        Which samples are the (projected) input points; with ``within``, each point's nearest
+        point of the path.
     knots, bc, chart_note : str
         The knot rule, the end conditions and which chart was chosen, for people.
     """
