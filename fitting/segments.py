@@ -482,7 +482,7 @@ def refine_on(result, points: Array):
 
 
 def fit_region(vertices: Array, faces: Array | None = None, *, seed: int = 0,
-               samples: int = SAMPLES, type: str | None = None):
+               samples: int = SAMPLES):
     """Fit one region: a mesh region (``faces`` given) or cloud points (``vertices`` only).
 
     Parameters
@@ -495,9 +495,6 @@ def fit_region(vertices: Array, faces: Array | None = None, *, seed: int = 0,
         Seed of the face sampling and of the fit.
     samples : int
         Area-weighted samples of a mesh region's faces.
-    type : str, optional
-        The family (as :func:`meshmap.fitting.fit` takes it); default: chosen by the fit
-        (a flat region: a plane).
 
     Returns
     -------
@@ -507,12 +504,11 @@ def fit_region(vertices: Array, faces: Array | None = None, *, seed: int = 0,
     """
     from meshmap.fitting.pipeline import fit
 
-    flat = _flat(vertices)
-    kind = type if type is not None else ("plane" if flat else None)
+    kind = "plane" if _flat(vertices) else None
     if faces is None:
         return fit(vertices, type=kind, seed=seed), "points"
     # a flat region's plane is fixed by any few of its points: fewer samples, same plane
-    cloud = sample_faces(vertices, faces, FLAT_SAMPLES if flat and type is None else samples,
+    cloud = sample_faces(vertices, faces, FLAT_SAMPLES if kind else samples,
                          np.random.default_rng(seed))
     return fit_face_samples(cloud, vertices[np.unique(faces)], seed=seed, type=kind)
 
