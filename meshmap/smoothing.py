@@ -50,6 +50,10 @@ ACTIVE = 1e-5
 #: A radius is corrected to slightly under the tolerance times the ratio of the first-order
 #: distance to the true one, so that the correction converges from inside.
 UNDER = 1e-6
+#: Each point's parameter steps this many times the way to its nearest curve point (over-
+#: relaxation: the points slide along the curve slowly, and in the benchmark's cases 1.6
+#: reached lower energies than 1 in as many solves or fewer; 2 overshot).
+OMEGA = 1.6
 #: Gauss-Legendre points an interval for the bending energy.
 GAUSS = 3
 #: The nearest-parameter search: samples a window at each level, and levels (each around the
@@ -310,12 +314,18 @@ def smoothest_within(surface: Surface, t: Array, uv: Array, targets: Array, tole
         if settled and within:
             break
         # each radius corrected by the ratio of its first-order distance to the true one at
-        # the same parameter; once settled, the parameters are held while the radii converge
+        # the same parameter; once settled, the parameters are held while the radii converge;
+        # before, each steps OMEGA times the way to its nearest point
         true = program.deviation(spline, tau)
         ratio = np.where(true > 0, first_order / np.where(true > 0, true, 1.0), 1.0)
         radius = np.where(program.free, tolerance * np.clip(ratio, 0.5, 2.0) * (1 - UNDER), 0.0)
         if not settled:
-            tau = point_t
+            step = program.space.wrapped(point_t - tau)
+            tau = tau + OMEGA * step
+            if program.space.periodic:
+                tau = np.mod(tau, program.span)
+            else:
+                tau = np.clip(tau, program.space.t[0], program.space.t[-1])
         polish = polish or settled
     energy, spline, point_t, deviation, active = best
     return WithinFit(spline, point_t, deviation, active, energy, energy_exact, solves, seconds,
