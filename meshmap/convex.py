@@ -12,7 +12,8 @@ solver with second-order cones and quadratic objectives of its own (no epigraph 
 which cvxpy installs and uses by default for such problems: it reaches cvxpy's default
 accuracy (1e-8) where the first-order SCS stops near 1e-4 of it, and OSQP takes no cones at
 all (``benchmarks/bench_within.py --solvers`` measures the three). cvxpy is imported here
-only, and only when a tolerance fit runs: its import costs about half a second.
+only, and only when a tolerance fit runs: its import costs 0.12 s with a warm disk cache,
+about 1 s from a cold one.
 """
 
 from __future__ import annotations
