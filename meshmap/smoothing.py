@@ -272,9 +272,15 @@ def smoothest_within(surface: Surface, t: Array, uv: Array, targets: Array, tole
     Returns
     -------
     WithinFit
+        The smoothest of the curves found within every tolerance (the interpolating spline
+        if no solve gave a better one).
 
-    The curve returned is the smoothest of those found within every tolerance (the
-    interpolating spline if no solve gave a better one).
+    Raises
+    ------
+    ParameterError
+        When the first convex program fails (the interpolating spline is feasible for it:
+        a solver failure); a later one that fails ends the alternation (``stopped`` says
+        why).
     """
     n = len(targets)
     data = np.vstack([uv - (t[:n] / t[-1])[:, None] * drift, uv[:1]]) if periodic else uv
