@@ -8,12 +8,13 @@ its way points) are, for fixed parameters of the points, the same convex program
                 C x = c                     (optional)
 
 :func:`solve_within` builds it with cvxpy and solves it with Clarabel, an interior-point
-solver with second-order cones and quadratic objectives of its own (no epigraph rewriting),
-which cvxpy installs and uses by default for such problems: it reaches cvxpy's default
-accuracy (1e-8) where the first-order SCS stops near 1e-4 of it, and OSQP takes no cones at
-all (``benchmarks/bench_within.py --solvers`` measures the three). cvxpy is imported here
-only, and only when a tolerance fit runs: its import costs 0.12 s with a warm disk cache,
-about 1 s from a cold one.
+solver with second-order cones and quadratic objectives of its own, which cvxpy installs and
+uses by default for such problems: 21-31 times as fast as the first-order SCS at the same
+energy (to 2e-6), while OSQP, HiGHS and SciPy take no cones at all
+(``benchmarks/bench_within.py --solvers``). A small dense program (a placement's, re-solved
+tens of times with the same shapes) is built once with cvxpy parameters and compiled once.
+cvxpy is imported here only, and only when a tolerance fit runs: its import costs 0.12 s with
+a warm disk cache, about 1 s from a cold one.
 """
 
 from __future__ import annotations
@@ -88,14 +89,20 @@ def solve_within(E: sparse.spmatrix | Array, e: Array, A: sparse.spmatrix | Arra
 
     start = time.perf_counter()
     cp = _cvxpy()
-    n_x = E.shape[1]
-    x = cp.Variable(n_x)
     n = len(radius)
-    rows = cp.reshape(A @ x - b, (n, block), order="C")
-    constraints = [cp.norm(rows, 2, axis=1) <= np.asarray(radius, dtype=np.float64)]
-    if C is not None and C.shape[0]:
-        constraints.append(C @ x == c)
-    problem = cp.Problem(cp.Minimize(cp.sum_squares(E @ x - e)), constraints)
+    if isinstance(E, np.ndarray) and isinstance(A, np.ndarray) and (C is None or not C.shape[0]):
+        # small dense programs (a placement's, solved tens of times with the same shapes):
+        # built once with parameters, so that cvxpy compiles them once
+        problem, x, values = _dense_program(E.shape, A.shape, block, solver)
+        for parameter, value in zip(values, (E, e, A, b, radius)):
+            parameter.value = np.asarray(value, dtype=np.float64)
+    else:
+        x = cp.Variable(E.shape[1])
+        rows = cp.reshape(A @ x - b, (n, block), order="C")
+        constraints = [cp.norm(rows, 2, axis=1) <= np.asarray(radius, dtype=np.float64)]
+        if C is not None and C.shape[0]:
+            constraints.append(C @ x == c)
+        problem = cp.Problem(cp.Minimize(cp.sum_squares(E @ x - e)), constraints)
     try:
         with warnings.catch_warnings():  # "may be inaccurate": the callers check the result
             warnings.simplefilter("ignore")
@@ -110,6 +117,31 @@ def solve_within(E: sparse.spmatrix | Array, e: Array, A: sparse.spmatrix | Arra
     residual = np.linalg.norm((A @ value - b).reshape(n, block), axis=1)
     objective = float(np.sum((E @ value - e) ** 2))
     return ConeSolution(value, residual, objective, time.perf_counter() - start)
+
+
+_DENSE: dict[tuple, tuple] = {}
+
+
+def _dense_program(e_shape: tuple[int, int], a_shape: tuple[int, int], block: int,
+                   solver: str) -> tuple:
+    """The program of :func:`solve_within` for dense ``E`` and ``A`` of these shapes, with
+    parameters for its data: ``(problem, x, (E, e, A, b, radius))``, cached by shape."""
+    key = (e_shape, a_shape, block, solver)
+    if key not in _DENSE:
+        if len(_DENSE) >= 16:
+            _DENSE.clear()
+        cp = _cvxpy()
+        E = cp.Parameter(e_shape)
+        e = cp.Parameter(e_shape[0])
+        A = cp.Parameter(a_shape)
+        b = cp.Parameter(a_shape[0])
+        radius = cp.Parameter(a_shape[0] // block, nonneg=True)
+        x = cp.Variable(e_shape[1])
+        rows = cp.reshape(A @ x - b, (a_shape[0] // block, block), order="C")
+        problem = cp.Problem(cp.Minimize(cp.sum_squares(E @ x - e)),
+                             [cp.norm(rows, 2, axis=1) <= radius])
+        _DENSE[key] = (problem, x, (E, e, A, b, radius))
+    return _DENSE[key]
 
 
 def _cvxpy():
