@@ -46,6 +46,8 @@ CURVE_SAMPLES = 1 << 14
 #: pattern's extent).
 PROJECTION_STEPS = 5
 PROJECTED_NEAR = 1e-9
+#: A projected row has settled when its miss is at most this fraction of the surface's size.
+SETTLED_MISS = 1e-14
 #: Steps of the batched descent along the set; the distinct minima within this share of the
 #: best objective are refined (at most this many).
 DESCENT_STEPS = 40
@@ -345,25 +347,38 @@ def _jacobian(pr: Problem, z: Array, coef: list[list[Array]]) -> Array:
 def _project(pr: Problem, z: Array, coef: list[list[Array]],
              steps: int = PROJECTION_STEPS) -> tuple[Array, Array]:
     """Gauss-Newton (minimum-norm steps) of every row of ``z = [base thetas, other thetas]``
-    onto ``r(theta_j) = q_j(theta_base)``; the thetas and the remaining miss (max norm)."""
+    onto ``r(theta_j) = q_j(theta_base)``; the thetas and the remaining miss (max norm).
+    A row stops once its miss is at ``SETTLED_MISS`` of the surface's size (its next steps
+    would move it by rounding only)."""
     lo, hi = pr.theta_range
-    m = len(coef[0])
-    nj = len(coef)
-    for _ in range(steps):
-        r = pr.pattern(z)  # (N, k, 2)
-        g = np.stack([r[:, m + j] - sum(r[:, i] @ coef[j][i].T for i in range(m))
-                      for j in range(nj)], axis=1)  # (N, nj, 2)
-        J = _jacobian(pr, z, coef)
+    z = z.copy()
+    miss = np.full(len(z), np.inf)
+    rows = np.arange(len(z))
+    for _ in range(steps + 1):
+        zr = z[rows]
+        r = pr.pattern(zr)
+        g = _misses(r, coef)  # (N, nj, 2)
+        miss[rows] = np.max(np.linalg.norm(g, axis=-1), axis=-1)
+        going = miss[rows] > SETTLED_MISS * pr.scale
+        if _ == steps or not np.any(going):
+            break
+        rows, zr, g = rows[going], zr[going], g[going]
+        J = _jacobian(pr, zr, coef)
         JJ = J @ np.swapaxes(J, 1, 2)
+        n2 = 2 * len(coef)
         with np.errstate(all="ignore"):
             w = np.linalg.solve(JJ + 1e-14 * np.trace(JJ, axis1=1, axis2=2)[:, None, None]
-                                * np.eye(2 * nj), g.reshape(len(z), 2 * nj, 1))
+                                * np.eye(n2), g.reshape(len(zr), n2, 1))
         step = np.nan_to_num((np.swapaxes(J, 1, 2) @ w)[..., 0])
-        z = np.clip(z - step, lo, hi)
-    r = pr.pattern(z)
-    g = np.stack([r[:, m + j] - sum(r[:, i] @ coef[j][i].T for i in range(m))
-                  for j in range(nj)], axis=1)
-    return z, np.max(np.linalg.norm(g, axis=-1), axis=-1)
+        z[rows] = np.clip(zr - step, lo, hi)
+    return z, miss
+
+
+def _misses(r: Array, coef: list[list[Array]]) -> Array:
+    """(N, nj, 2) misses ``r(theta_j) - q_j(theta_base)`` of pattern points ``r`` (N, k, 2)."""
+    m = len(coef[0])
+    return np.stack([r[:, m + j] - sum(r[:, i] @ coef[j][i].T for i in range(m))
+                     for j in range(len(coef))], axis=1)
 
 
 def _constrained_F(pr: Problem, z: Array, y: Array, base: list[int], others: list[int]) -> Array:
