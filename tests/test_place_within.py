@@ -295,9 +295,21 @@ def test_cone_program_against_slsqp_for_fixed_thetas(exact, radius):
         model = at - projected + np.einsum("kij,kj->ki", jac, delta)
         return radius**2 - np.sum(model**2, axis=1)
 
-    ref = minimize(lambda q: q @ q, p0, jac=lambda q: 2 * q, method="SLSQP",
-                   constraints=[{"type": "ineq", "fun": gap}],
+    # SLSQP in units where the step is about 1 and the cones' slack about 1 (for R = 1e-6 in
+    # plain units it stops at its iteration limit, its constraints unmet)
+    rows = np.einsum("kij,kjd->kid", jac, tr.basis(pattern(theta))).reshape(-1, 6)
+    s = radius / np.max(np.linalg.norm(rows, axis=0))
+    scale = s * np.linalg.norm(p0)
+
+    def step_cost(u):  # (||p0 + s u||^2 - ||p0||^2) / scale
+        return (2 * s * p0 @ u + s * s * u @ u) / scale
+
+    ref = minimize(step_cost, np.zeros(6), jac=lambda u: (2 * s * p0 + 2 * s * s * u) / scale,
+                   method="SLSQP",
+                   constraints=[{"type": "ineq", "fun": lambda u: gap(p0 + s * u) / radius**2}],
                    options={"maxiter": 500, "ftol": 1e-15})
+    ref_x = p0 + s * ref.x
+    ref_fun = float(ref_x @ ref_x)
     assert np.all(residual <= radius * (1 + 1e-4))
-    assert np.all(gap(ref.x) >= -1e-3 * radius**2)  # (SLSQP's own accuracy)
-    assert abs(p @ p - ref.fun) <= 1e-8 * ref.fun
+    assert np.all(gap(ref_x) >= -1e-3 * radius**2)  # (SLSQP's own accuracy)
+    assert abs(p @ p - ref_fun) <= 1e-8 * ref_fun
