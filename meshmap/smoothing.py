@@ -132,7 +132,10 @@ class SplineSpace:
                                  shape=(2 * rows, self.size))
 
     def interval(self, tau: Array) -> tuple[Array, Array, Array, Array]:
-        """Interval index, its length and ``a``, ``b`` of each parameter."""
+        """Interval index, its length and ``a``, ``b`` of each parameter (a loop's taken
+        modulo its period: the spline repeats)."""
+        if self.periodic:
+            tau = self.t[0] + np.mod(tau - self.t[0], self.t[-1] - self.t[0])
         k = np.clip(np.searchsorted(self.t, tau, side="right") - 1, 0, len(self.t) - 2)
         h = self.h[k]
         a = (self.t[k + 1] - tau) / h
@@ -328,12 +331,12 @@ def smoothest_within(surface: Surface, t: Array, uv: Array, targets: Array, tole
         if not settled:
             step = program.space.wrapped(point_t - tau)
             tau = tau + OMEGA * step
-            if program.space.periodic:
-                tau = np.mod(tau, program.span)
-            else:
+            if not program.space.periodic:
                 tau = np.clip(tau, program.space.t[0], program.space.t[-1])
         polish = polish or settled
     energy, spline, point_t, deviation, active = best
+    if periodic:  # the points' parameters on the loop's one period
+        point_t = t[0] + np.mod(point_t - t[0], t[-1] - t[0])
     return WithinFit(spline, point_t, deviation, active, energy, energy_exact, solves, seconds,
                      stopped)
 
@@ -372,9 +375,7 @@ class _Program:
         f = self.free
         out[f] = nearest_parameters(self.surface, self.flat(spline), self.targets[f], tau[f],
                                     self.space.t, self.space.periodic)
-        if self.space.periodic:
-            out = np.mod(out, self.span)
-        return out
+        return out  # a loop's not reduced: ``t / T`` of the drift must follow it
 
     def solve(self, spline: CubicSpline, tau: Array, radius: Array
               ) -> tuple[CubicSpline, float, Array, float]:

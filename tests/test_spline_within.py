@@ -303,3 +303,21 @@ def test_a_failed_later_solve_keeps_the_smoothest_curve_so_far(monkeypatch):
                         lambda self, *a: (_ for _ in ()).throw(ParameterError("failed")))
     with pytest.raises(ParameterError, match="failed"):  # the first solve: no result at all
         fit_spline(surface, pts, project=True, within=2 * sigma)
+
+
+def test_a_loop_round_the_seam_within_a_tolerance(recwarn):
+    """A loop once round a cylinder: its flat spline drifts by a whole period; a point whose
+    parameter slides across the loop's start keeps its place on the surface."""
+    surface = make_surface("cylinder", {"a": 5.0})
+    phi = np.linspace(0, 2 * np.pi, 80, endpoint=False)
+    pts = np.column_stack([5 * np.cos(phi), 5 * np.sin(phi), 1.5 * np.sin(3 * phi)])
+    pts = pts + np.random.default_rng(3).normal(0, 0.03, pts.shape)
+    path = fit_spline(surface, pts, project=True, closed=True, within=0.06)
+    w = path.report["within"]
+    assert np.linalg.norm(path.curve.drift) == pytest.approx(2 * np.pi * 5, rel=1e-12)
+    assert "stopped" not in w and not [x for x in recwarn if "stopped" in str(x.message)]
+    near = cKDTree(path.points).query(path.projected)[0]
+    assert np.all(near <= 0.06 * (1 + 1e-12)) and w["smoother"] > 2
+    t = np.array([p["t"] for p in path.report["points"]])
+    assert np.all((t >= path.knot_t[0]) & (t < path.knot_t[-1]))
+    np.testing.assert_allclose(path.points[-1], path.points[0], atol=1e-9 * surface.size)
