@@ -275,7 +275,8 @@ def run(args: argparse.Namespace) -> int:
         return fit_segments.run(args, targets)
     bar = Progress()
     try:
-        points = load_points(args.scan, seed=args.seed,
+        # no surface samples added by the reader: a mesh's faces are sampled below
+        points = load_points(args.scan, seed=args.seed, min_points=0,
                              progress=lambda d, t: bar("reading", d, t))
         mesh = mesh_triangles(args.scan)
         fitted_on = "points"
@@ -441,12 +442,23 @@ def mesh_triangles(path: str):
 
 
 def _has_faces(path: str) -> bool:
-    """Whether a scan file is a mesh (STL, OBJ, OFF, or a PLY declaring faces)."""
+    """Whether a scan file is a mesh: an STL, or an OBJ, OFF or PLY that holds faces (one
+    of only vertices is a point cloud)."""
     import re
 
+    label = f"scan {path!r}"
     lower = path.lower()
-    if lower.endswith((".stl", ".obj", ".off")):
+    if lower.endswith(".stl"):
         return True
+    if lower.endswith(".off"):
+        from meshmap.fitting.readers.meshes import _off_counts
+
+        return _off_counts(path, label)[1] > 0
+    if lower.endswith(".obj"):
+        from meshmap.fitting.readers.meshes import _OBJ_F
+        from meshmap.tables import _read_text
+
+        return _OBJ_F.search(_read_text(path, label)) is not None
     if not lower.endswith(".ply"):
         return False
     with open(path, "rb") as fh:

@@ -85,6 +85,24 @@ def test_coarse_mesh_is_sampled_on_its_faces_and_refined_on_its_vertices(capsys)
     assert doc["surface"]["params"]["a"] == pytest.approx(20.0, rel=1e-6)
 
 
+def test_obj_and_off_files_of_vertices_only_are_point_clouds(tmp_path, capsys):
+    """Without faces an OBJ or OFF file is a cloud: fitted by its points (not refused for
+    want of faces)."""
+    rng = np.random.default_rng(0)
+    u, z = rng.uniform(0, np.pi, 3000), rng.uniform(0, 2, 3000)
+    p = np.column_stack([2 * np.cos(u), 2 * np.sin(u), z])
+    rows = "".join(f"{a:.17g} {b:.17g} {c:.17g}\n" for a, b, c in p)
+    (tmp_path / "cloud.obj").write_text("".join(f"v {row}" for row in rows.splitlines(True)))
+    (tmp_path / "cloud.off").write_text(f"OFF\n{len(p)} 0 0\n{rows}")
+    for name in ("cloud.obj", "cloud.off"):
+        code, out, err = run(capsys, "fit", tmp_path / name, "--json")
+        assert code == 0, err
+        doc = json.loads(out)
+        assert doc["fitted_on"] == "points" and "mesh_faces" not in doc
+        assert doc["family"] == "circular cylinder" and doc["points"] == 3000
+        assert doc["surface"]["params"]["a"] == pytest.approx(2.0, rel=1e-9)
+
+
 def test_a_large_cad_mesh_is_fitted_by_its_faces_not_its_vertices(tmp_path, capsys):
     """A short cylinder of 2,600 segments: its 5,200 vertices lie on two circles, which a
     sphere passes through too (the vertices alone are ambiguous); its faces cover the
