@@ -335,11 +335,10 @@ def fit_spline(
         drift = np.zeros(2)
         spline = CubicSpline(t, uv, bc_type=bc, axis=0)
     end_bc = "periodic" if closed else bc
-    base = {"chart": note, "knots": knots, "bc": end_bc, "max_offset": float(offsets.max())}
     parts = dict(surface=surface_c, pts=pts, projected=projected, offsets=offsets, t=t, uv=uv,
                  drift=drift, closed=closed, knots=knots, bc=end_bc, note=note,
                  samples=samples, spacing=spacing)
-    interpolating = _spline_path(spline, t[:-1] if closed else t, base, **parts)
+    interpolating = _spline_path(spline, t[:-1] if closed else t, **parts)
     if within_arr is None:
         return interpolating
     from meshmap.convex import SOLVER
@@ -347,7 +346,7 @@ def fit_spline(
 
     tol_pts = within_arr[index] if within_arr.ndim else np.full(len(pts), float(within_arr))
     fit = smoothest_within(surface_c, t, uv[: len(pts)], projected, tol_pts, bc, closed, drift)
-    path = _spline_path(fit.spline, fit.point_t, base, **parts)
+    path = _spline_path(fit.spline, fit.point_t, **parts)
     report = dict(path.report)
     for row, d, a, r in zip(report["points"], fit.deviation, fit.active, tol_pts):
         row.update(deviation=float(d), active=bool(a), within=float(r))
@@ -386,7 +385,7 @@ def _check_within(within: float | ArrayLike, n: int) -> Array:
     return arr
 
 
-def _spline_path(spline: CubicSpline, point_t: Array, base: dict, *, surface: Surface,
+def _spline_path(spline: CubicSpline, point_t: Array, *, surface: Surface,
                  pts: Array, projected: Array, offsets: Array, t: Array, uv: Array,
                  drift: Array, closed: bool, knots: str, bc: str, note: str,
                  samples: int | None, spacing: float | None) -> SplinePath:
@@ -398,13 +397,15 @@ def _spline_path(spline: CubicSpline, point_t: Array, base: dict, *, surface: Su
     uv_s = curve.flat(theta)
     points_s, normals_s, jac = surface.evaluate(uv_s)
     report = {
-        **base,
+        "chart": note,
+        "knots": knots,
+        "bc": bc,
         "points": [
             {"input": p.tolist(), "projected": q.tolist(), "offset": float(d), "t": float(k)}
             for p, q, d, k in zip(pts, projected, offsets, point_t)
         ],
+        "max_offset": float(offsets.max()),
     }
-    report = {k: report[k] for k in ("chart", "knots", "bc", "points", "max_offset")}
     return SplinePath(
         surface=surface, parameter_name="t", parameter=theta, uv=uv_s, points=points_s,
         normals=normals_s,
