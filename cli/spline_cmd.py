@@ -98,8 +98,10 @@ def run(args: argparse.Namespace) -> int:
     inputs = [args.points, *surface_inputs(args), *stage_inputs(args),
               *([args.within_file] if args.within_file else [])]
     targets = output_targets(args, inputs)
-    points = read_points(args.points)
-    within = read_within(args.points, args.within_file) if args.within_file else args.within
+    if args.within_file:
+        points, within = read_within(args.points, args.within_file)
+    else:
+        points, within = read_points(args.points), args.within
     params = parse_assignments(args.param, "--param")
     estimated = None
     if not is_surface_file(args.surface):
@@ -135,19 +137,20 @@ def run(args: argparse.Namespace) -> int:
 
 
 def read_within(points_file: str, within_file: str):
-    """The tolerance of each finite row of the points file (a row dropped for NaN drops its
-    tolerance too), from a file of one a row."""
+    """The finite points of the points file (as ``read_points`` reads them) and each one's
+    tolerance, from a file of one a row (a row dropped for NaN drops its tolerance too)."""
     import numpy as np
 
     from meshmap.errors import InputError
-    from meshmap.tables import load_table
+    from meshmap.tables import drop_nonfinite, load_table
 
-    rows = load_table(points_file, ("x", "y", "z"), what="points file").values
+    table = load_table(points_file, ("x", "y", "z"), what="points file", min_rows=1)
     tol = load_table(within_file, ("within",), what="tolerance file").values[:, 0]
-    if len(tol) != len(rows):
+    if len(tol) != len(table.values):
         raise InputError(f"tolerance file {within_file!r} holds {len(tol)} rows for the"
-                         f" {len(rows)} rows of the points file")
-    return tol[np.all(np.isfinite(rows), axis=1)]
+                         f" {len(table.values)} rows of the points file")
+    points = drop_nonfinite(table.values, table.label, table.where, min_rows=1, stacklevel=3)
+    return points, tol[np.all(np.isfinite(table.values), axis=1)]
 
 
 def summary(r: dict) -> str:
