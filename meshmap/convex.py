@@ -145,14 +145,9 @@ def _dense_program(e_shape: tuple[int, int], a_shape: tuple[int, int], block: in
 
 
 def _cvxpy():
-    """cvxpy, imported on first use, with its Clarabel solver checked."""
+    """cvxpy, imported on first use."""
     try:
         import cvxpy
     except ImportError:  # pragma: no cover - a dependency of meshmap
         raise ParameterError("the tolerance fits need cvxpy: pip install cvxpy") from None
     return cvxpy
-
-
-def installed_solvers() -> list[str]:
-    """The cone solvers cvxpy can use on this machine."""
-    return list(_cvxpy().installed_solvers())

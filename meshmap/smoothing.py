@@ -316,7 +316,8 @@ def smoothest_within(surface: Surface, t: Array, uv: Array, targets: Array, tole
             energy = program.energy(spline)
             if energy < best[0]:
                 best = (energy, spline, point_t, deviation, active)
-        moved = float(np.max(np.abs(program.space.wrapped(point_t - tau))))
+        step = program.space.wrapped(point_t - tau)
+        moved = float(np.max(np.abs(step)))
         settled = (polish or solves >= MAX_ALTERNATIONS or moved <= SETTLED * program.span
                    or abs(last - objective) <= SETTLED_ENERGY * last < math.inf)
         last = objective
@@ -329,7 +330,6 @@ def smoothest_within(surface: Surface, t: Array, uv: Array, targets: Array, tole
         ratio = np.where(true > 0, first_order / np.where(true > 0, true, 1.0), 1.0)
         radius = np.where(program.free, tolerance * np.clip(ratio, 0.5, 2.0) * (1 - UNDER), 0.0)
         if not settled:
-            step = program.space.wrapped(point_t - tau)
             tau = tau + OMEGA * step
             if not program.space.periodic:
                 tau = np.clip(tau, program.space.t[0], program.space.t[-1])
