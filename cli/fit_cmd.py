@@ -278,7 +278,8 @@ def run(args: argparse.Namespace) -> int:
         # no surface samples added by the reader: a mesh's faces are sampled below
         points = load_points(args.scan, seed=args.seed, min_points=0,
                              progress=lambda d, t: bar("reading", d, t))
-        mesh = mesh_triangles(args.scan)
+        is_mesh = _has_faces(args.scan)
+        mesh = mesh_triangles(args.scan) if is_mesh else None
         fitted_on = "points"
         if mesh is not None:  # a mesh is fitted by samples of its faces, not its vertices
             from meshmap.fitting.segments import fit_face_samples, sample_faces
@@ -304,7 +305,7 @@ def run(args: argparse.Namespace) -> int:
                                     "samples": sampled}
         report["scene"] = scene
         report["suggest"] = suggest_report(result, points, args)
-        report["quadric"] = serves_report(result, points, args)
+        report["quadric"] = serves_report(result, points, args, is_mesh)
         out = AtomicOutputs(inputs=[args.scan])
         for fmt, path in targets:
             if fmt == "json":
@@ -389,7 +390,7 @@ def _type_name(label: str) -> str:
     return names[0] if names else "-".join(label.split())
 
 
-def serves_report(result, points, args: argparse.Namespace) -> dict:
+def serves_report(result, points, args: argparse.Namespace, is_mesh: bool) -> dict:
     """Whether the fitted quadric serves the scan (:func:`meshmap.fitting.noise.quadric_serves`),
     with the advice to use the mesh itself when it does not."""
     import numpy as np
@@ -400,7 +401,7 @@ def serves_report(result, points, args: argparse.Namespace) -> dict:
     size = float(np.linalg.norm([np.ptp(points[:, i]) for i in range(3)]))
     out = quadric_serves(result.rms, local_noise(points, seed=args.seed), size)
     ratio = f"{out['ratio']:.3g} times" if out["ratio"] is not None else "above"
-    cloud = "" if _has_faces(args.scan) else " --reconstruct poisson"
+    cloud = "" if is_mesh else " --reconstruct poisson"
     out["advice"] = (
         f"the best family ({result.family}) leaves an RMS distance of {result.rms:.3g}, {ratio}"
         f" the scan's local noise ({out['local_noise']:.3g}); use the mesh itself:"
@@ -423,10 +424,8 @@ def face_sample_count(vertices: int) -> int:
 
 
 def mesh_triangles(path: str):
-    """A mesh scan's vertices and triangles when its fit samples its faces, else None (a
-    point cloud, or a mesh of more than ``MAX_SAMPLED_FACES`` faces)."""
-    if not _has_faces(path):
-        return None
+    """A mesh file's vertices and triangles when its fit samples its faces, else None (a
+    mesh of more than ``MAX_SAMPLED_FACES`` faces)."""
     import numpy as np
 
     from meshmap.mesh.io import read_triangles
