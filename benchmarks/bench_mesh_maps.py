@@ -10,6 +10,12 @@ measurement. The runs are interleaved (each round times every case once); median
 rounds and their ratios to igl.lscm alone are printed, with each map's figures.
 Goal: the default pipeline of one method (``lscm``) within 1.5x of igl.lscm alone.
 
+With ``logmap`` among the methods, two bare log maps of the same mesh from the same vertex
+are timed too: meshmap's (``meshmap.mesh.logmap.log_map``) and potpourri3d's
+(``MeshVectorHeatSolver(V, F).compute_log_map(v, "AffineAdaptive")``, the method it
+replaces), with the largest distance between the two maps after the best rotation, in mean
+edge lengths.
+
     python benchmarks/bench_mesh_maps.py [--n 225] [--repeat 3] [--methods lscm,arap,...]
     python benchmarks/bench_mesh_maps.py --helpers [--n 225] [--repeat 5]
 
@@ -59,6 +65,19 @@ def igl_lscm_alone(region: Region) -> np.ndarray:
     return uv
 
 
+def bare_log_maps(region: Region) -> dict:
+    """The two bare log maps, on the mesh and from the vertex ``parametrize`` uses."""
+    import potpourri3d as pp3d
+
+    from meshmap.mesh.logmap import log_map
+    from meshmap.mesh.parametrize import _check_disk, _logmap_input
+
+    points, faces, source, _ = _logmap_input(_check_disk(region))
+    return {"log_map alone": lambda: log_map(points, faces, source),
+            "pp3d log map": lambda: np.asarray(pp3d.MeshVectorHeatSolver(
+                points, faces).compute_log_map(source, "AffineAdaptive"))}
+
+
 def run(n: int, repeat: int, methods: tuple[str, ...]) -> dict:
     """Times (s) of each case over the rounds, and the last result of each."""
     from meshmap.mesh.parametrize import parametrize
@@ -69,6 +88,8 @@ def run(n: int, repeat: int, methods: tuple[str, ...]) -> dict:
 
     cases = {"igl.lscm alone": lambda: igl_lscm_alone(region)}
     cases.update({m: (lambda m=m: parametrize(region, m)) for m in methods})
+    if "logmap" in methods:
+        cases.update(bare_log_maps(region))
     times: dict[str, list[float]] = {name: [] for name in cases}
     results: dict = {}
     for _ in range(repeat):
@@ -137,12 +158,21 @@ def main(argv: list[str] | None = None) -> None:
     for name, ts in times.items():
         med = statistics.median(ts)
         line = f"{name:16s} {med:8.3f}s {med / base:6.2f}x  " + " ".join(f"{t:.2f}" for t in ts)
-        if name != "igl.lscm alone":
+        if name in methods:
             p = results[name]
             d = p.distortion
             line += (f" | {p.method}, {d['length_mean']:.3g}, {d['length_max']:.3g}, "
                      f"{d['flipped']}, {d['scale_check'] - 1:.1e}")
         print(line)
+    if "logmap" in methods:
+        ours, theirs = (results[k][:, 0] + 1j * results[k][:, 1]
+                        for k in ("log_map alone", "pp3d log map"))
+        turn = np.sum(theirs * np.conj(ours))
+        gap = np.abs(ours * turn / abs(turn) - theirs)
+        edges = region.faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
+        h = float(np.mean(np.linalg.norm(np.diff(region.points[edges], axis=1)[:, 0], axis=1)))
+        print(f"log_map alone against pp3d log map: largest gap {gap.max() / h:.3g} mean edge "
+              f"lengths, median {np.median(gap) / h:.3g}")
     for name in methods:
         for note in results[name].notes:
             print(f"  {name}: {note}")

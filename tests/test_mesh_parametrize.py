@@ -266,8 +266,8 @@ def test_boundary_pins_would_not_converge():
 @pytest.mark.parametrize("where", ["pole", "inside a face"])
 def test_logmap_radius_is_the_geodesic_distance(n_rings, where):
     """Geodesic polar coordinates: ``|uv| / scale`` (the map before the common scaling) is the
-    geodesic distance to the centre within half a mean edge length h (measured: 0.21 h to
-    0.27 h, rms 0.12 h to 0.16 h)."""
+    geodesic distance to the centre within half a mean edge length h (measured: 0.20 h to
+    0.23 h, rms 0.12 h to 0.14 h)."""
     if where == "pole":
         region, _, _ = pole_region(n_rings)
     else:
@@ -280,7 +280,7 @@ def test_logmap_radius_is_the_geodesic_distance(n_rings, where):
     h = mean_edge(region.points, region.faces)
     assert np.max(err) < 0.5 * h
     assert np.sqrt(np.mean(err ** 2)) < 0.25 * h
-    assert any("logmap: potpourri3d's log map (AffineAdaptive) from the centre, made "
+    assert any("logmap: the affine heat log map from the centre, made "
                + ("its vertex" if where == "pole" else "a vertex added inside its face") in n
                for n in p.notes)
 
@@ -288,7 +288,7 @@ def test_logmap_radius_is_the_geodesic_distance(n_rings, where):
 @pytest.mark.parametrize("n_rings", [8, 16, 32])
 def test_logmap_angle_is_the_azimuth(n_rings):
     """The polar angle is the azimuth plus a constant: the sideways error it makes (angle
-    error times radius) is within 0.05 mean edge length (measured: 0.005 to 0.014)."""
+    error times radius) is within 0.05 mean edge length (measured: 0.004 to 0.013)."""
     region, theta, azimuth = pole_region(n_rings)
     p = P.parametrize(region, "logmap")
     far = theta > 0
@@ -301,10 +301,9 @@ def test_logmap_angle_is_the_azimuth(n_rings):
 @pytest.mark.parametrize("case", ["cap", "cylinder", "noisy cylinder", "bumpy"])
 def test_logmap_is_a_candidate_of_auto(case, cylinder, noisy_cylinder, bumpy):
     """Why auto keeps the log map: on a sphere cap its length_mean is the least (measured:
-    0.0724 against 0.0728 for SLIM, 16 rings); elsewhere it is over 1.3 times auto's
-    choice (measured: 2.3 times on the rough half cylinder, 350 on the height field, where
-    the log map misplaces the square's corners by about an edge length, and 0.04 against
-    rounding on the clean half cylinder)."""
+    0.0725 against 0.0728 for SLIM, 16 rings); elsewhere it is over 1.3 times auto's
+    choice (measured: 1.6 times on the rough half cylinder, 2.1 on the height field, and
+    1.3e-4 against rounding on the clean half cylinder)."""
     region = {"cap": lambda: pole_region(16)[0], "cylinder": lambda: cylinder[4],
               "noisy cylinder": lambda: noisy_cylinder[2], "bumpy": lambda: bumpy[2]}[case]()
     p = P.parametrize(region, "auto")

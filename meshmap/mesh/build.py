@@ -175,11 +175,9 @@ def on_region(mesh: Mesh, job: Callable[[object], T], *, map: str = "auto",
 
 def mean_edge(mesh: Mesh) -> float:
     """Mean edge length of the mesh's triangles (each interior edge counted twice)."""
-    v, f = mesh.vertices, mesh.faces
-    if len(f) == 0:
-        return 0.0
-    lengths = np.linalg.norm(v[f] - v[np.roll(f, 1, axis=1)], axis=-1)
-    return float(lengths.mean())
+    from meshmap.mesh.geodesic import edge_figures
+
+    return edge_figures(mesh)[0]
 
 
 def flat_reach(pattern, theta_range: tuple[float, float] | None = None,

@@ -36,6 +36,22 @@ def cache(owner: object) -> dict:
         return store
 
 
+def edge_figures(mesh: Mesh) -> tuple[float, float]:
+    """The mean and the longest edge length of the mesh's triangles (each interior edge counted
+    twice in the mean), computed once per mesh."""
+    store = cache(mesh)
+    if "edge figures" not in store:
+        v, f = mesh.vertices, mesh.faces
+        if len(f) == 0:
+            store["edge figures"] = (0.0, 0.0)
+        else:
+            a, b, c = (v[f[:, k]] for k in range(3))
+            squares = [np.einsum("ij,ij->i", d, d) for d in (b - a, c - b, a - c)]
+            mean = float(sum(np.sqrt(s).sum() for s in squares)) / (3 * len(f))
+            store["edge figures"] = (mean, float(np.sqrt(max(s.max() for s in squares))))
+    return store["edge figures"]
+
+
 def longest_edge(vertices: Array, faces: Index) -> float:
     """The longest edge of the faces."""
     longest = 0.0

@@ -129,8 +129,15 @@ class FlatLocator:
         centroid = (a + b + c) / 3.0
         middle = self.lo + (np.column_stack([col, row]) + 0.5) * step
         outside = -np.min(self.bary(middle, face), axis=1)
-        order = np.lexsort((np.sum((centroid[face] - middle) ** 2, axis=1),
-                            np.maximum(outside, 0.0), cell))
+        near = np.sum((centroid[face] - middle) ** 2, axis=1) / (step * step)
+        # one sort on cell + rank, the rank in [0, 0.5) so that the cells stay apart: the
+        # triangles holding the middle by distance, then the others by how far outside, then
+        # those with no flat area (NaN)
+        with np.errstate(invalid="ignore"):
+            rank = np.where(outside > 0, 0.25 + 0.25 * outside / (1.0 + outside),
+                            0.25 * near / (1.0 + near))
+        rank[np.isnan(outside) | np.isnan(rank)] = 0.49
+        order = np.argsort(cell + rank, kind="stable")
         self._cell_faces = face[order]
         self._cell_start = np.concatenate(
             [[0], np.cumsum(np.bincount(cell, minlength=int(shape[0] * shape[1])))])

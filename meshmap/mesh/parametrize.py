@@ -1,7 +1,7 @@
 """Flat maps of a mesh region: LSCM, ARAP, SLIM, harmonic and the geodesic log map.
 
 :func:`parametrize` checks that the region is a topological disk, runs a method (libigl for the
-first four, potpourri3d for the log map), and puts every map in the same frame:
+first four, :mod:`meshmap.mesh.logmap` for the log map), and puts every map in the same frame:
 
 * **scale**: multiplied by ``s = sum of 3D edge lengths / sum of flat edge lengths`` over the
   region's edges (each edge once), so the total edge length is kept: the 3D-length-weighted
@@ -34,8 +34,8 @@ The methods (``METHODS``: name -> kind):
   repairs a folded map; same stopping rule. Measured on 100k faces: from ARAP's map SLIM
   stops after 1-2 iterations, from LSCM's after 31 (3-4 s each), so ARAP's start, though it
   costs the ARAP map first, makes ``slim`` several times faster.
-* ``logmap`` (none): potpourri3d's log map (geodesic polar coordinates; the affine heat
-  method, :data:`LOGMAP_STRATEGY`) from the region's centre. The centre is made a vertex by
+* ``logmap`` (none): the log map (geodesic polar coordinates; the affine heat method,
+  :func:`meshmap.mesh.logmap.log_map`) from the region's centre. The centre is made a vertex by
   splitting its face in three (on a copy) when it is not already one, so the map is the log
   map of the centre itself.
 
@@ -43,9 +43,9 @@ The methods (``METHODS``: name -> kind):
 crosses itself) or collapse (area factors spread over more than :data:`COLLAPSE` times), and
 keeps the least ``length_mean``; every candidate's figures are in ``distortion["candidates"]``
 and in ``notes``. The log map stays a candidate because it is not always much worse: on a
-sphere cap its ``length_mean`` is the least, by 0.5 % (on the tests' rough half cylinder and
-height field it is 2 and 350 times the best, and 0.04 on a clean half cylinder, which the
-others unroll exactly).
+sphere cap its ``length_mean`` is the least, by 0.4 % (on the tests' rough half cylinder and
+height field it is 1.6 and 2.1 times the best, and 1.3e-4 on a clean half cylinder, which
+the others unroll to rounding).
 A method asked for by name that folds is refused (:class:`meshmap.errors.ParameterError`);
 one that collapses is returned with a note.
 """
@@ -83,14 +83,6 @@ SLIM_CHUNK, SLIM_MAX = 1, 100
 #: (measured on a 100k-face height field), so the map is then within about 2e-6 of the size
 #: of where the iterations converge.
 STEP_TOL = 1e-6
-#: potpourri3d's log map strategy, chosen by measurement on the tests' meshes. On a 60 degree
-#: sphere cap (8 to 32 rings), in mean edge lengths h: "AffineAdaptive" errs by 0.2 h in
-#: radius and 0.005-0.014 h sideways, and never folded a face; "AffineLocal" (potpourri3d's
-#: default) errs by 0.07 h and 0.02 h on the cap, but flips faces at the far corners of a
-#: half cylinder (an error of 0.7 of its radius there); "VectorHeat" errs by 0.5 h in radius
-#: and its angle does not converge (0.3 sideways at every resolution), though it takes 3 s on
-#: 100k faces where the affine ones take 15-20 s.
-LOGMAP_STRATEGY = "AffineAdaptive"
 #: Below this length of world x's tangential part (x within 30 degrees of the normal), the
 #: flat u axis follows world y.
 X_TANGENT_MIN = 0.5
@@ -412,27 +404,29 @@ def _until_still(solve, start: Array, chunk: int, limit: int, tol: float
     return uv, f"{done} iterations, stopped at the limit with steps of {step:.3g}"
 
 
-def _logmap(disk: _Disk) -> Array:
-    import potpourri3d as pp3d
-
+def _logmap_input(disk: _Disk) -> tuple[Array, Index, int, str]:
+    """The mesh the log map runs on (the centre made a vertex), the centre's vertex, and
+    where that vertex is, for the note."""
     bary = np.asarray(disk.region.center_bary, dtype=np.float64)
     corners = disk.faces[disk.region.center_face]
     m = len(disk.points)
     if np.max(bary) >= 1 - 1e-12:
-        points, faces, source = disk.points, disk.faces, int(corners[np.argmax(bary)])
-        where = f"its vertex {source}"
-    else:
-        # the centre as a new vertex m, its face split in three around it
-        a, b, c = corners
-        points = np.vstack([disk.points, np.asarray(disk.region.center, dtype=np.float64)])
-        faces = np.vstack([np.delete(disk.faces, disk.region.center_face, axis=0),
-                           [[a, b, m], [b, c, m], [c, a, m]]])
-        source, where = m, "a vertex added inside its face"
-    solver = pp3d.MeshVectorHeatSolver(points, faces)
-    log = np.asarray(solver.compute_log_map(source, LOGMAP_STRATEGY))
-    disk.notes["logmap"] = [(f"logmap: potpourri3d's log map ({LOGMAP_STRATEGY}) from the "
-                             f"centre, made {where}")]
-    return log[:m]
+        source = int(corners[np.argmax(bary)])
+        return disk.points, disk.faces, source, f"its vertex {source}"
+    # the centre as a new vertex m, its face split in three around it
+    a, b, c = corners
+    points = np.vstack([disk.points, np.asarray(disk.region.center, dtype=np.float64)])
+    faces = np.vstack([np.delete(disk.faces, disk.region.center_face, axis=0),
+                       [[a, b, m], [b, c, m], [c, a, m]]])
+    return points, faces, m, "a vertex added inside its face"
+
+
+def _logmap(disk: _Disk) -> Array:
+    from meshmap.mesh.logmap import log_map
+
+    points, faces, source, where = _logmap_input(disk)
+    disk.notes["logmap"] = [f"logmap: the affine heat log map from the centre, made {where}"]
+    return log_map(points, faces, source)[:len(disk.points)]
 
 
 _SOLVERS: dict[str, Callable[[_Disk], Array]] = {

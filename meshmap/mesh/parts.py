@@ -15,7 +15,7 @@ import numpy as np
 from meshmap.errors import InputError, ParameterError
 from meshmap.mesh import topology
 from meshmap.mesh.data import Array, Index, Mesh
-from meshmap.mesh.geodesic import cache, geodesic_centre, part_distances
+from meshmap.mesh.geodesic import cache, edge_figures, geodesic_centre, part_distances
 from meshmap.mesh.repair import plural, point_text
 
 CLOSED = "a closed surface (no boundary) needs a region: give --radius (and --center)"
@@ -100,7 +100,7 @@ def default_centre(mesh: Mesh, parts: Parts, part: int) -> tuple[int, Array, flo
     w = np.linalg.norm(np.cross(b - a, c - a), axis=1)
     centroid = ((a + b + c) * w[:, None]).sum(axis=0) / (3 * w.sum())
     start = int(used[np.argmin(np.linalg.norm(mesh.vertices[used] - centroid, axis=1))])
-    centre, e, exact = geodesic_centre(from_vertex, start, cache(mesh)["longest"])
+    centre, e, exact = geodesic_centre(from_vertex, start, edge_figures(mesh)[1])
     bary = np.zeros(3)
     bary[corner_k[centre]] = 1.0
     return int(members[corner_face[centre]]), bary, e, exact

@@ -6,9 +6,9 @@
    oriented: along the outward normal of a fitted quadric (:func:`meshmap.fitting.fit`) at
    each point's foot on it, when one fits (its residuals within :data:`FIT_NOISE` times the
    scan's noise, at least :data:`FIT_INLIERS` of the points its inliers, and
-   :data:`FIT_AGREE` of the normals within :data:`FIT_ANGLE` degrees of its normal line); else by Open3D's tangent-plane propagation
-   (``orient_normals_consistent_tangent_plane``), turned so that on the whole they point away
-   from the cloud's centroid.
+   :data:`FIT_AGREE` of the normals within :data:`FIT_ANGLE` degrees of its normal line);
+   else by Open3D's tangent-plane propagation (``orient_normals_consistent_tangent_plane``),
+   turned so that on the whole they point away from the cloud's centroid.
 3. **Poisson** (screened Poisson reconstruction, Open3D): octree depth chosen so a cell is
    about a spacing (from 5 to 10), run on one thread (its threads make it non-deterministic);
    then trimmed to the scan: vertices farther than :data:`TRIM_SPACINGS` spacings from the

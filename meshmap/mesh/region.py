@@ -24,7 +24,7 @@ from numpy.typing import ArrayLike
 from meshmap.errors import ParameterError
 from meshmap.mesh import topology
 from meshmap.mesh.data import Array, Index, Mesh, Region
-from meshmap.mesh.geodesic import Distances, _as_point, cache, closest_point, longest_edge
+from meshmap.mesh.geodesic import Distances, _as_point, cache, closest_point, edge_figures
 from meshmap.mesh.parts import CLOSED, TUBE, default_centre, refuse_non_disk
 from meshmap.mesh.parts import parts as mesh_parts
 from meshmap.mesh.repair import plural, point_text
@@ -81,12 +81,10 @@ def select_region(mesh: Mesh, center: ArrayLike | None = None,
             raise ParameterError(f"radius must be a finite number > 0, got {radius!r}")
         radius = float(radius)
     point = None if center is None else _as_point(center, "center")
-    store = cache(mesh)
-    if "longest" not in store:
-        store["longest"] = longest_edge(mesh.vertices, mesh.faces)
     notes: list[str] = []
     if point is not None:
-        face, bary, foot, gap = closest_point(mesh.vertices, mesh.faces, point, store["longest"])
+        face, bary, foot, gap = closest_point(mesh.vertices, mesh.faces, point,
+                                              edge_figures(mesh)[1])
         if gap > 1e-9 * _size(mesh):
             notes.append(f"centre {point_text(point)} projected onto the mesh at"
                          f" {point_text(foot)}, {gap:.4g} away")
@@ -131,7 +129,7 @@ def _distances(mesh: Mesh, face: int, bary: Array, foot: Array, radius: float
     """Candidate faces (global, sorted) and distances at every vertex (inf beyond them)."""
     store = cache(mesh).setdefault("disks", OrderedDict())
     key = (face, *np.round(bary, 12))
-    longest = cache(mesh)["longest"]
+    longest = edge_figures(mesh)[1]
     old = store.get(key)
     if old is not None and radius + longest <= old[0]:
         store.move_to_end(key)

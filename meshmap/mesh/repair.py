@@ -188,9 +188,11 @@ def _degenerate(vertices: Array, faces: Index) -> np.ndarray:
     a, b, c = (vertices[faces[:, k]] for k in range(3))
     repeated = (faces[:, 0] == faces[:, 1]) | (faces[:, 1] == faces[:, 2]) | \
         (faces[:, 0] == faces[:, 2])
-    twice_area = np.linalg.norm(np.cross(b - a, c - a), axis=1)
-    longest = np.max([np.sum((b - a) ** 2, 1), np.sum((c - b) ** 2, 1),
-                      np.sum((a - c) ** 2, 1)], axis=0)
+    ab, bc, ca = b - a, c - b, a - c
+    twice_area = np.sqrt(sum((ab[:, i] * ca[:, j] - ab[:, j] * ca[:, i]) ** 2
+                             for i, j in ((1, 2), (2, 0), (0, 1))))
+    longest = np.maximum(np.maximum(np.einsum("ij,ij->i", ab, ab), np.einsum("ij,ij->i", bc, bc)),
+                         np.einsum("ij,ij->i", ca, ca))
     return repeated | (twice_area <= DEGENERATE * longest)
 
 
