@@ -10,10 +10,11 @@ user's file would be. Timed, each the median of ``--repeat`` runs in the same pr
 - ``whole``: flattening the whole mesh with the same map (the baseline: what the job would
   cost without the region), after the same read;
 - ``region, auto``: the region job with ``--map auto`` (the command's default: every method
-  runs on the region and the least length distortion is kept), once.
+  runs on the region and the least length distortion is kept).
 
 The first is checked: every sample of the path lies on the mesh (to 1e-9 of its size) and the
-path's flat length equals its length on the surface within 2%. Goal: ``region`` under 2 s.
+path's flat length equals its length on the surface within 2%, for both maps. Goal: the job
+under 2 s.
 
     python benchmarks/bench_mesh_pattern.py [--n 450] [--repeat 3] [--map arap]
 """
@@ -61,7 +62,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         path = os.path.join(tmp, "scan.ply")
         scan(args.n, path)
-        region_times, whole_times, read_times = [], [], []
+        region_times, auto_times, whole_times, read_times = [], [], [], []
         for _ in range(args.repeat):
             t0 = time.perf_counter()
             mesh = load_mesh(path)
@@ -73,30 +74,33 @@ def main() -> None:
             region_times.append(t2 - t0)
             read_times.append(t1 - t0)
             mesh_surface(mesh, map=args.map)
-            whole_times.append(time.perf_counter() - t2)
-        path_ = grown.result
-        surface = grown.surface
-        _, dist = surface.project(path_.points)
-        size = surface.size
-        ratio = path_.length_3d / path_.length_2d if hasattr(path_, "length_3d") else float(
-            np.linalg.norm(np.diff(path_.points, axis=0), axis=1).sum()
-            / np.linalg.norm(np.diff(path_.uv, axis=0), axis=1).sum())
+            t3 = time.perf_counter()
+            whole_times.append(t3 - t2)
+            auto = on_region(load_mesh(path),
+                             lambda s: map_pattern(s, pattern, theta, samples=2000),
+                             map="auto", center=(0.0, 0.0, 0.0), reach=flat_reach(pattern, theta))
+            auto_times.append(time.perf_counter() - t3)
         faces = len(mesh.faces)
+        surface = grown.surface
         print(f"scan: {faces:,} triangles; region: {len(surface.region.faces):,} triangles,"
               f" radius {surface.region.radius:.4g} mm after {len(grown.radii)} round(s)")
-        print(f"check: largest distance of a sample from the mesh {dist.max() / size:.2e} of"
-              f" its size (goal <= 1e-9); length on the surface / flat {ratio:.5f}")
-        reg, whole, read = (statistics.median(t) for t in (region_times, whole_times,
-                                                          read_times))
+        for name, job in ((args.map, grown), ("auto", auto)):
+            path_, surface = job.result, job.surface
+            _, dist = surface.project(path_.points)
+            ratio = float(np.linalg.norm(np.diff(path_.points, axis=0), axis=1).sum()
+                          / np.linalg.norm(np.diff(path_.uv, axis=0), axis=1).sum())
+            print(f"check, {name} (kept {surface.map_name}): largest distance of a sample from"
+                  f" the mesh {dist.max() / surface.size:.2e} of its size (goal <= 1e-9);"
+                  f" length on the surface / flat {ratio:.5f}")
+            assert dist.max() <= 1e-9 * surface.size and abs(ratio - 1) <= 0.02
+        reg, whole, read, reg_auto = (statistics.median(t) for t in (
+            region_times, whole_times, read_times, auto_times))
         print(f"read the PLY        {read:8.3f} s")
-        print(f"region + map        {reg:8.3f} s  (read included; goal < 2 s)")
+        print(f"region + map {args.map:<6} {reg:8.3f} s  (read included; goal < 2 s)")
+        print(f"region + map auto   {reg_auto:8.3f} s  (read included; goal < 2 s)  runs "
+              + " ".join(f"{t:.2f}" for t in auto_times))
         print(f"whole mesh {args.map:<8} {whole:8.3f} s  (baseline, after the read)")
-        print(f"ratio region / whole {reg / whole:.3f}")
-        t0 = time.perf_counter()
-        auto = on_region(load_mesh(path), lambda s: map_pattern(s, pattern, theta, samples=2000),
-                         map="auto", center=(0.0, 0.0, 0.0), reach=flat_reach(pattern, theta))
-        print(f"region + map, auto  {time.perf_counter() - t0:8.3f} s  (read included; one run;"
-              f" kept {auto.surface.map_name})")
+        print(f"ratio region / whole {reg / whole:.3f} ({args.map}), {reg_auto / whole:.3f} (auto)")
 
 
 if __name__ == "__main__":

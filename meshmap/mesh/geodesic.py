@@ -68,8 +68,7 @@ def closest_point(vertices: Array, faces: Index, point: Array,
     Only the faces with a corner within (nearest vertex distance + longest edge) of the
     point can hold the closest point; those are tested exactly.
     """
-    from trimesh.triangles import closest_point as on_triangles
-    from trimesh.triangles import points_to_barycentric
+    from meshmap.mesh.closest import closest_on_triangles
 
     if longest is None:
         longest = longest_edge(vertices, faces)
@@ -77,12 +76,11 @@ def closest_point(vertices: Array, faces: Index, point: Array,
     dv2 = np.einsum("ij,ij->i", d, d)
     near = dv2[faces].min(axis=1)
     cand = np.flatnonzero(near <= (np.sqrt(near.min()) + longest) ** 2)
-    tris = vertices[faces[cand]]
-    feet = on_triangles(tris, np.repeat(point[None], len(cand), axis=0))
+    corners = [vertices[faces[cand, k]] for k in range(3)]
+    feet, barys = closest_on_triangles(np.repeat(point[None], len(cand), axis=0), *corners)
     dist = np.linalg.norm(feet - point, axis=1)
     best = int(np.argmin(dist))
-    bary = points_to_barycentric(tris[best:best + 1], feet[best:best + 1])[0]
-    bary = np.clip(bary, 0.0, 1.0)
+    bary = np.clip(barys[best], 0.0, 1.0)
     bary /= bary.sum()
     return int(cand[best]), bary, feet[best], float(dist[best])
 
