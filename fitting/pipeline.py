@@ -26,11 +26,13 @@ its RMS radius 1; the whole cloud's when it is small):
    of the best, the simplest wins.
 4. **Exact refinement** of the winner on the orthogonal distance (:data:`FINAL_POINTS`), so
    noise does not bias its parameters; then the **standard form** by its type's fixed rules
-   (:func:`canonical`) and residuals, inliers and RMS over every point, chunk by chunk.
-   These are exact orthogonal distances (closed forms, or the Lagrange root by
-   :mod:`~meshmap.fitting.distances`, which agrees with the shapes' own solvers to 1e-12 of
-   the surface's size): the RMS has that precision, and the inliers differ from an all-exact
-   computation only for points within it of the threshold.
+   (:func:`canonical`) and the inliers and RMS over every point, chunk by chunk
+   (:mod:`~meshmap.fitting.residuals`). The inliers are those of the exact orthogonal
+   distances (closed forms, or the Lagrange root by :mod:`~meshmap.fitting.distances`, which
+   agrees with the shapes' own solvers to 1e-12 of the surface's size), taken only where two
+   bounds of the distance do not decide; the RMS is exact on up to
+   :data:`~meshmap.fitting.residuals.RMS_SAMPLE` inliers, and within about 1e-6 of it,
+   relative, beyond.
 
 Each type's families, first guesses and standard-form rules are its entry in
 :data:`~meshmap.fitting.rules.RULES`. ``type`` restricts the fit to one type's families or to
@@ -50,10 +52,9 @@ from numpy.typing import ArrayLike
 from meshmap.analytic import AnalyticSurface
 from meshmap.build import make_surface
 from meshmap.errors import InputError, ParameterError
-from meshmap.fitting import algebraic, distances
+from meshmap.fitting import algebraic
 from meshmap.fitting.algebraic import robust_scale
 from meshmap.fitting.ambiguity import Ambiguity, assess
-from meshmap.fitting.chunks import over_chunks
 from meshmap.fitting.families import Family, Model
 from meshmap.fitting.orientation import x_towards_data
 from meshmap.fitting.refine import (
@@ -63,6 +64,7 @@ from meshmap.fitting.refine import (
     residuals,
     thickness,
 )
+from meshmap.fitting.residuals import inliers_and_rms, surface_distances
 from meshmap.fitting.rules import FAMILIES, RULES, families_for, resolve
 from meshmap.limits import check_count
 from meshmap.numerics import finite_rows
@@ -209,29 +211,6 @@ class Fit:
             "candidates": [c.as_dict() for c in self.candidates],
             "ambiguity": None if self.ambiguity is None else self.ambiguity.as_dict(),
         }
-
-
-def surface_distances(surface: AnalyticSurface, points: Array,
-                      progress: Callable[[int, int], None] | None = None) -> Array:
-    """Signed orthogonal distances of (n, 3) world points, chunk by chunk on every core."""
-    out = np.empty(len(points))
-    shape, rotation, center = surface.shape, surface.rotation, surface.center
-
-    def chunk(start: int, stop: int) -> Array:
-        # local coordinates by columns, for the closed forms and the fast roots; the points
-        # these do not take (near axes and ridges) are solved all together below
-        p = points[start:stop]
-        x, y, z = p[:, 0] - center[0], p[:, 1] - center[1], p[:, 2] - center[2]
-        cols = tuple(x * rotation[0, j] + y * rotation[1, j] + z * rotation[2, j]
-                     for j in range(3))
-        out[start:stop], rejected = distances.column_distances(shape, cols, defer=True)
-        return rejected + start
-
-    left = [rows for rows in over_chunks(len(points), chunk, progress=progress) if len(rows)]
-    if left:
-        rows = np.concatenate(left)
-        out[rows] = shape.signed_distance((points[rows] - center) @ rotation)[0]
-    return out
 
 
 # --- input checks ------------------------------------------------------------------------
@@ -755,9 +734,8 @@ def fit(points: ArrayLike, type: str | None = None, *, seed: int = 0,
     surface = make_surface(best.family.kind, best.family.output_params(params),
                            rotation=model.rotation, center=centre + scale * model.center)
     threshold = inlier_threshold(r3, floor) * scale
-    r = surface_distances(surface, p, progress=lambda d, t: report("residuals", d, t))
-    inliers = np.abs(r) <= threshold
-    rms = float(np.sqrt(np.mean(r[inliers] ** 2))) if inliers.any() else float("nan")
+    inliers, rms = inliers_and_rms(surface, p, threshold,
+                                   progress=lambda d, t: report("residuals", d, t))
     reported = {k: float(v) for k, v in best.family.output_params(params).items()}
     unclear = assess(model, candidates, q2, centre, scale, threshold / scale, floor, EVIDENCE,
                      seed)
