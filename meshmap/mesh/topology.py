@@ -62,11 +62,17 @@ def edges(faces: Index, n_vertices: int) -> Edges:
     """The edges of ``faces`` (vertices numbered below ``n_vertices``)."""
     tail, head = half_edges(faces)
     key = np.minimum(tail, head) * np.int64(n_vertices) + np.maximum(tail, head)
-    keys, of_half, count = np.unique(key, return_inverse=True, return_counts=True)
-    of_half = of_half.reshape(-1)
+    # one stable sort gives the distinct edges, each half-edge's edge and, in order, the
+    # half-edges of each edge (a mesh's faces come mostly in order, which timsort exploits)
+    order = np.argsort(key, kind="stable")
+    ordered = key[order]
+    starts = np.flatnonzero(np.concatenate([[True], ordered[1:] != ordered[:-1]]))
+    keys = ordered[starts]
+    count = np.diff(np.append(starts, len(key)))
+    of_half = np.empty(len(key), dtype=np.int64)
+    of_half[order] = np.repeat(np.arange(len(keys)), count)
     ends = np.stack([keys // n_vertices, keys % n_vertices], axis=1)
-    order = np.argsort(of_half, kind="stable")
-    first = np.concatenate([[0], np.cumsum(count)[:-1]])
+    first = starts
     two = np.flatnonzero(count == 2)
     pairs = np.stack([order[first[two]], order[first[two] + 1]], axis=1)
     return Edges(ends, of_half, count, pairs)
@@ -130,6 +136,8 @@ def split_fans(faces: Index, e: Edges, n_vertices: int) -> tuple[Index, Index, i
     """
     count, fan = corner_fans(faces, e)
     corner_vertex = faces.ravel()
+    if count == np.count_nonzero(np.bincount(corner_vertex, minlength=n_vertices)):
+        return faces.reshape(-1, 3).copy(), np.arange(n_vertices), 0  # one fan a vertex
     first = np.unique(fan, return_index=True)[1]  # the first corner of each fan
     vertex_of_fan = corner_vertex[first]
     order = np.argsort(first, kind="stable")  # fans in order of their first corner
