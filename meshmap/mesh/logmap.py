@@ -10,22 +10,23 @@ heat method (Soliman and Sharp; geometry-central's ``AffineAdaptive``) does:
 2. **the affine heat flow** of the homogeneous origin ``(0, 0, 1)`` at the source, with the
    connection that moves a point by the edge vector. In the frames ``X`` trivialises, that
    connection turns nothing and only translates, so the flow splits into one real system
-   solved three times: ``(M + tL) w = delta_source`` for the homogeneous coordinate and
-   ``(M + tL) z = t sum_j w_ij tau_ij w_j`` for the flat position (``tau_ij`` the edge from
-   ``j`` to ``i`` in ``X``'s frame at ``i``), and the log map is ``z / w``.
+   solved three times: ``(M + tL) h = delta_source`` for the homogeneous coordinate and
+   ``(M + tL) z = t sum_j w_ij tau_ij h_j`` for the flat position (``tau_ij`` the edge from
+   ``j`` to ``i`` in ``X``'s frame at ``i``), and the log map is ``z / h``.
 
-The discrete choices: ``L`` the cotangent Laplacian, ``M`` the barycentric vertex areas,
-``t`` the mean edge length squared; each vertex's tangent frame from its area-weighted normal
-and the world axis most across it; an edge seen from a vertex is its projection on the
-vertex's tangent plane, rescaled to the edge's length; and the transport along an edge is the
-rotation that takes the edge's direction seen from one end to its direction seen from the other.
+The discrete choices: ``L`` the cotangent Laplacian (weights ``w_ij``), ``M`` the
+barycentric vertex areas, ``t`` the mean edge length squared; each vertex's tangent frame from
+its area-weighted normal and the world axis most across it; an edge seen from a vertex is its
+projection on the vertex's tangent plane, rescaled to the edge's length; and the transport
+along an edge is the rotation that takes the edge's direction seen from one end to its
+direction seen from the other.
 
 Why here and not potpourri3d's ``compute_log_map(v, "AffineAdaptive")``: that builds and
 factors a general ``3m x 3m`` system with Eigen's sparse LU on every call; the split above
-needs one real and one complex ``m x m`` factorisation. Measured in
-``tests/test_mesh_logmap.py`` and ``docs/dependencies.md``: several times faster on 25k faces,
-and on a half cylinder the map is the exact unrolling to 0.003 mean edge lengths where
-potpourri3d's misplaces boundary vertices by 0.75.
+needs one real and one complex ``m x m`` factorisation. Measured (``docs/dependencies.md``,
+``tests/test_mesh_logmap.py``): 6.4 times faster on 25k faces (0.16 s against 1.0 s), and on a
+half cylinder the map is the exact unrolling to 0.003 mean edge lengths where potpourri3d's
+misplaces boundary vertices by 0.75.
 """
 
 from __future__ import annotations
