@@ -532,6 +532,28 @@ def test_boundary_crossings_are_counted():
     assert P._boundary_crossings(square) == 0
     bow = np.array([[0, 0], [1, 1], [1, 0], [0, 1]], float)  # a figure of eight
     assert P._boundary_crossings(bow) == 1
+    # a star polygon {7/3}: every segment crosses the four it is not next to or parallel to
+    turn = np.arange(7) * 3 * 2 * math.pi / 7
+    assert P._boundary_crossings(np.column_stack([np.cos(turn), np.sin(turn)])) == 14
+
+
+def test_near_pairs_are_those_of_a_kd_tree():
+    """The candidate segments of the crossing count: the same pairs as scipy's
+    cKDTree.query_pairs, on random sets with ties (rounded points) and repeated points."""
+    from scipy.spatial import cKDTree
+
+    rng = np.random.default_rng(0)
+    for trial in range(200):
+        n = int(rng.integers(0, 200))
+        pts = rng.normal(size=(n, 2)) * rng.uniform(0.1, 10)
+        if trial % 3 == 0:
+            pts = np.round(pts, 1)
+        radius = float(rng.uniform(0.01, 3))
+        i, j = P._near_pairs(pts, radius)
+        ours = sorted(zip(i.tolist(), j.tolist()))
+        theirs = sorted(map(tuple, cKDTree(pts).query_pairs(
+            radius, output_type="ndarray").tolist())) if n else []
+        assert ours == theirs
 
 
 # --- the benchmark's cases ----------------------------------------------------------------

@@ -485,16 +485,13 @@ def _finish(disk: _Disk, method: str, raw: Array) -> Parametrization:
 
 def _boundary_crossings(loop: Array) -> int:
     """How many pairs of non-adjacent segments of the closed flat polygon ``loop`` cross."""
-    from scipy.spatial import cKDTree
-
     a, b = loop, np.roll(loop, -1, axis=0)
     n = len(loop)
     lengths = np.linalg.norm(b - a, axis=1)
     # two segments can meet only if their midpoints are within the longest segment's length
-    pairs = cKDTree(0.5 * (a + b)).query_pairs(float(np.max(lengths)), output_type="ndarray")
-    if len(pairs) == 0:
+    i, j = _near_pairs(0.5 * (a + b), float(np.max(lengths)))
+    if len(i) == 0:
         return 0
-    i, j = pairs[:, 0], pairs[:, 1]
     gap = np.abs(i - j)
     keep = (gap != 1) & (gap != n - 1)
     i, j = i[keep], j[keep]
@@ -506,6 +503,43 @@ def _boundary_crossings(loop: Array) -> int:
     cross = ((side(a[i], b[i], a[j]) * side(a[i], b[i], b[j]) < 0)
              & (side(a[j], b[j], a[i]) * side(a[j], b[j], b[i]) < 0))
     return int(np.count_nonzero(cross))
+
+
+def _near_pairs(points: Array, radius: float) -> tuple[Index, Index]:
+    """Every pair ``i < j`` of the (n, 2) points at most ``radius`` apart (what
+    ``cKDTree.query_pairs`` gives): the points binned in square cells of side ``radius``, each
+    cell matched with itself and four of its neighbours (the other four see it), the
+    candidates then measured."""
+    n = len(points)
+    empty = np.zeros(0, dtype=np.int64)
+    if n < 2 or not radius > 0 or not np.all(np.isfinite(points)):
+        return empty, empty
+    cell = np.floor((points - points.min(axis=0)) / radius).astype(np.int64)
+    rows = int(cell[:, 1].max()) + 3  # a column's cells, with room for the offsets below
+    key = (cell[:, 0] + 1) * rows + cell[:, 1] + 1
+    order = np.argsort(key, kind="stable")
+    keys, start, count = np.unique(key[order], return_index=True, return_counts=True)
+    group = np.searchsorted(keys, key)  # each point's cell, as a group of the sorted points
+    rank = np.empty(n, dtype=np.int64)
+    rank[order] = np.arange(n) - start[group[order]]  # place within its cell
+    firsts, seconds = [], []
+    for dx, dy in ((0, 0), (1, -1), (1, 0), (1, 1), (0, 1)):
+        target = key + dx * rows + dy
+        at = np.minimum(np.searchsorted(keys, target), len(keys) - 1)
+        found = keys[at] == target
+        first = start[at]
+        many = np.where(found, count[at], 0)
+        if (dx, dy) == (0, 0):  # in its own cell, the points after it
+            first, many = first + rank + 1, many - rank - 1
+        who = np.repeat(np.arange(n), many)
+        offset = np.arange(len(who)) - np.repeat(np.cumsum(many) - many, many)
+        firsts.append(who)
+        seconds.append(order[np.repeat(first, many) + offset])
+    i, j = np.concatenate(firsts), np.concatenate(seconds)
+    d = points[i] - points[j]
+    near = np.einsum("ij,ij->i", d, d) <= radius * radius
+    i, j = i[near], j[near]
+    return np.minimum(i, j), np.maximum(i, j)
 
 
 def _folded(result: Parametrization) -> str:
