@@ -31,8 +31,9 @@ its RMS radius 1; the whole cloud's when it is small):
    distances (closed forms, or the Lagrange root by :mod:`~meshmap.fitting.distances`, which
    agrees with the shapes' own solvers to 1e-12 of the surface's size), taken only where two
    bounds of the distance do not decide; the RMS is exact on up to
-   :data:`~meshmap.fitting.residuals.RMS_SAMPLE` inliers, and within about 1e-6 of it,
-   relative, beyond.
+   :data:`~meshmap.fitting.residuals.RMS_SAMPLE` inliers and, beyond, corrected from that
+   many exact distances (within 3.4e-7 of the exact RMS, relative, on the 5M-point clouds of
+   the benchmark).
 
 Each type's families, first guesses and standard-form rules are its entry in
 :data:`~meshmap.fitting.rules.RULES`. ``type`` restricts the fit to one type's families or to

@@ -573,3 +573,12 @@ def test_benchmark_cases_are_right_at_a_small_size():
     ours = results["lscm"].uv
     assert np.max(M.similarity_fit(bare, ours)) < 1e-12 * np.ptp(ours[:, 0])
     assert results["auto"].distortion["length_mean"] < 0.01
+    # the two bare log maps: meshmap's is the pipeline's before its normalisation, and
+    # potpourri3d's the same map but at the boundary (measured: median gap 1e-4 of an edge)
+    logmap = results["logmap"].uv
+    ours = results["log_map alone"][:len(logmap)]
+    assert np.max(M.similarity_fit(ours, logmap)) < 1e-12 * np.ptp(logmap[:, 0])
+    theirs = results["pp3d log map"][:len(logmap)]
+    gap = np.linalg.norm(M.procrustes(theirs, ours) - ours, axis=1)
+    h = float(np.mean(M.edge_lengths(region.points, region.faces)))
+    assert np.median(gap) < 0.01 * h and np.max(gap) < 2 * h
