@@ -527,6 +527,24 @@ def test_unknown_method():
         P.parametrize(FRAME["cap"], "abf")
 
 
+def test_a_solver_that_fails_is_refused_by_name_and_dropped_by_auto(bumpy, monkeypatch):
+    """A numerical failure inside a solver (here SuperLU finding the log map's matrix
+    singular) is a one-line error when the map is asked for by name, and auto goes on
+    without that map, saying why."""
+    import scipy.sparse.linalg
+
+    def singular(*args, **kwargs):
+        raise RuntimeError("Factor is exactly singular")
+
+    monkeypatch.setattr(scipy.sparse.linalg, "splu", singular)
+    with pytest.raises(ParameterError, match=r"^the logmap map of the region failed \(Factor is "
+                                             r"exactly singular\): try another --map$"):
+        P.parametrize(bumpy[2], "logmap")
+    p = P.parametrize(bumpy[2], "auto")
+    assert p.distortion["candidates"]["logmap"] == {"dropped": "Factor is exactly singular"}
+    assert "auto: logmap dropped: Factor is exactly singular" in p.notes
+
+
 def test_boundary_crossings_are_counted():
     square = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], float)
     assert P._boundary_crossings(square) == 0

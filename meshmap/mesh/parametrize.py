@@ -131,7 +131,7 @@ def parametrize(region: Region, method: str = "auto") -> Parametrization:
         The region lists vertices that no face uses, or faces with bad indices.
     meshmap.errors.ParameterError
         The region is not a disk (closed, several pieces, holes, handles, non-manifold,
-        degenerate faces), or the method asked for folds it.
+        degenerate faces), or the method asked for folds it or fails numerically.
     meshmap.errors.UnknownNameError
         ``method`` is not ``auto`` nor one of :data:`METHODS`.
     """
@@ -140,7 +140,12 @@ def parametrize(region: Region, method: str = "auto") -> Parametrization:
             f"unknown map {method!r} for a mesh (maps: auto, {', '.join(METHODS)})")
     disk = _check_disk(region)
     if method != "auto":
-        result = _finish(disk, method, _SOLVERS[method](disk))
+        try:
+            raw = _SOLVERS[method](disk)
+        except RuntimeError as exc:  # a solver's numerical failure (libigl, SuperLU)
+            raise ParameterError(f"the {method} map of the region failed ({exc}): try another "
+                                 "--map") from None
+        result = _finish(disk, method, raw)
         folded = _folded(result)
         if folded:
             raise ParameterError(
