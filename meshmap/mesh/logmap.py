@@ -52,8 +52,10 @@ def log_map(points: Array, faces: Index, source: int) -> Array:
     Returns
     -------
     (m, 2) float
-        The log map, its angle measured from the source's tangent frame. NaN where it cannot
-        be computed (a vertex whose normal lies along one of its edges).
+        The log map, its angle measured from the source's tangent frame. Where an edge lies
+        along its vertex's normal (no direction in the tangent plane) it is not finite, or
+        SuperLU raises RuntimeError; :func:`meshmap.mesh.parametrize.parametrize` refuses the
+        map either way.
 
     Examples
     --------
