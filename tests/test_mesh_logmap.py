@@ -50,9 +50,9 @@ def test_potpourri3d_misplaces_boundary_vertices():
 
 
 def test_sphere_caps_agree_with_potpourri3d_ever_closer():
-    """On sphere caps (no boundary vertex near the source's geodesics' trouble) the two
-    implementations differ by 0.038, 0.018, 0.009 mean edge lengths at 8, 16, 32 rings
-    (measured, after the best rotation): both converge to the same smooth log map."""
+    """On sphere caps seen from their pole the two implementations differ by 0.038, 0.018,
+    0.009 mean edge lengths at 8, 16, 32 rings (measured, after the best rotation), boundary
+    included: both converge to the same smooth log map."""
     import potpourri3d as pp3d
 
     gaps = []
