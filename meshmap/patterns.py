@@ -258,6 +258,20 @@ class Pattern(Curve):
         return f"{type(self).__name__}({args})"
 
 
+class _SharedTrig:
+    """A pattern whose value and derivative share their trigonometry: ``_both(theta, value,
+    derivative)`` computes either or both from one evaluation of it."""
+
+    def _evaluate(self, theta: Array) -> Array:
+        return self._both(theta, derivative=False)[0]
+
+    def _derivative(self, theta: Array) -> Array:
+        return self._both(theta, value=False)[1]
+
+    def value_and_derivative(self, theta: ArrayLike) -> tuple[Array, Array]:
+        return self._both(_as_theta(theta))
+
+
 class _AlphaOmega(Pattern):
     """The paper's patterns with amplitude ``alpha`` and frequency ``omega`` (both non-zero)."""
 
@@ -294,7 +308,7 @@ class _AlphaOmega(Pattern):
         return t[(t > start) & (t < end)]
 
 
-class Spiral(_AlphaOmega):
+class Spiral(_SharedTrig, _AlphaOmega):
     """Archimedean spiral ``alpha theta [cos(omega theta), sin(omega theta)]`` (paper III.A).
 
     Its arc length has the closed form
@@ -305,15 +319,6 @@ class Spiral(_AlphaOmega):
     formula = "alpha*theta*[cos(omega*theta), sin(omega*theta)]"
     note = "the paper's Fig. 2 uses alpha = 1, omega = 2, theta in [0, 6pi]"
     _range_pi = (0.0, 6.0)
-
-    def _evaluate(self, theta: Array) -> Array:
-        return self._both(theta, derivative=False)[0]
-
-    def _derivative(self, theta: Array) -> Array:
-        return self._both(theta, value=False)[1]
-
-    def value_and_derivative(self, theta: ArrayLike) -> tuple[Array, Array]:
-        return self._both(_as_theta(theta))
 
     def _both(self, theta: Array, value: bool = True, derivative: bool = True) -> tuple:
         """``(r, r')`` from one cosine and sine of ``omega theta`` (either may be skipped)."""
@@ -338,7 +343,7 @@ class Spiral(_AlphaOmega):
         return abs(self.params["alpha"]) * np.hypot(1.0, self.params["omega"] * t)
 
 
-class SquareSpiral(_AlphaOmega):
+class SquareSpiral(_SharedTrig, _AlphaOmega):
     """The paper's square spiral ``alpha theta [A + B, A - B]`` with ``A = |cos wt| cos wt``,
     ``B = |sin wt| sin wt`` (paper III.A).
 
@@ -355,24 +360,15 @@ class SquareSpiral(_AlphaOmega):
     note = "the paper's Figs. 3-4 use alpha = 1, omega = 5, theta in [0, 4pi]"
     _range_pi = (0.0, 4.0)
 
-    def _evaluate(self, theta: Array) -> Array:
+    def _both(self, theta: Array, value: bool = True, derivative: bool = True) -> tuple:
+        """``(r, r')`` from one evaluation of the square-wave pieces (either may be skipped)."""
         a, w = self.params["alpha"], self.params["omega"]
-        pa, pb, _, _ = _g(w * theta)
-        return a * theta[..., None] * np.stack([pa + pb, pa - pb], axis=-1)
-
-    def _derivative(self, theta: Array) -> Array:
-        a, w = self.params["alpha"], self.params["omega"]
-        pa, pb, da, db = _g(w * theta)
         wt = w * theta
-        return a * np.stack([pa + pb + wt * (da + db), pa - pb + wt * (da - db)], axis=-1)
-
-    def value_and_derivative(self, theta: ArrayLike) -> tuple[Array, Array]:
-        t = _as_theta(theta)
-        a, w = self.params["alpha"], self.params["omega"]
-        wt = w * t
         pa, pb, da, db = _g(wt)
-        r = a * t[..., None] * np.stack([pa + pb, pa - pb], axis=-1)
-        return r, a * np.stack([pa + pb + wt * (da + db), pa - pb + wt * (da - db)], axis=-1)
+        r = a * theta[..., None] * np.stack([pa + pb, pa - pb], axis=-1) if value else None
+        d = (a * np.stack([pa + pb + wt * (da + db), pa - pb + wt * (da - db)], axis=-1)
+             if derivative else None)
+        return r, d
 
     def breakpoints(self, start: float, end: float) -> Array:
         """Where ``omega theta`` is a multiple of ``pi / 2`` (the square's corners)."""
@@ -416,7 +412,7 @@ class Boustrophedon(_AlphaOmega):
         return self._quarter_turns(start, end)
 
 
-class Rose(Pattern):
+class Rose(_SharedTrig, Pattern):
     """Four-petal rose ``alpha cos(2 theta) [cos theta, sin theta]`` (paper III.A)."""
 
     name = "rose"
@@ -437,23 +433,17 @@ class Rose(Pattern):
         """The petals turn at ``2`` per unit theta."""
         return 2.0
 
-    def _evaluate(self, theta: Array) -> Array:
+    def _both(self, theta: Array, value: bool = True, derivative: bool = True) -> tuple:
+        """``(r, r')`` from one cosine and sine of ``theta`` and ``2 theta`` (either may be
+        skipped; the value needs no sine of ``2 theta``)."""
         a = self.params["alpha"]
-        return a * np.cos(2 * theta)[..., None] * np.stack([np.cos(theta), np.sin(theta)], -1)
-
-    def _derivative(self, theta: Array) -> Array:
-        a = self.params["alpha"]
-        c2, s2 = np.cos(2 * theta), np.sin(2 * theta)
-        c, s = np.cos(theta), np.sin(theta)
-        return a * np.stack([-2 * s2 * c - c2 * s, -2 * s2 * s + c2 * c], axis=-1)
-
-    def value_and_derivative(self, theta: ArrayLike) -> tuple[Array, Array]:
-        t = _as_theta(theta)
-        a = self.params["alpha"]
-        c2, s2 = np.cos(2 * t), np.sin(2 * t)
-        c, s = np.cos(t), np.sin(t)
-        r = a * c2[..., None] * np.stack([c, s], -1)
-        return r, a * np.stack([-2 * s2 * c - c2 * s, -2 * s2 * s + c2 * c], axis=-1)
+        c2, c, s = np.cos(2 * theta), np.cos(theta), np.sin(theta)
+        r = a * c2[..., None] * np.stack([c, s], -1) if value else None
+        d = None
+        if derivative:
+            s2 = np.sin(2 * theta)
+            d = a * np.stack([-2 * s2 * c - c2 * s, -2 * s2 * s + c2 * c], axis=-1)
+        return r, d
 
 
 # ---------------------------------------------------------------------------------------------
