@@ -156,10 +156,7 @@ def surface_distances(surface: AnalyticSurface, points: Array,
     def chunk(start: int, stop: int) -> Array:
         # local coordinates by columns, for the closed forms and the fast roots; the points
         # these do not take (near axes and ridges) are solved all together below
-        p = points[start:stop]
-        x, y, z = p[:, 0] - center[0], p[:, 1] - center[1], p[:, 2] - center[2]
-        cols = tuple(x * rotation[0, j] + y * rotation[1, j] + z * rotation[2, j]
-                     for j in range(3))
+        cols = _local(points[start:stop], rotation, center)
         out[start:stop], rejected = distances.column_distances(shape, cols, defer=True)
         return rejected + start
 
