@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from meshmap.mesh import topology
 from meshmap.mesh.data import Array, Index
 
 
@@ -118,20 +119,16 @@ def log_map(points: Array, faces: Index, source: int) -> Array:
 def _cotan_edges(p: Array, f: Index) -> tuple[Index, Index, Array]:
     """Each undirected edge once (tail < head) and its cotangent weight,
     ``(cot alpha + cot beta) / 2`` over the angles opposite it (one on the boundary)."""
-    m = len(p)
     corner = [p[f[:, k]] for k in range(3)]
-    tails, heads, cots = [], [], []
+    cot = np.empty((len(f), 3))  # at each corner
     for k in range(3):
-        a, b, c = corner[k], corner[(k + 1) % 3], corner[(k + 2) % 3]
-        u, v = b - a, c - a
-        cross = np.cross(u, v)
-        cots.append(np.einsum("ij,ij->i", u, v) / np.linalg.norm(cross, axis=1))
-        tails.append(f[:, (k + 1) % 3])
-        heads.append(f[:, (k + 2) % 3])
-    i, j, cot = np.concatenate(tails), np.concatenate(heads), np.concatenate(cots)
-    key = np.minimum(i, j) * m + np.maximum(i, j)
-    keys, which = np.unique(key, return_inverse=True)
-    return keys // m, keys % m, 0.5 * np.bincount(which.ravel(), weights=cot)
+        u, v = corner[(k + 1) % 3] - corner[k], corner[(k + 2) % 3] - corner[k]
+        cot[:, k] = np.einsum("ij,ij->i", u, v) / np.linalg.norm(np.cross(u, v), axis=1)
+    e = topology.edges(f, len(p))
+    # half-edge 3 f + k runs from corner k to corner k + 1: the corner opposite is k + 2
+    weight = 0.5 * np.bincount(e.of_half, weights=cot[:, [2, 0, 1]].ravel(),
+                               minlength=len(e.ends))
+    return e.ends[:, 0], e.ends[:, 1], weight
 
 
 def _frames(p: Array, f: Index, normal: Array) -> tuple[Array, Array]:
