@@ -41,24 +41,21 @@ def edge_figures(mesh: Mesh) -> tuple[float, float]:
     twice in the mean), computed once per mesh."""
     store = cache(mesh)
     if "edge figures" not in store:
-        v, f = mesh.vertices, mesh.faces
-        if len(f) == 0:
-            store["edge figures"] = (0.0, 0.0)
-        else:
-            a, b, c = (v[f[:, k]] for k in range(3))
-            squares = [np.einsum("ij,ij->i", d, d) for d in (b - a, c - b, a - c)]
-            mean = float(sum(np.sqrt(s).sum() for s in squares)) / (3 * len(f))
-            store["edge figures"] = (mean, float(np.sqrt(max(s.max() for s in squares))))
+        squares = _edge_squares(mesh.vertices, mesh.faces)
+        mean = float(sum(np.sqrt(s).sum() for s in squares)) / (3 * max(len(mesh.faces), 1))
+        store["edge figures"] = (mean, float(np.sqrt(max(s.max(initial=0.0) for s in squares))))
     return store["edge figures"]
 
 
 def longest_edge(vertices: Array, faces: Index) -> float:
     """The longest edge of the faces."""
-    longest = 0.0
-    for i, j in ((0, 1), (1, 2), (2, 0)):
-        d = vertices[faces[:, j]] - vertices[faces[:, i]]
-        longest = max(longest, float(np.einsum("ij,ij->i", d, d).max(initial=0.0)))
-    return float(np.sqrt(longest))
+    return float(np.sqrt(max(s.max(initial=0.0) for s in _edge_squares(vertices, faces))))
+
+
+def _edge_squares(vertices: Array, faces: Index) -> list[Array]:
+    """The squared lengths of the faces' three sides, one (f,) array a side."""
+    a, b, c = (vertices[faces[:, k]] for k in range(3))
+    return [np.einsum("ij,ij->i", d, d) for d in (b - a, c - b, a - c)]
 
 
 def closest_point(vertices: Array, faces: Index, point: Array,
