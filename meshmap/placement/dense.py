@@ -339,19 +339,53 @@ def _constrained_minima(pr: Problem, y: Array):
     return [full[i] for i in picks], n, h, base
 
 
-def _jacobian(pr: Problem, z: Array, coef: list[list[Array]], dr: Array | None = None
-              ) -> Array:
-    """(N, 2 nj, k) derivatives of the misses ``r(theta_j) - q_j`` in ``z`` (``dr``: the
-    pattern's derivative there, when known)."""
-    m, nj = len(coef[0]), len(coef)
-    if dr is None:
-        dr = pr.pattern.derivative(z)
-    J = np.zeros((len(z), nj, 2, m + nj))
-    for j in range(nj):
-        for i in range(m):
-            J[:, j, :, i] = -dr[:, i] @ coef[j][i].T
-        J[:, j, :, m + j] = dr[:, m + j]
-    return J.reshape(len(z), 2 * nj, m + nj)
+def _blocks(dr: Array, coef: list[list[Array]]) -> tuple[list[list[Array]], list[Array]]:
+    """The Jacobian of the misses ``r(theta_j) - q_j`` in blocks, from the pattern's
+    derivative ``dr`` (N, k, 2): ``a[j][i] = Lambda_ji r'(theta_i)`` (N, 2), so that the
+    column of base theta i in way point j's rows is ``-a[j][i]``, and ``e[j] = r'(theta_j)``,
+    the column of way point j's own theta (every other column of its rows is 0)."""
+    m = len(coef[0])
+    a = [[dr[:, i] @ row[i].T for i in range(m)] for row in coef]
+    return a, [dr[:, m + j] for j in range(len(coef))]
+
+
+def _apply(a: list[list[Array]], e: list[Array], v: Array) -> Array:
+    """``J v`` (N, nj, 2) for directions ``v`` (N, k) (``J`` in blocks, :func:`_blocks`)."""
+    m = len(a[0])
+    return np.stack([e[j] * v[:, m + j, None] - sum(a[j][i] * v[:, i, None] for i in range(m))
+                     for j in range(len(e))], axis=1)
+
+
+def _least_norm(a: list[list[Array]], e: list[Array], g: Array) -> Array:
+    """The least-norm ``s`` (N, k) with ``J s = g`` (``g``: (N, nj, 2)), through the
+    normal equations ``J J^T w = g`` (regularised by ``1e-14`` of their trace, so that a
+    singular row gives a finite step); ``s = J^T w``. Rows with one way point beyond the base
+    (a 2 x 2 system) are solved in closed form, the others by batched LU."""
+    m, nj = len(a[0]), len(e)
+    if nj == 1:
+        cols = [*(-x for x in a[0]), e[0]]
+        s00 = sum(c[:, 0] * c[:, 0] for c in cols)
+        s01 = sum(c[:, 0] * c[:, 1] for c in cols)
+        s11 = sum(c[:, 1] * c[:, 1] for c in cols)
+        reg = 1e-14 * (s00 + s11)
+        s00, s11 = s00 + reg, s11 + reg
+        with np.errstate(all="ignore"):
+            det = s00 * s11 - s01 * s01
+            w0 = (s11 * g[:, 0, 0] - s01 * g[:, 0, 1]) / det
+            w1 = (s00 * g[:, 0, 1] - s01 * g[:, 0, 0]) / det
+        steps = np.stack([c[:, 0] * w0 + c[:, 1] * w1 for c in cols], axis=1)
+    else:
+        A = np.zeros((len(g), m + nj, 2 * nj))  # J^T
+        for j in range(nj):
+            for i in range(m):
+                A[:, i, 2 * j:2 * j + 2] = -a[j][i]
+            A[:, m + j, 2 * j:2 * j + 2] = e[j]
+        JJ = np.swapaxes(A, 1, 2) @ A
+        JJ += 1e-14 * np.trace(JJ, axis1=1, axis2=2)[:, None, None] * np.eye(2 * nj)
+        with np.errstate(all="ignore"):
+            w = np.linalg.solve(JJ, g.reshape(len(g), 2 * nj, 1))
+        steps = (A @ w)[..., 0]
+    return np.where(np.isfinite(steps), steps, 0.0)
 
 
 def _project(pr: Problem, z: Array, coef: list[list[Array]],
@@ -364,6 +398,7 @@ def _project(pr: Problem, z: Array, coef: list[list[Array]],
     z = z.copy()
     miss = np.full(len(z), np.inf)
     rows = np.arange(len(z))
+    settled = (SETTLED_MISS * pr.scale) ** 2
     for done in range(steps + 1):
         zr = z[rows]
         if done == steps:
@@ -371,19 +406,14 @@ def _project(pr: Problem, z: Array, coef: list[list[Array]],
         else:  # the derivative with the points: one evaluation of the pattern's trigonometry
             r, dr = pr.pattern.value_and_derivative(zr)
         g = _misses(r, coef)  # (N, nj, 2)
-        miss[rows] = np.max(np.linalg.norm(g, axis=-1), axis=-1)
-        going = miss[rows] > SETTLED_MISS * pr.scale
+        squared = np.max(g[..., 0] ** 2 + g[..., 1] ** 2, axis=-1)
+        miss[rows] = np.sqrt(squared)
+        going = squared > settled
         if dr is None or not np.any(going):
             break
         rows, zr, g = rows[going], zr[going], g[going]
-        J = _jacobian(pr, zr, coef, dr[going])
-        JJ = J @ np.swapaxes(J, 1, 2)
-        n2 = 2 * len(coef)
-        with np.errstate(all="ignore"):
-            w = np.linalg.solve(JJ + 1e-14 * np.trace(JJ, axis1=1, axis2=2)[:, None, None]
-                                * np.eye(n2), g.reshape(len(zr), n2, 1))
-        step = np.nan_to_num((np.swapaxes(J, 1, 2) @ w)[..., 0])
-        z[rows] = np.clip(zr - step, lo, hi)
+        a, e = _blocks(dr[going], coef)
+        z[rows] = np.clip(zr - _least_norm(a, e, g), lo, hi)
     return z, miss
 
 
@@ -429,23 +459,21 @@ def _descend(pr: Problem, z: Array, F: Array, y: Array, base: list[int], others:
     """Every row of ``z`` walked down ``F`` along the consistent set at once: steps along the
     projected gradient (central differences), put back on the set by Gauss-Newton, kept when
     ``F`` falls (the step grows by half, else halves)."""
-    k = z.shape[1]
+    N, k = z.shape
     lo, hi = pr.theta_range
     step = np.full(len(z), h)
     eps = 1e-6 * (hi - lo)
+    m = len(base)
+    # F depends on the base thetas only: its central differences along each of them
+    shifts = np.concatenate([np.eye(m, k), -np.eye(m, k)]) * eps  # (2m, k)
+    grad = np.zeros_like(z)
     for _ in range(DESCENT_STEPS):
-        grad = np.empty_like(z)
-        for i in range(k):
-            e = np.zeros(k)
-            e[i] = eps
-            grad[:, i] = (_constrained_F(pr, np.clip(z + e, lo, hi), y, base, others)
-                          - _constrained_F(pr, np.clip(z - e, lo, hi), y, base, others)) / (2 * eps)
-        J = _jacobian(pr, z, coef)
-        JJ = J @ np.swapaxes(J, 1, 2)
-        with np.errstate(all="ignore"):
-            w = np.linalg.solve(JJ + 1e-14 * np.trace(JJ, axis1=1, axis2=2)[:, None, None]
-                                * np.eye(JJ.shape[1]), (J @ grad[..., None]))
-            d = grad - (np.swapaxes(J, 1, 2) @ w)[..., 0]
+        Fs = _constrained_F(pr, np.clip(z[None] + shifts[:, None], lo, hi).reshape(-1, k),
+                            y, base, others).reshape(2 * m, N)
+        grad[:, :m] = ((Fs[:m] - Fs[m:]) / (2 * eps)).T
+        with np.errstate(all="ignore"):  # the gradient less its part across the set
+            a, e = _blocks(pr.pattern.derivative(z), coef)
+            d = grad - _least_norm(a, e, _apply(a, e, grad))
             d = np.nan_to_num(-d / np.linalg.norm(d, axis=1, keepdims=True))
         trial, miss = _project(pr, np.clip(z + step[:, None] * d, lo, hi), coef, 3)
         Ft = _constrained_F(pr, trial, y, base, others)
@@ -479,18 +507,23 @@ def _kept_minima(idx: Array, z: Array, F: Array, n: int, m: int, h: float) -> li
     thetas within a few cells)."""
     row = np.full(n**m, -1, dtype=np.int64)  # the row of each kept cell (a grid of n^m)
     row[idx] = np.arange(len(idx))
-    best = np.ones(len(idx), dtype=bool)
+    best = np.isfinite(F)
     cells = np.stack(np.unravel_index(idx, (n,) * m), axis=-1)
+    above, below = cells > 0, cells < n - 1  # (N, m): a neighbour exists on that side
     strides = n ** np.arange(m - 1, -1, -1)
-    for offset in np.ndindex(*(3,) * m):
-        if all(o == 1 for o in offset):
-            continue
+    # each pair of neighbours once: the offsets after the centre in this order are the
+    # negatives of those before it
+    offsets = list(np.ndindex(*(3,) * m))
+    for offset in offsets[len(offsets) // 2 + 1:]:
         step = np.array(offset) - 1
-        nb = cells + step
-        inside = np.all((nb >= 0) & (nb < n), axis=-1)
-        j = row[np.where(inside, idx + step @ strides, 0)]
-        hit = inside & (j >= 0)
-        j = np.where(hit, j, 0)
-        same = hit & (np.max(np.abs(z[j] - z), axis=-1) <= 3 * h)
-        best &= ~(same & (F[j] < F))
-    return list(np.flatnonzero(best & np.isfinite(F)))
+        inside = np.ones(len(idx), dtype=bool)
+        for d in np.flatnonzero(step):
+            inside &= below[:, d] if step[d] > 0 else above[:, d]
+        i = np.flatnonzero(inside)
+        j = row[idx[i] + step @ strides]
+        i, j = i[j >= 0], j[j >= 0]
+        same = np.max(np.abs(z[j] - z[i]), axis=-1) <= 3 * h
+        i, j = i[same], j[same]
+        best[i[F[j] < F[i]]] = False
+        best[j[F[i] < F[j]]] = False
+    return list(np.flatnonzero(best))
