@@ -1,4 +1,5 @@
-"""Small numerical tools shared by the surfaces: tangent frames, periodic integrals, roots."""
+"""Small numerical tools shared by the surfaces and solvers: tangent frames, periodic integrals,
+roots, many small linear systems at once."""
 
 from __future__ import annotations
 
@@ -22,6 +23,68 @@ def finite_rows(a: Array) -> Array | None:
         if np.isfinite(np.sum(a)):
             return None
     return np.isfinite(a).all(axis=1)
+
+
+def solve_spd_many(S: Array, b: Array) -> tuple[Array, Array]:
+    """Solve many small symmetric positive definite systems ``S[:, :, r] x[:, r] = b[:, r]``
+    by Cholesky, vectorised across the systems.
+
+    numpy's batched ``linalg.solve`` makes one LAPACK call per system, whose overhead
+    dominates for systems of a few unknowns; here each step of the factorisation and of the
+    two triangular solves is one array operation over all the systems, so the cost is a few
+    dozen passes over the batch: several times faster than LAPACK's for tens of thousands of
+    systems of 2 to 6 unknowns, about as fast for a few hundred.
+
+    Parameters
+    ----------
+    S : (n, n, N) array
+        The matrices, the systems' index last (only the lower triangle is read).
+    b : (n, N) array
+        The right-hand sides.
+
+    Returns
+    -------
+    x : (n, N) array
+        The solutions; 0 where a system is not numerically positive definite.
+    ok : (N,) bool array
+        Which systems were (every pivot of the factorisation > 0).
+
+    Examples
+    --------
+    >>> S = np.array([[4.0, 2.0], [2.0, 3.0]])[:, :, None]
+    >>> x, ok = solve_spd_many(S, np.array([[2.0], [1.0]]))
+    >>> x.ravel().round(12).tolist(), ok.tolist()
+    ([0.5, 0.0], [True])
+    """
+    n = len(S)
+    L: list[list[Array]] = [[] for _ in range(n)]  # L[i][j], j <= i
+    ok = np.ones(S.shape[-1], dtype=bool)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        for i in range(n):
+            for j in range(i + 1):
+                acc = S[i, j].copy()
+                for k in range(j):
+                    acc -= L[i][k] * L[j][k]
+                if j < i:
+                    L[i].append(acc / L[j][j])
+                else:  # the pivot
+                    ok &= acc > 0
+                    L[i].append(np.sqrt(np.where(acc > 0, acc, 1.0)))
+        y: list[Array] = []  # L y = b
+        for i in range(n):
+            acc = b[i].copy()
+            for k in range(i):
+                acc -= L[i][k] * y[k]
+            y.append(acc / L[i][i])
+        x: list[Array] = [np.empty(0)] * n  # L^T x = y
+        for i in reversed(range(n)):
+            acc = y[i].copy()
+            for k in range(i + 1, n):
+                acc -= L[k][i] * x[k]
+            x[i] = acc / L[i][i]
+    out = np.array(x)
+    out[:, ~ok] = 0.0
+    return out, ok
 
 
 def tangent_frame(n: Array) -> Array:

@@ -31,6 +31,7 @@ import dataclasses
 
 import numpy as np
 
+from meshmap.numerics import solve_spd_many
 from meshmap.placement import targets
 from meshmap.placement.problem import Array, Problem, Solution
 
@@ -359,32 +360,28 @@ def _apply(a: list[list[Array]], e: list[Array], v: Array) -> Array:
 def _least_norm(a: list[list[Array]], e: list[Array], g: Array) -> Array:
     """The least-norm ``s`` (N, k) with ``J s = g`` (``g``: (N, nj, 2)), through the
     normal equations ``J J^T w = g`` (regularised by ``1e-14`` of their trace, so that a
-    singular row gives a finite step); ``s = J^T w``. Rows with one way point beyond the base
-    (a 2 x 2 system) are solved in closed form, the others by batched LU."""
+    singular row gives a finite step; 0 where even that fails); ``s = J^T w``."""
     m, nj = len(a[0]), len(e)
-    if nj == 1:
-        cols = [*(-x for x in a[0]), e[0]]
-        s00 = sum(c[:, 0] * c[:, 0] for c in cols)
-        s01 = sum(c[:, 0] * c[:, 1] for c in cols)
-        s11 = sum(c[:, 1] * c[:, 1] for c in cols)
-        reg = 1e-14 * (s00 + s11)
-        s00, s11 = s00 + reg, s11 + reg
-        with np.errstate(all="ignore"):
-            det = s00 * s11 - s01 * s01
-            w0 = (s11 * g[:, 0, 0] - s01 * g[:, 0, 1]) / det
-            w1 = (s00 * g[:, 0, 1] - s01 * g[:, 0, 0]) / det
-        steps = np.stack([c[:, 0] * w0 + c[:, 1] * w1 for c in cols], axis=1)
-    else:
-        A = np.zeros((len(g), m + nj, 2 * nj))  # J^T
-        for j in range(nj):
-            for i in range(m):
-                A[:, i, 2 * j:2 * j + 2] = -a[j][i]
-            A[:, m + j, 2 * j:2 * j + 2] = e[j]
-        JJ = np.swapaxes(A, 1, 2) @ A
-        JJ += 1e-14 * np.trace(JJ, axis1=1, axis2=2)[:, None, None] * np.eye(2 * nj)
-        with np.errstate(all="ignore"):
-            w = np.linalg.solve(JJ, g.reshape(len(g), 2 * nj, 1))
-        steps = (A @ w)[..., 0]
+    N, n2 = len(g), 2 * len(e)
+    At = np.zeros((m + nj, n2, N))  # J^T, the rows' index last
+    for j in range(nj):
+        for i in range(m):
+            At[i, 2 * j:2 * j + 2] = -a[j][i].T
+        At[m + j, 2 * j:2 * j + 2] = e[j].T
+    S = np.empty((n2, n2, N))  # J J^T, its lower triangle: the base columns' part ...
+    for p in range(n2):
+        for q in range(p + 1):
+            S[p, q] = np.einsum("in,in->n", At[:m, p], At[:m, q])
+    for j in range(nj):  # ... and each way point's own column, in its two rows
+        c = At[m + j, 2 * j:2 * j + 2]
+        S[2 * j, 2 * j] += c[0] * c[0]
+        S[2 * j + 1, 2 * j] += c[1] * c[0]
+        S[2 * j + 1, 2 * j + 1] += c[1] * c[1]
+    reg = 1e-14 * sum(S[p, p] for p in range(n2))
+    for p in range(n2):
+        S[p, p] += reg
+    w, _ = solve_spd_many(S, g.reshape(N, n2).T)
+    steps = np.einsum("cpn,pn->nc", At, w)
     return np.where(np.isfinite(steps), steps, 0.0)
 
 

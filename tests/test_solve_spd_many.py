@@ -1,0 +1,36 @@
+"""meshmap.numerics.solve_spd_many: many small SPD systems at once, against LAPACK."""
+
+import numpy as np
+import pytest
+
+from meshmap.numerics import solve_spd_many
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 4, 6])
+def test_matches_lapack_on_random_systems(n):
+    rng = np.random.default_rng(n)
+    N = 500
+    A = rng.normal(size=(N, n, n))
+    S = A @ np.swapaxes(A, 1, 2) + 1e-3 * np.eye(n)  # condition numbers up to ~1e6
+    b = rng.normal(size=(N, n))
+    x, ok = solve_spd_many(np.moveaxis(S, 0, -1), b.T)
+    want = np.linalg.solve(S, b[..., None])[..., 0]
+    assert ok.all()
+    scale = np.linalg.norm(want, axis=1) * np.linalg.cond(S)
+    assert np.all(np.linalg.norm(x.T - want, axis=1) <= 1e-13 * scale)
+
+
+def test_reads_the_lower_triangle_only():
+    S = np.array([[4.0, 99.0], [2.0, 3.0]])[:, :, None]  # the upper entry is ignored
+    x, ok = solve_spd_many(S, np.array([[2.0], [1.0]]))
+    assert ok.all() and np.allclose(x.ravel(), [0.5, 0.0], atol=1e-15)
+
+
+def test_systems_not_positive_definite_are_flagged_and_zero():
+    good = np.array([[2.0, 0.0], [0.0, 1.0]])
+    indefinite = np.array([[1.0, 2.0], [2.0, 1.0]])
+    singular = np.array([[1.0, 1.0], [1.0, 1.0]])
+    S = np.stack([good, indefinite, singular, -good], axis=-1)
+    x, ok = solve_spd_many(S, np.ones((2, 4)))
+    assert ok.tolist() == [True, False, False, False]
+    assert np.allclose(x[:, 0], [0.5, 1.0]) and np.all(x[:, 1:] == 0)
