@@ -46,19 +46,21 @@ def solve_spd_many(S: Array, b: Array) -> tuple[Array, Array]:
     -------
     x : (n, N) array
         The solutions; 0 where a system is not numerically positive definite.
-    ok : (N,) bool array
-        Which systems were (every pivot of the factorisation > 0).
+    pivots : (n, N) array
+        The factorisation's pivots ``L_jj^2``: a system is positive definite when all of its
+        are > 0, and their product is its determinant (a pivot that is not > 0 is kept as it
+        came, the later ones of that system are meaningless).
 
     Examples
     --------
     >>> S = np.array([[4.0, 2.0], [2.0, 3.0]])[:, :, None]
-    >>> x, ok = solve_spd_many(S, np.array([[2.0], [1.0]]))
-    >>> x.ravel().round(12).tolist(), ok.tolist()
-    ([0.5, 0.0], [True])
+    >>> x, pivots = solve_spd_many(S, np.array([[2.0], [1.0]]))
+    >>> x.ravel().round(12).tolist(), pivots.ravel().tolist(), float(np.prod(pivots))
+    ([0.5, 0.0], [4.0, 2.0], 8.0)
     """
     n = len(S)
     L: list[list[Array]] = [[] for _ in range(n)]  # L[i][j], j <= i
-    ok = np.ones(S.shape[-1], dtype=bool)
+    pivots = np.empty((n, S.shape[-1]))
     with np.errstate(invalid="ignore", divide="ignore"):
         for i in range(n):
             for j in range(i + 1):
@@ -68,7 +70,7 @@ def solve_spd_many(S: Array, b: Array) -> tuple[Array, Array]:
                 if j < i:
                     L[i].append(acc / L[j][j])
                 else:  # the pivot
-                    ok &= acc > 0
+                    pivots[i] = acc
                     L[i].append(np.sqrt(np.where(acc > 0, acc, 1.0)))
         y: list[Array] = []  # L y = b
         for i in range(n):
@@ -83,8 +85,8 @@ def solve_spd_many(S: Array, b: Array) -> tuple[Array, Array]:
                 acc -= L[k][i] * x[k]
             x[i] = acc / L[i][i]
     out = np.array(x)
-    out[:, ~ok] = 0.0
-    return out, ok
+    out[:, ~np.all(pivots > 0, axis=0)] = 0.0
+    return out, pivots
 
 
 def tangent_frame(n: Array) -> Array:

@@ -13,17 +13,18 @@ def test_matches_lapack_on_random_systems(n):
     A = rng.normal(size=(N, n, n))
     S = A @ np.swapaxes(A, 1, 2) + 1e-3 * np.eye(n)  # condition numbers up to ~1e6
     b = rng.normal(size=(N, n))
-    x, ok = solve_spd_many(np.moveaxis(S, 0, -1), b.T)
+    x, pivots = solve_spd_many(np.moveaxis(S, 0, -1), b.T)
     want = np.linalg.solve(S, b[..., None])[..., 0]
-    assert ok.all()
+    assert np.all(pivots > 0)
+    assert np.allclose(np.prod(pivots, axis=0), np.linalg.det(S), rtol=1e-10, atol=0)
     scale = np.linalg.norm(want, axis=1) * np.linalg.cond(S)
     assert np.all(np.linalg.norm(x.T - want, axis=1) <= 1e-13 * scale)
 
 
 def test_reads_the_lower_triangle_only():
     S = np.array([[4.0, 99.0], [2.0, 3.0]])[:, :, None]  # the upper entry is ignored
-    x, ok = solve_spd_many(S, np.array([[2.0], [1.0]]))
-    assert ok.all() and np.allclose(x.ravel(), [0.5, 0.0], atol=1e-15)
+    x, pivots = solve_spd_many(S, np.array([[2.0], [1.0]]))
+    assert np.all(pivots > 0) and np.allclose(x.ravel(), [0.5, 0.0], atol=1e-15)
 
 
 def test_systems_not_positive_definite_are_flagged_and_zero():
@@ -31,6 +32,6 @@ def test_systems_not_positive_definite_are_flagged_and_zero():
     indefinite = np.array([[1.0, 2.0], [2.0, 1.0]])
     singular = np.array([[1.0, 1.0], [1.0, 1.0]])
     S = np.stack([good, indefinite, singular, -good], axis=-1)
-    x, ok = solve_spd_many(S, np.ones((2, 4)))
-    assert ok.tolist() == [True, False, False, False]
+    x, pivots = solve_spd_many(S, np.ones((2, 4)))
+    assert np.all(pivots > 0, axis=0).tolist() == [True, False, False, False]
     assert np.allclose(x[:, 0], [0.5, 1.0]) and np.all(x[:, 1:] == 0)

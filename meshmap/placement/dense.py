@@ -177,20 +177,55 @@ def _free_minima(pr: Problem, Qinv: Array, y: Array) -> tuple[list[Array], int, 
         F[idx] = _free_F(pr, Qinv, theta, y)
     F = F.reshape((n,) * k)
     picks = _grid_local_minima(F, np.isfinite(F))
-    return [axis[np.array(np.unravel_index(i, (n,) * k))] for i in picks], n, h
+    picks = picks[np.argsort(F.ravel()[picks])][:DESCENDED]
+    z = axis[np.stack(np.unravel_index(picks, (n,) * k), axis=-1)]
+    if len(z) <= REFINED_MOST:  # few: every one is refined
+        return list(z), n, h
+    z, Fz = _free_descend(pr, Qinv, z, F.ravel()[picks], y, h)
+    return [z[i] for i in _best_distinct(z, Fz, pr.theta_range)], n, h
+
+
+def _free_descend(pr: Problem, Qinv: Array, z: Array, F: Array, y: Array, h: float
+                  ) -> tuple[Array, Array]:
+    """Every row of thetas ``z`` walked down ``F`` at once: steps along minus its gradient
+    (exact, :func:`targets._least_p`), within the theta range, kept when ``F`` falls (the step
+    grows by half, else halves)."""
+    lo, hi = pr.theta_range
+    step = np.full(len(z), h)
+    for _ in range(DESCENT_STEPS):
+        p, _, w = targets._least_p(pr, Qinv, z, y)
+        m_dr = np.einsum("nkj,nij->nki", pr.pattern.derivative(z), pr.transform.linear_part(p))
+        with np.errstate(all="ignore"):
+            grad = -2 * np.einsum("nkj,nkj->nk", w, m_dr)
+            d = np.nan_to_num(-grad / np.linalg.norm(grad, axis=1, keepdims=True))
+        trial = np.clip(z + step[:, None] * d, lo, hi)
+        Ft = targets._least_p(pr, Qinv, trial, y)[1]
+        better = Ft < F
+        z = np.where(better[:, None], trial, z)
+        F = np.where(better, Ft, F)
+        step = np.where(better, 1.5 * step, 0.5 * step)
+        if np.all(step < 1e-9 * (hi - lo)):
+            break
+    return z, F
 
 
 def _free_F(pr: Problem, Qinv: Array, theta: Array, y: Array) -> Array:
-    """``F(theta) = y^T S^-1 y`` for thetas (N, k); NaN where the way points are dependent."""
+    """``F(theta) = y^T S^-1 y`` for thetas (N, k); NaN where the way points are dependent
+    (``det(S / (tr S / 2k)) <= 1e-12``)."""
     N, k = theta.shape
-    B = pr.transform.basis(pr.pattern(theta)).reshape(N, 2 * k, pr.transform.size)
-    S = B @ Qinv @ np.swapaxes(B, -1, -2)
-    yv = np.broadcast_to(y.ravel(), (N, 2 * k))
+    n2 = 2 * k
+    B = pr.transform.basis(pr.pattern(theta)).reshape(N, n2, pr.transform.size)
+    Bt = np.ascontiguousarray(np.moveaxis(B, 0, -1))  # (2k, size, N): the rows' index last
+    Ct = Qinv.T @ Bt  # (B Q^-1)^T row by row
+    S = np.empty((n2, n2, N))  # B Q^-1 B^T, its lower triangle
+    for i in range(n2):
+        for j in range(i + 1):
+            S[i, j] = np.einsum("dn,dn->n", Ct[i], Bt[j])
+    w, pivots = solve_spd_many(S, np.repeat(y.reshape(n2, 1), N, axis=1))
     with np.errstate(all="ignore"):
-        scale = np.trace(S, axis1=-2, axis2=-1) / (2 * k)
-        ok = np.abs(np.linalg.det(S / scale[:, None, None])) > 1e-12
-        w = np.linalg.solve(np.where(ok[:, None, None], S, np.eye(2 * k)), yv[..., None])[..., 0]
-    return np.where(ok, np.einsum("nm,nm->n", w, yv), np.nan)
+        scale = sum(S[i, i] for i in range(n2)) / n2
+        ok = np.all(pivots > 0, axis=0) & (np.prod(pivots / scale, axis=0) > 1e-12)
+    return np.where(ok, y.ravel() @ w, np.nan)
 
 
 # the constrained case --------------------------------------------------------------------
