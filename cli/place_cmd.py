@@ -192,7 +192,8 @@ def optimality_words(opt: dict | None) -> str:
     """The placement's certificate in words (``placement.optimality``)."""
     if not opt:
         return "best found (not certified)"
+    inactive = "; the bounds are inactive at it" if opt.get("bounds") else ""
     if opt.get("status") == "certified":
         return (f"certified global optimum at resolution {opt['resolution']:.3g} in theta"
-                f" ({opt['local_minima']} distinct local minima found)")
-    return f"best found, not proven global: {opt.get('why', 'no certificate')}"
+                f" ({opt['local_minima']} distinct local minima found){inactive}")
+    return f"best found, not proven global: {opt.get('why', 'no certificate')}{inactive}"

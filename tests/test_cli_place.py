@@ -361,3 +361,21 @@ def test_fig2_does_not_import_the_optimiser(tmp_path):
     assert res.returncode == 0, res.stderr
     assert json.loads(res.stdout)["placement"]["norm2"] == pytest.approx(2.2396276, abs=1e-6)
     assert res.stderr.strip().splitlines()[-1] == "[]"
+
+
+def test_summary_says_the_certificate_and_that_inside_bounds_are_inactive(tmp_path, capsys):
+    pts = waypoints_from_K("plane", {}, K_TRUE, THETAS)
+    wp = write_points(tmp_path / "wp.csv", pts)
+    code, out, err = run(capsys, "place", "--surface", "plane", "--pattern", "spiral",
+                         "--waypoints", wp, "--bounds", "x=-1000:1000", "--bounds-mode",
+                         "inside", *FAST, "--json")
+    assert code == 0, err
+    pl = json.loads(out)["placement"]
+    assert pl["optimality"]["status"] == "certified"
+    assert pl["optimality"]["bounds"].startswith("inactive")
+    code, out, err = run(capsys, "place", "--surface", "plane", "--pattern", "spiral",
+                         "--waypoints", wp, "--bounds", "x=-1000:1000", "--bounds-mode",
+                         "inside", *FAST)
+    line = next(line for line in out.splitlines() if line.startswith("  optimality"))
+    assert "certified global optimum at resolution" in line
+    assert line.endswith("; the bounds are inactive at it")

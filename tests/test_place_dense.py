@@ -12,7 +12,7 @@ import pytest
 
 from meshmap import make_surface
 from meshmap.patterns import make_pattern
-from meshmap.placement import place
+from meshmap.placement import Bound, place
 from meshmap.tables import read_points
 from meshmap.tolerances import GOAL_MET
 
@@ -174,3 +174,42 @@ def test_tied_copies_of_a_minimum_go_to_the_least_thetas():
     for sol in runs:
         assert sol.optimality["status"] == "certified"
     np.testing.assert_allclose(runs[0].K, runs[1].K, rtol=0, atol=1e-9)
+
+
+# inside bounds that the optimum without them already keeps ---------------------------------
+
+def _sphere_case():
+    sphere = make_surface("sphere", {"R": 2.0})
+    pattern = make_pattern("spiral", {"alpha": 0.1, "omega": 1.0})
+    points = [[2 * math.sin(a) * math.cos(b), 2 * math.sin(a) * math.sin(b), -2 * math.cos(a)]
+              for a, b in [(0.3, 0.2), (0.5, 2.0)]]
+    return pattern, sphere, points, (0.0, 2 * math.pi)
+
+
+def test_inactive_inside_bounds_keep_the_certified_optimum():
+    pattern, sphere, points, theta_range = _sphere_case()
+    free = _place(pattern, sphere, points, theta_range=theta_range)
+    assert free.optimality["status"] == "certified"
+    z = free.path.points[:, 2]
+    bounds = [Bound("z", float(z.min()) - 0.05, float(z.max()) + 0.05)]
+    bounded = _place(pattern, sphere, points, bounds, theta_range=theta_range,
+                     bounds_mode="inside")
+    assert bounded.optimality["status"] == "certified"
+    assert bounded.optimality["bounds"].startswith("inactive")
+    assert bounded.norm2 == pytest.approx(free.norm2, rel=1e-12)
+    assert all(b["error"] == 0 for b in bounded.bounds)
+    assert _met_on_path(bounded, sphere.size) <= 1e-9
+
+
+def test_active_inside_bounds_are_searched_with_the_bounds():
+    pattern, sphere, points, theta_range = _sphere_case()
+    free = _place(pattern, sphere, points, theta_range=theta_range)
+    z = free.path.points[:, 2]
+    top = float(z.min() + 0.8 * np.ptp(z))  # the free optimum's path goes above this
+    bounded = _place(pattern, sphere, points, [Bound("z", -2.0, top)],
+                     theta_range=theta_range, bounds_mode="inside")
+    assert "bounds" not in bounded.optimality
+    assert bounded.optimality["status"] == "best found"
+    assert bounded.verdict == "feasible"
+    assert bounded.path.points[:, 2].max() <= top + 1e-9 * sphere.size
+    assert bounded.norm2 >= free.norm2 * (1 - 1e-12)  # a constraint more: never lower

@@ -57,10 +57,12 @@ PLANE_POINTS = [[0.6, 0.1, 0.0], [-0.3, 0.5, 0.0], [0.2, -0.7, 0.0], [0.9, 0.9, 
 ])
 def test_the_closed_form_applies_to_way_points_alone_not_over_determined(
         problems, transform, count, bounds, expected):
+    # (a bound the way points alone would break: the solver then sees the bounded problem too)
     _place(make_pattern("spiral", SPIRAL), make_surface("plane", {}), PLANE_POINTS[:count],
-           [Bound("x", -2, 2)] if bounds else None, theta_range=(0, 6 * math.pi),
+           [Bound("x", 0.55, 2)] if bounds else None, theta_range=(0, 6 * math.pi),
            transform=transform, bounds_mode="inside")
-    assert problems[0][1] is expected
+    seen = [applies for problem, applies in problems if bool(problem.goals) == bounds]
+    assert seen and seen[0] is expected
 
 
 @pytest.mark.parametrize("transform, count", [("affine", 2), ("affine", 3), ("similarity", 2)])

@@ -47,6 +47,10 @@ def solve(problem: Problem, seed: int = 0, n_starts: int = STARTS,
     solution's ``optimality`` says which (``certified`` or ``best found`` with why).
     """
     t0 = time.perf_counter()
+    inactive = _bounds_inactive(problem, seed, n_starts, n_polished)
+    if inactive is not None:
+        inactive.seconds = time.perf_counter() - t0
+        return inactive
     why = dense.why_not(problem)
     if why is None:
         # way points alone: the dense method's certified optimum (starts are not needed)
@@ -60,6 +64,27 @@ def solve(problem: Problem, seed: int = 0, n_starts: int = STARTS,
     solution.optimality = {"status": "best found", "why": why}
     solution.seconds = time.perf_counter() - t0
     return solution
+
+
+def _bounds_inactive(problem: Problem, seed: int, n_starts: int, n_polished: int | None
+                     ) -> Solution | None:
+    """Way points with ``inside`` bounds only: the placement without the bounds, when its path
+    keeps inside them, with the bounds' extremes (None otherwise).
+
+    Inside bounds are inequalities: adding them cannot lower the least objective, so an
+    optimum of the way points alone that meets them is an optimum with them, and its
+    certificate (:mod:`.dense`) carries over. Bounds that are not inactive cost the solve
+    without them on top of the general search."""
+    if not problem.goals or any(g.mode != "below" for g in problem.goals):
+        return None
+    if not problem.targets or any(t.waypoint is None for t in problem.targets):
+        return None
+    free = solve(dataclasses.replace(problem, goals=[], across=[]), seed, n_starts, n_polished)
+    bounded = evaluate(problem, free.p, free.target_theta)
+    if not problem.met(bounded):
+        return None
+    return dataclasses.replace(bounded, starts=free.starts, method=free.method, optimality=dict(
+        free.optimality or {}, bounds="inactive: the optimum without them keeps inside them"))
 
 
 def _solve_local(problem: Problem, seed: int, n_starts: int, n_polished: int | None
