@@ -11,7 +11,11 @@ of it after each pass of this one) and both columns are printed with the ratio o
     python benchmarks/place_cases.py --baseline /tmp/place-baseline [--repeat 3]
 
 ``--json`` prints one JSON object per case instead of the table (what the baseline's
-subprocess answers); ``--cases`` picks cases by a substring of their names.
+subprocess answers); ``--cases`` picks cases by a substring of their names. ``--random N``
+adds N random placements through one to three way points (at most as many as fix K, so the
+dense grid covers every theta), made from a known K on seven kinds of surface, three patterns,
+affine and similarity, and prints the median time of each group (transform and count of way
+points) beside the baseline's, with the largest relative difference of ||K||^2.
 """
 
 from __future__ import annotations
@@ -41,6 +45,10 @@ def cases(seed: int, starts: int) -> dict:
     cyl = make_surface("cylinder", {"a": 1.0})
     sphere = make_surface("sphere", {"R": 38.1})
     fig2 = [Bound("z", -1, 2), Bound("y", 0.5, 1)]
+    # a small sphere and three points near its bottom: every theta on the dense grid
+    small = make_surface("sphere", {"R": 2.0})
+    few = [[2 * math.sin(a) * math.cos(b), 2 * math.sin(a) * math.sin(b), -2 * math.cos(a)]
+           for a, b in [(0.3, 0.2), (0.5, 2.0), (0.4, 4.0)]]
     six_pi = (0, 6 * math.pi)
     kw: dict = {"seed": seed}
     if starts != 32:  # (so that the script also runs on versions without the option)
@@ -72,6 +80,10 @@ def cases(seed: int, starts: int) -> dict:
         "sphere, rose": lambda: place(
             make_pattern("rose", {}), sphere, read_points(DATA / "paper-sphere-rose.csv"),
             project_waypoints_=True, **kw),
+        "sphere, 3 way points": lambda: place(
+            spiral(), small, few, theta_range=six_pi, **kw),
+        "sphere, 2 way points, simil.": lambda: place(
+            spiral(), small, few[:2], theta_range=six_pi, transform="similarity", **kw),
         "plane, 1 way point, rigid": lambda: place(
             spiral(alpha=0.02, omega=2.0), make_surface("plane", {}), [[0.5, 0.0, 0.0]],
             theta_range=six_pi, transform="rigid", **kw),
@@ -82,10 +94,49 @@ def cases(seed: int, starts: int) -> dict:
     }
 
 
-def run_cases(seed: int, starts: int, repeat: int, pick: str | None) -> dict[str, dict]:
+#: The random placements' surfaces and patterns (with their parameters).
+RANDOM_SURFACES = ("plane", "sphere", "ellipsoid", "paraboloid", "hyperbolic-paraboloid",
+                   "cylinder", "cone")
+RANDOM_PATTERNS = (("spiral", {"alpha": 0.1, "omega": 1.0}), ("rose", {"alpha": 0.3}),
+                   ("square_spiral", {"alpha": 0.1, "omega": 1.0}))
+
+
+def random_cases(count: int, seed: int) -> dict:
+    """Name -> a function that runs one of ``count`` random placements (module doc)."""
+    import numpy as np
+
+    from meshmap import make_surface
+    from meshmap.patterns import make_pattern
+    from meshmap.placement import place
+    from meshmap.surfaces import shape_class
+
+    out = {}
+    for i in range(count):
+        rng = np.random.default_rng(seed + i)
+        kind = RANDOM_SURFACES[i % len(RANDOM_SURFACES)]
+        surface = make_surface(kind, {} if kind == "plane"
+                               else shape_class(kind).random_params(1.0, rng))
+        name, params = RANDOM_PATTERNS[i % len(RANDOM_PATTERNS)]
+        pattern = make_pattern(name, params)
+        transform = ("affine", "similarity")[(i // 3) % 2]
+        k = 1 + i % (3 if transform == "affine" else 2)
+        theta_range = (0.0, 2 * math.pi)
+        M, T = rng.normal(size=(2, 2)), rng.normal(scale=0.3, size=2)
+        uv = pattern(rng.uniform(*theta_range, size=k)) @ M.T + T
+        points = surface.point(uv)
+        out[f"random {i}: {transform} k={k}"] = (
+            lambda p=pattern, s=surface, w=points, t=transform:
+            place(p, s, w, theta_range=theta_range, transform=t))
+    return out
+
+
+def run_cases(seed: int, starts: int, repeat: int, pick: str | None, random: int = 0
+              ) -> dict[str, dict]:
     """Run every case ``repeat`` times; name -> the last run's figures and every run's time."""
     out: dict[str, dict] = {}
-    for name, run in cases(seed, starts).items():
+    todo = dict(cases(seed, starts), **random_cases(random, seed)) if random else cases(
+        seed, starts)
+    for name, run in todo.items():
         if pick and pick not in name:
             continue
         times = []
@@ -108,7 +159,7 @@ def run_cases(seed: int, starts: int, repeat: int, pick: str | None) -> dict[str
 def _baseline(checkout: str, args: argparse.Namespace) -> dict[str, dict]:
     """One pass of the cases on another checkout of meshmap, in a subprocess."""
     cmd = [sys.executable, str(Path(__file__).resolve()), "--json", "--repeat", "1",
-           "--seed", str(args.seed), "--starts", str(args.starts)]
+           "--seed", str(args.seed), "--starts", str(args.starts), "--random", str(args.random)]
     if args.cases:
         cmd += ["--cases", args.cases]
     env = dict(os.environ, PYTHONPATH=str(Path(checkout).resolve()))
@@ -139,18 +190,21 @@ def main(argv: list[str] | None = None) -> int:
                     help="another checkout of meshmap to run the same cases on, beside")
     ap.add_argument("--cases", help="only the cases whose names contain this")
     ap.add_argument("--json", action="store_true", help="one JSON object per case")
+    ap.add_argument("--random", type=int, default=0, metavar="N",
+                    help="N random placements through one to three way points besides")
     args = ap.parse_args(argv)
     import scipy.optimize  # noqa: F401  (imported once here, not inside the first timing)
 
     import meshmap
 
     if args.json:
-        for name, row in run_cases(args.seed, args.starts, args.repeat, args.cases).items():
+        for name, row in run_cases(args.seed, args.starts, args.repeat, args.cases,
+                                   args.random).items():
             print(json.dumps(dict(row, case=name, module=meshmap.__file__)), flush=True)
         return 0
     ours, theirs = [], []
     for _ in range(args.repeat):  # interleaved: each pass of ours, then one of the baseline
-        ours.append(run_cases(args.seed, args.starts, 1, args.cases))
+        ours.append(run_cases(args.seed, args.starts, 1, args.cases, args.random))
         if args.baseline:
             theirs.append(_baseline(args.baseline, args))
     now, before = _merge(ours), _merge(theirs)
@@ -171,8 +225,30 @@ def main(argv: list[str] | None = None) -> int:
             tb = statistics.median(b["times"])
             line += (f" | {tb:7.3f} {t / tb:6.3f} {b['verdict']:15s} {b['norm2']:11.8g}"
                      f" {b['E_cd']:8.4g} {b['method']:10s}")
-        print(line, flush=True)
+        if not name.startswith("random "):
+            print(line, flush=True)
+    if args.random:
+        _random_summary(now, before)
     return 0
+
+
+def _random_summary(now: dict[str, dict], before: dict[str, dict]) -> None:
+    """The random placements' median time by group, beside the baseline's."""
+    groups: dict[str, list[str]] = {}
+    for name in now:
+        if name.startswith("random "):
+            groups.setdefault(name.split(": ")[1], []).append(name)
+    print(f"random placements: {sum(map(len, groups.values()))}, median solve time by group"
+          + ("; largest relative ||K||^2 difference from the baseline" if before else ""))
+    for group, names in sorted(groups.items()):
+        t = statistics.median(statistics.median(now[n]["times"]) for n in names)
+        line = f"  {group:16s} {len(names):3d} cases {t:7.3f} s"
+        if all(n in before for n in names):
+            tb = statistics.median(statistics.median(before[n]["times"]) for n in names)
+            diff = max(abs(now[n]["norm2"] - before[n]["norm2"]) / abs(before[n]["norm2"])
+                       for n in names)
+            line += f"  base {tb:7.3f} s  ratio {t / tb:6.3f}  ||K||^2 {diff:.1e}"
+        print(line, flush=True)
 
 
 if __name__ == "__main__":
