@@ -16,6 +16,7 @@ adds N random placements through one to three way points (at most as many as fix
 dense grid covers every theta), made from a known K on seven kinds of surface, three patterns,
 affine and similarity, and prints the median time of each group (transform and count of way
 points) beside the baseline's, with the largest relative difference of ||K||^2.
+``--infeasible`` adds two slow placements whose goals cannot be met (10-30 s each).
 """
 
 from __future__ import annotations
@@ -101,6 +102,29 @@ RANDOM_PATTERNS = (("spiral", {"alpha": 0.1, "omega": 1.0}), ("rose", {"alpha": 
                    ("square_spiral", {"alpha": 0.1, "omega": 1.0}))
 
 
+def infeasible_cases() -> dict:
+    """Name -> a function that runs one of two slow infeasible placements (``--infeasible``):
+    a rigid spiral 0.75 across through a way point of the unit cylinder, kept inside a band
+    0.4 wide, and a spiral through two way points near a sphere's bottom kept under a z bound
+    its path must cross."""
+    from meshmap import make_surface
+    from meshmap.patterns import make_pattern
+    from meshmap.placement import Bound, place
+
+    sphere = make_surface("sphere", {"R": 2.0})
+    two = [[2 * math.sin(a) * math.cos(b), 2 * math.sin(a) * math.sin(b), -2 * math.cos(a)]
+           for a, b in [(0.3, 0.2), (0.5, 2.0)]]
+    return {
+        "cylinder band, rigid": lambda: place(
+            make_pattern("spiral", {"alpha": 0.02, "omega": 2.0}),
+            make_surface("cylinder", {"a": 1.0}), [[1.0, 0.0, 0.5]], [Bound("y", -0.2, 0.2)],
+            theta_range=(0, 6 * math.pi), bounds_mode="inside", transform="rigid"),
+        "sphere, 2 way points, z bound": lambda: place(
+            make_pattern("spiral", {}), sphere, two, [Bound("z", -2, -1.6)],
+            theta_range=(0, 6 * math.pi), bounds_mode="inside"),
+    }
+
+
 def random_cases(count: int, seed: int) -> dict:
     """Name -> a function that runs one of ``count`` random placements (module doc)."""
     import numpy as np
@@ -130,12 +154,12 @@ def random_cases(count: int, seed: int) -> dict:
     return out
 
 
-def run_cases(seed: int, starts: int, repeat: int, pick: str | None, random: int = 0
-              ) -> dict[str, dict]:
+def run_cases(seed: int, starts: int, repeat: int, pick: str | None, random: int = 0,
+              infeasible: bool = False) -> dict[str, dict]:
     """Run every case ``repeat`` times; name -> the last run's figures and every run's time."""
     out: dict[str, dict] = {}
-    todo = dict(cases(seed, starts), **random_cases(random, seed)) if random else cases(
-        seed, starts)
+    todo = dict(cases(seed, starts), **(infeasible_cases() if infeasible else {}),
+                **random_cases(random, seed))
     for name, run in todo.items():
         if pick and pick not in name:
             continue
@@ -160,6 +184,8 @@ def _baseline(checkout: str, args: argparse.Namespace) -> dict[str, dict]:
     """One pass of the cases on another checkout of meshmap, in a subprocess."""
     cmd = [sys.executable, str(Path(__file__).resolve()), "--json", "--repeat", "1",
            "--seed", str(args.seed), "--starts", str(args.starts), "--random", str(args.random)]
+    if args.infeasible:
+        cmd.append("--infeasible")
     if args.cases:
         cmd += ["--cases", args.cases]
     env = dict(os.environ, PYTHONPATH=str(Path(checkout).resolve()))
@@ -192,6 +218,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--json", action="store_true", help="one JSON object per case")
     ap.add_argument("--random", type=int, default=0, metavar="N",
                     help="N random placements through one to three way points besides")
+    ap.add_argument("--infeasible", action="store_true",
+                    help="two slow infeasible placements besides (10-30 s each)")
     args = ap.parse_args(argv)
     import scipy.optimize  # noqa: F401  (imported once here, not inside the first timing)
 
@@ -199,12 +227,13 @@ def main(argv: list[str] | None = None) -> int:
 
     if args.json:
         for name, row in run_cases(args.seed, args.starts, args.repeat, args.cases,
-                                   args.random).items():
+                                   args.random, args.infeasible).items():
             print(json.dumps(dict(row, case=name, module=meshmap.__file__)), flush=True)
         return 0
     ours, theirs = [], []
     for _ in range(args.repeat):  # interleaved: each pass of ours, then one of the baseline
-        ours.append(run_cases(args.seed, args.starts, 1, args.cases, args.random))
+        ours.append(run_cases(args.seed, args.starts, 1, args.cases, args.random,
+                              args.infeasible))
         if args.baseline:
             theirs.append(_baseline(args.baseline, args))
     now, before = _merge(ours), _merge(theirs)

@@ -288,3 +288,40 @@ def test_bounds_at_the_surface_extreme_are_rims_and_met(kind, params, bound, rim
     assert rim in [b["kind"] for b in placed.bounds]
     for b in placed.bounds:
         assert b["error"] < 1e-9 * make_surface(kind, params).size
+
+
+def test_a_refinement_that_stalls_off_the_goals_stops_after_two_rounds(monkeypatch):
+    """Two rounds in a row that SLSQP cannot finish and that leave the worst miss where it
+    was end a constrained refinement (an infeasible placement would run all 8 to SLSQP's
+    iteration limit); a start that meets every goal is not cut short."""
+    from types import SimpleNamespace
+
+    from meshmap.placement import polish, solver
+
+    seen = []
+    refine = solver.refine
+
+    def spy(pr, sol):
+        seen.append((pr, refine(pr, sol)))
+        return seen[-1][1]
+
+    monkeypatch.setattr(solver, "refine", spy)
+    _place(make_pattern("spiral", {"alpha": 1.0, "omega": 1.0}),
+           make_surface("cylinder", {"a": 1.0}), bounds=[Bound("z", -1, 2), Bound("y", 0.5, 1)],
+           theta_range=(0, 6 * math.pi))
+    problem, good = seen[0]  # Fig. 2: every goal met
+    assert problem.combination.name == "constrained" and problem.met(good)
+
+    calls = []
+
+    def stuck_slsqp(task, z0, d, theta_range, maxiter, ftol):
+        calls.append(1)
+        return SimpleNamespace(x=np.array(z0, dtype=float), status=9)  # iteration limit, unmoved
+
+    monkeypatch.setattr(polish, "_newton", lambda *args: None)
+    monkeypatch.setattr(polish, "_slsqp", stuck_slsqp)
+    off = polish._polish_tracked(problem, 0.8 * good.p, good.target_theta)
+    assert not problem.met(off) and len(calls) == polish.STALLED_ROUNDS == 2
+    calls.clear()
+    polish._polish_tracked(problem, good.p, good.target_theta)
+    assert len(calls) == 8  # met from the start: every round runs

@@ -457,6 +457,12 @@ class _Tracked(_Cached):
         return _stack(vals, jacs, len(z))
 
 
+#: A constrained round "brought the goals no nearer" when its worst miss is above this share
+#: of the round before's; that many such rounds in a row end the tracked polish.
+STALL = 0.9
+STALLED_ROUNDS = 2
+
+
 def _polish_tracked(problem: Problem, p: Array, th: Array, rounds: int = 8,
                     maxiter: int = 200) -> Solution:
     """Solve the exact problem from ``p``: SLSQP with tracked extremes; relocate every
@@ -464,7 +470,9 @@ def _polish_tracked(problem: Problem, p: Array, th: Array, rounds: int = 8,
     lo, hi = problem.theta_range
     p_ref = float(np.max(np.linalg.eigvalsh(problem.Q)))
     sol = evaluate(problem, p, th, 0)
+    stalled = 0
     for it in range(rounds):
+        before = sol.violation
         shifts = target_shifts(problem, p, th)
         exact = _Tracked(problem, sol.extremes, sol.values, shifts, p_ref)
         z0 = np.r_[p, th]
@@ -479,6 +487,14 @@ def _polish_tracked(problem: Problem, p: Array, th: Array, rounds: int = 8,
         sol = evaluate(problem, p, th, it + 1)
         if problem.combination.round_settled(moved, sol, problem.scale, step=MOVED_TRACKED,
                                              converged=res.status == 0):
+            break
+        # rounds that the solver could not finish and that brought the goals no nearer,
+        # STALLED_ROUNDS in a row: the goals are out of this start's reach (an infeasible
+        # placement would otherwise run every round to the iteration limit)
+        stuck = (problem.combination.equations_constrained and res.status != 0
+                 and not problem.met(sol) and sol.violation > STALL * before)
+        stalled = stalled + 1 if stuck else 0
+        if stalled == STALLED_ROUNDS:
             break
     return sol
 
