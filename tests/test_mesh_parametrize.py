@@ -19,7 +19,7 @@ import pytest
 from meshmap.errors import ParameterError, UnknownNameError
 from meshmap.mesh import parametrize as P
 from meshmap.mesh.data import Mesh, Region
-from meshmap.mesh.distortion import face_jacobians, measure
+from meshmap.mesh.distortion import face_frames, face_jacobians, measure
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "benchmarks"))
 
@@ -78,11 +78,17 @@ def test_face_jacobians_recover_an_affine_map(rng):
     assert np.allclose(jac, a, atol=1e-10)
 
 
-def test_measure_matches_svd_per_face(rng):
+def _frames(points, faces, in_planes):
+    """The faces' frames (the 2 x 2 path of the measures) or None (the 3 x 2 Jacobians)."""
+    return face_frames(points, faces) if in_planes else None
+
+
+@pytest.mark.parametrize("in_planes", [False, True])
+def test_measure_matches_svd_per_face(rng, in_planes):
     v, f = M.height_field(9, amplitude=0.3)
     uv = v[:, :2] * np.array([1.3, 0.8]) + 0.02 * rng.normal(size=(len(v), 2))
     uv[0] = uv[10] + [0.3, -0.4]  # folds the faces round vertex 0
-    d = measure(v, f, uv)
+    d = measure(v, f, uv, _frames(v, f, in_planes))
     # independently: the affine map of each face by least squares, its SVD
     sig = []
     for face in f:
@@ -104,15 +110,18 @@ def test_measure_matches_svd_per_face(rng):
     assert d["faces"] == len(f)
 
 
-def test_measure_of_an_isometry_is_zero():
+@pytest.mark.parametrize("in_planes", [False, True])
+def test_measure_of_an_isometry_is_zero(in_planes):
     v, f = M.height_field(9, amplitude=0.0)
-    d = measure(v, f, v[:, :2] @ np.array([[0.6, 0.8], [-0.8, 0.6]]))
+    d = measure(v, f, v[:, :2] @ np.array([[0.6, 0.8], [-0.8, 0.6]]), _frames(v, f, in_planes))
     assert d["length_max"] < 1e-12 and d["flipped"] == 0
     assert abs(d["conformal_max"] - 1) < 1e-12
 
 
-def test_measure_counts_a_collapsed_face_as_flipped():
-    d = measure([[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 1, 2]], [[0, 0], [1, 0], [2, 0]])
+@pytest.mark.parametrize("in_planes", [False, True])
+def test_measure_counts_a_collapsed_face_as_flipped(in_planes):
+    v, f = np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0]]), np.array([[0, 1, 2]])
+    d = measure(v, f, [[0, 0], [1, 0], [2, 0]], _frames(v, f, in_planes))
     assert d["flipped"] == 1 and d["length_max"] == math.inf
 
 

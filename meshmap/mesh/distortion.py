@@ -19,6 +19,8 @@ Per face (``A`` its 3D area, the weight of the means):
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -90,23 +92,80 @@ def face_areas(points: ArrayLike, faces: ArrayLike) -> Array:
     return 0.5 * np.sqrt(np.einsum("ij,ij->i", n, n))
 
 
-def face_figures(points: ArrayLike, faces: ArrayLike, uv: ArrayLike
-                 ) -> tuple[Array, Array, Array]:
+@dataclass(frozen=True)
+class FaceFrames:
+    """Each face of a mesh laid in its own plane, for measuring many flat maps of one mesh.
+
+    In an orthonormal frame of the face's plane, its first corner at the origin, the second
+    is at ``(first, 0)`` and the third at ``third``; the map from a flat triangle to this one
+    has the singular values of the 3D Jacobian (the frame is an isometry of the plane).
+    """
+
+    first: Array  # (k,) length of the first edge
+    third: Array  # (k, 2)
+    area: Array  # (k,) 3D areas
+
+
+def face_frames(points: ArrayLike, faces: ArrayLike) -> FaceFrames:
+    """The :class:`FaceFrames` of a mesh (computed once, used by :func:`face_figures` and
+    :func:`measure` for every flat map of it)."""
+    p = np.asarray(points, dtype=np.float64)
+    f = np.asarray(faces, dtype=np.int64)
+    d1 = p[f[:, 1]] - p[f[:, 0]]
+    d2 = p[f[:, 2]] - p[f[:, 0]]
+    first = np.sqrt(np.einsum("ij,ij->i", d1, d1))
+    n = np.cross(d1, d2)
+    twice = np.sqrt(np.einsum("ij,ij->i", n, n))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        along = np.einsum("ij,ij->i", d1, d2) / first
+        height = twice / first
+    return FaceFrames(first, np.stack([along, height], axis=-1), 0.5 * twice)
+
+
+def face_figures(points: ArrayLike, faces: ArrayLike, uv: ArrayLike,
+                 frames: FaceFrames | None = None) -> tuple[Array, Array, Array]:
     """Per face: singular values ``sigma1``, ``sigma2`` of the Jacobian and signed flat area.
 
-    A face with no flat area gets ``sigma1 = inf`` and ``sigma2 = 0``.
+    A face with no flat area gets ``sigma1 = inf`` and ``sigma2 = 0``. With the mesh's
+    ``frames`` the Jacobian is the 2 x 2 map into each face's plane, whose singular values
+    are closed-form: about twice as fast, for the same figures to rounding.
     """
-    jac = face_jacobians(points, faces, uv)
     sa = signed_areas(faces, uv)
-    with np.errstate(invalid="ignore"):
-        s1, s2 = singular_values(jac)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        if frames is None:
+            s1, s2 = singular_values(face_jacobians(points, faces, uv))
+        else:
+            s1, s2 = _plane_singular_values(frames, faces, uv, sa)
     bad = ~(np.isfinite(s1) & np.isfinite(s2)) | (sa == 0)
     s1 = np.where(bad, np.inf, s1)
     s2 = np.where(bad, 0.0, s2)
     return s1, s2, sa
 
 
-def measure(points: ArrayLike, faces: ArrayLike, uv: ArrayLike) -> dict:
+def _plane_singular_values(frames: FaceFrames, faces: ArrayLike, uv: ArrayLike, sa: Array
+                           ) -> tuple[Array, Array]:
+    """Singular values of ``M = L E^-1`` per face, ``L`` the face's edges in its plane
+    (columns ``(first, 0)`` and ``third``), ``E`` its flat edges (columns); ``sa`` the flat
+    signed areas (``det E = 2 sa``)."""
+    f = np.asarray(faces, dtype=np.int64)
+    q = np.asarray(uv, dtype=np.float64)
+    e1 = q[f[:, 1]] - q[f[:, 0]]
+    e2 = q[f[:, 2]] - q[f[:, 0]]
+    inv = 1.0 / (2.0 * sa)
+    x, (a, b) = frames.first, frames.third.T
+    # M = [[x e2v - a e1v, a e1u - x e2u], [-b e1v, b e1u]] / det E
+    m00 = (x * e2[:, 1] - a * e1[:, 1]) * inv
+    m01 = (a * e1[:, 0] - x * e2[:, 0]) * inv
+    m10 = -b * e1[:, 1] * inv
+    m11 = b * e1[:, 0] * inv
+    s1 = 0.5 * (np.hypot(m00 + m11, m10 - m01) + np.hypot(m00 - m11, m10 + m01))
+    # sigma1 sigma2 = |det M| = 2 (3D area) / |det E|, accurate where sigma2 is small
+    s2 = np.where(s1 > 0, 2.0 * frames.area * np.abs(inv) / s1, 0.0)
+    return s1, s2
+
+
+def measure(points: ArrayLike, faces: ArrayLike, uv: ArrayLike,
+            frames: FaceFrames | None = None) -> dict:
     """Distortion figures of a flat map of a triangle mesh (see the module's docstring).
 
     Parameters
@@ -117,6 +176,8 @@ def measure(points: ArrayLike, faces: ArrayLike, uv: ArrayLike) -> dict:
         Triangles indexing ``points`` and ``uv``.
     uv : (m, 2) float
         Flat coordinates of the vertices.
+    frames : FaceFrames, optional
+        The mesh's :func:`face_frames`, when several maps of it are measured.
 
     Returns
     -------
@@ -129,8 +190,8 @@ def measure(points: ArrayLike, faces: ArrayLike, uv: ArrayLike) -> dict:
     >>> d["length_max"], d["conformal_max"], d["area_max"], d["flipped"]
     (1.0, 2.0, 2.0, 0)
     """
-    s1, s2, sa = face_figures(points, faces, uv)
-    weight = face_areas(points, faces)
+    s1, s2, sa = face_figures(points, faces, uv, frames)
+    weight = face_areas(points, faces) if frames is None else frames.area
     total = float(np.sum(weight))
     with np.errstate(divide="ignore", invalid="ignore"):
         length = np.maximum(s1, 1.0 / s2) - 1.0

@@ -60,7 +60,13 @@ import numpy as np
 
 from meshmap.errors import ParameterError, UnknownNameError
 from meshmap.mesh.data import Array, Index, Parametrization, Region
-from meshmap.mesh.distortion import face_areas, face_figures, measure, signed_areas
+from meshmap.mesh.distortion import (
+    FaceFrames,
+    face_figures,
+    face_frames,
+    measure,
+    signed_areas,
+)
 
 #: The maps of a mesh region and their kinds (:data:`meshmap.surface.MAP_KINDS`).
 METHODS: dict[str, str] = {
@@ -98,6 +104,7 @@ class _Disk:
     boundary: Index  # the boundary loop, in order
     edges: Index  # (e, 2) each undirected edge once
     size: float
+    frames: FaceFrames  # each face in its plane: every candidate map is measured with them
     cache: dict = field(default_factory=dict)
     notes: dict = field(default_factory=dict)  # method -> its notes
 
@@ -178,7 +185,8 @@ def _check_disk(region: Region) -> _Disk:
     if not np.all(np.isfinite(points)):
         raise ValueError("the region has vertices that are not finite")
     size = float(np.linalg.norm(np.ptp(points, axis=0)))
-    area = face_areas(points, faces)
+    frames = face_frames(points, faces)
+    area = frames.area
     flat = area <= 1e-12 * float(np.mean(area))
     if flat.any():
         raise ParameterError(f"{int(flat.sum())} faces of the region have no area "
@@ -232,7 +240,7 @@ def _check_disk(region: Region) -> _Disk:
             f"{euler}: {genus} handle{'s' if genus != 1 else ''}); give --center and a "
             "smaller --radius")
     boundary = np.asarray(loops[0], dtype=np.int64)
-    return _Disk(region, points, faces, boundary, edges, size)
+    return _Disk(region, points, faces, boundary, edges, size, frames)
 
 
 # ------------------------------------------------------------------------------- solvers
@@ -291,10 +299,10 @@ def _oriented(disk: _Disk, uv: Array) -> Array:
 def _inverse_sigmas(disk: _Disk, uv: Array) -> tuple[Array, Array, Array] | None:
     """Singular values ``a >= b`` of each face's map from 3D to flat (``1 / sigma``), ``b``
     negative on flipped faces, and the 3D areas; None if a face has no flat area."""
-    s1, s2, sa = face_figures(disk.points, disk.faces, uv)
+    s1, s2, sa = face_figures(disk.points, disk.faces, uv, disk.frames)
     if not np.all(np.isfinite(s1)) or not np.all(s2 > 0):
         return None
-    return 1.0 / s2, np.where(sa > 0, 1.0 / s1, -1.0 / s1), face_areas(disk.points, disk.faces)
+    return 1.0 / s2, np.where(sa > 0, 1.0 / s1, -1.0 / s1), disk.frames.area
 
 
 def _arap_energy(disk: _Disk, uv: Array) -> tuple[float, float]:
@@ -475,7 +483,7 @@ def _finish(disk: _Disk, method: str, raw: Array) -> Parametrization:
     uv = uv @ np.array([[c, -s], [s, c]])  # rotates flat_dir onto +u
     uv -= np.asarray(region.center_bary, dtype=np.float64) @ uv[corner]
 
-    figures = measure(points, faces, uv)
+    figures = measure(points, faces, uv, disk.frames)
     figures["boundary_crossings"] = _boundary_crossings(uv[disk.boundary])
     figures["scale_check"] = float(np.sum(np.linalg.norm(
         uv[disk.edges[:, 0]] - uv[disk.edges[:, 1]], axis=1)) / length_total)
