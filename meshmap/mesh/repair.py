@@ -164,9 +164,37 @@ def repair(vertices: Array, faces: Index, label: str,
     return vertices, faces, tuple(done + lines)
 
 
+#: Odd multipliers of the coordinates' bits in the hash that tells distinct positions apart.
+_HASH = (np.uint64(0x9E3779B97F4A7C15), np.uint64(0xC2B2AE3D27D4EB4F),
+         np.uint64(0x165667B19E3779F9))
+
+
+def _maybe_duplicates(v: Array) -> bool:
+    """False when no two rows of ``v`` (its -0.0 made 0.0) are one position, by one sort of a
+    hash of their bits: only rows of equal hashes (few, where any) are compared as a whole,
+    and rows with NaN among those answer True (the full sort decides). A mesh with shared
+    vertices, the usual case, is answered several times faster than by sorting on the three
+    coordinates."""
+    bits = np.ascontiguousarray(v).view(np.uint64)
+    with np.errstate(over="ignore"):
+        h = (bits[:, 0] * _HASH[0]) ^ (bits[:, 1] * _HASH[1]) ^ (bits[:, 2] * _HASH[2])
+    order = np.argsort(h)
+    hs = h[order]
+    equal = hs[1:] == hs[:-1]
+    if not equal.any():
+        return False
+    run = np.zeros(len(v), dtype=bool)  # rows whose hash another row shares
+    run[:-1] |= equal
+    run[1:] |= equal
+    rows = v[order[run]]
+    return not np.all(np.isfinite(rows)) or len(np.unique(rows, axis=0)) < len(rows)
+
+
 def _merge_vertices(vertices: Array, faces: Index) -> tuple[Array, Index, int]:
     """Vertices at one position made one, in order of first appearance; the count merged."""
     v = vertices + 0.0  # -0.0 and 0.0 are one position
+    if not _maybe_duplicates(v):
+        return vertices, faces, 0
     order = np.lexsort((v[:, 2], v[:, 1], v[:, 0]))
     s = v[order]
     new = np.ones(len(s), dtype=bool)
@@ -198,6 +226,19 @@ def _degenerate(vertices: Array, faces: Index) -> np.ndarray:
 
 def _first_of_duplicates(faces: Index) -> Index:
     """Indices (sorted) of the faces kept: the first of each set of three vertices."""
+    n = int(faces.max()) + 1
+    if n < 1 << 21:  # the sorted triple as one int64 key, one stable sort
+        a, b, c = faces[:, 0], faces[:, 1], faces[:, 2]
+        lo = np.minimum(np.minimum(a, b), c)
+        hi = np.maximum(np.maximum(a, b), c)
+        key = (lo * n + (a + b + c - lo - hi)) * n + hi
+        order = np.argsort(key, kind="stable")
+        k = key[order]
+        first = np.ones(len(k), dtype=bool)
+        first[1:] = k[1:] != k[:-1]
+        keep = np.zeros(len(faces), dtype=bool)
+        keep[order[first]] = True  # stable: each key's first face in the file
+        return np.flatnonzero(keep)
     s = np.sort(faces, axis=1)
     order = np.lexsort((s[:, 2], s[:, 1], s[:, 0]))
     t = s[order]
