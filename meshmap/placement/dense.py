@@ -187,22 +187,35 @@ def _free_minima(pr: Problem, Qinv: Array, y: Array) -> tuple[list[Array], int, 
 
 def _free_descend(pr: Problem, Qinv: Array, z: Array, F: Array, y: Array, h: float
                   ) -> tuple[Array, Array]:
-    """Every row of thetas ``z`` walked down ``F`` at once: steps along minus its gradient
-    (exact, :func:`targets._least_p`), within the theta range, kept when ``F`` falls (the step
-    grows by half, else halves)."""
+    """Every row of thetas ``z`` walked down ``F`` at once (:func:`_walk`): steps along minus
+    its gradient (exact, :func:`targets._least_p`), within the theta range."""
     lo, hi = pr.theta_range
-    step = np.full(len(z), h)
-    for _ in range(DESCENT_STEPS):
+
+    def trial(z: Array, step: Array) -> tuple[Array, Array, Array]:
         p, _, w = targets._least_p(pr, Qinv, z, y)
         m_dr = np.einsum("nkj,nij->nki", pr.pattern.derivative(z), pr.transform.linear_part(p))
         with np.errstate(all="ignore"):
             grad = -2 * np.einsum("nkj,nkj->nk", w, m_dr)
             d = np.nan_to_num(-grad / np.linalg.norm(grad, axis=1, keepdims=True))
-        trial = np.clip(z + step[:, None] * d, lo, hi)
-        Ft = targets._least_p(pr, Qinv, trial, y)[1]
-        better = Ft < F
-        z = np.where(better[:, None], trial, z)
-        F = np.where(better, Ft, F)
+        moved = np.clip(z + step[:, None] * d, lo, hi)
+        return moved, targets._least_p(pr, Qinv, moved, y)[1], np.ones(len(z), dtype=bool)
+
+    return _walk(z, F, h, pr.theta_range, trial)
+
+
+def _walk(z: Array, F: Array, h: float, theta_range: tuple[float, float], trial
+          ) -> tuple[Array, Array]:
+    """Rows ``z`` with objectives ``F`` walked down at once: ``trial(z, step)`` gives each
+    row's moved thetas, their objective and whether the move is allowed; a row keeps a move
+    that lowers its objective and then tries a step half again as long, else half as long,
+    until every step is below 1e-9 of the range or :data:`DESCENT_STEPS` moves."""
+    lo, hi = theta_range
+    step = np.full(len(z), h)
+    for _ in range(DESCENT_STEPS):
+        moved, Fm, allowed = trial(z, step)
+        better = allowed & (Fm < F)
+        z = np.where(better[:, None], moved, z)
+        F = np.where(better, Fm, F)
         step = np.where(better, 1.5 * step, 0.5 * step)
         if np.all(step < 1e-9 * (hi - lo)):
             break
@@ -488,18 +501,18 @@ def _base_p(pr: Problem, r: Array, yb: Array) -> tuple[Array, Array]:
 
 def _descend(pr: Problem, z: Array, F: Array, y: Array, base: list[int], others: list[int],
              coef: list[list[Array]], h: float) -> tuple[Array, Array]:
-    """Every row of ``z`` walked down ``F`` along the consistent set at once: steps along the
-    projected gradient (central differences), put back on the set by Gauss-Newton, kept when
-    ``F`` falls (the step grows by half, else halves)."""
+    """Every row of ``z`` walked down ``F`` along the consistent set at once (:func:`_walk`):
+    steps along the projected gradient (central differences), put back on the set by
+    Gauss-Newton."""
     N, k = z.shape
     lo, hi = pr.theta_range
-    step = np.full(len(z), h)
     eps = 1e-6 * (hi - lo)
     m = len(base)
     # F depends on the base thetas only: its central differences along each of them
     shifts = np.concatenate([np.eye(m, k), -np.eye(m, k)]) * eps  # (2m, k)
     grad = np.zeros_like(z)
-    for _ in range(DESCENT_STEPS):
+
+    def trial(z: Array, step: Array) -> tuple[Array, Array, Array]:
         Fs = _constrained_F(pr, np.clip(z[None] + shifts[:, None], lo, hi).reshape(-1, k),
                             y, base, others).reshape(2 * m, N)
         grad[:, :m] = ((Fs[:m] - Fs[m:]) / (2 * eps)).T
@@ -507,15 +520,11 @@ def _descend(pr: Problem, z: Array, F: Array, y: Array, base: list[int], others:
             a, e = _blocks(pr.pattern.derivative(z), coef)
             d = grad - _least_norm(a, e, _apply(a, e, grad))
             d = np.nan_to_num(-d / np.linalg.norm(d, axis=1, keepdims=True))
-        trial, miss = _project(pr, np.clip(z + step[:, None] * d, lo, hi), coef, 3)
-        Ft = _constrained_F(pr, trial, y, base, others)
-        better = (Ft < F) & (miss <= PROJECTED_NEAR * 1e3 * pr.scale)
-        z = np.where(better[:, None], trial, z)
-        F = np.where(better, Ft, F)
-        step = np.where(better, 1.5 * step, 0.5 * step)
-        if np.all(step < 1e-9 * (hi - lo)):
-            break
-    return z, F
+        moved, miss = _project(pr, np.clip(z + step[:, None] * d, lo, hi), coef, 3)
+        return (moved, _constrained_F(pr, moved, y, base, others),
+                miss <= PROJECTED_NEAR * 1e3 * pr.scale)
+
+    return _walk(z, F, h, pr.theta_range, trial)
 
 
 def _best_distinct(z: Array, F: Array, theta_range: tuple[float, float]) -> list[int]:
