@@ -41,11 +41,21 @@ def signed_areas(faces: ArrayLike, uv: ArrayLike) -> Array:
     >>> signed_areas([[0, 1, 2], [0, 2, 1]], [[0, 0], [1, 0], [0, 1]]).tolist()
     [0.5, -0.5]
     """
+    e1, e2 = _flat_edges(faces, uv)
+    return _twice_area(e1, e2) * 0.5
+
+
+def _flat_edges(faces: ArrayLike, uv: ArrayLike) -> tuple[Array, Array]:
+    """(k, 2) flat edges of each face from its first corner to its second and third."""
     f = np.asarray(faces, dtype=np.int64)
     q = np.asarray(uv, dtype=np.float64)
-    a, b, c = q[f[:, 0]], q[f[:, 1]], q[f[:, 2]]
-    e1, e2 = b - a, c - a
-    return 0.5 * (e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
+    a = q[f[:, 0]]
+    return q[f[:, 1]] - a, q[f[:, 2]] - a
+
+
+def _twice_area(e1: Array, e2: Array) -> Array:
+    """``det [e1 e2]``: twice the flat triangles' signed areas."""
+    return e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
 
 
 def face_jacobians(points: ArrayLike, faces: ArrayLike, uv: ArrayLike) -> Array:
@@ -70,12 +80,10 @@ def face_jacobians(points: ArrayLike, faces: ArrayLike, uv: ArrayLike) -> Array:
     """
     p = np.asarray(points, dtype=np.float64)
     f = np.asarray(faces, dtype=np.int64)
-    q = np.asarray(uv, dtype=np.float64)
     d1 = p[f[:, 1]] - p[f[:, 0]]  # (k, 3)
     d2 = p[f[:, 2]] - p[f[:, 0]]
-    e1 = q[f[:, 1]] - q[f[:, 0]]  # (k, 2)
-    e2 = q[f[:, 2]] - q[f[:, 0]]
-    det = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
+    e1, e2 = _flat_edges(f, uv)  # (k, 2)
+    det = _twice_area(e1, e2)
     # J [e1 e2] = [d1 d2], so J = [d1 d2] [e1 e2]^-1 with the 2 x 2 inverse written out
     with np.errstate(divide="ignore", invalid="ignore"):
         inv_det = 1.0 / det
@@ -130,28 +138,25 @@ def face_figures(points: ArrayLike, faces: ArrayLike, uv: ArrayLike,
     ``frames`` the Jacobian is the 2 x 2 map into each face's plane, whose singular values
     are closed-form: about twice as fast, for the same figures to rounding.
     """
-    sa = signed_areas(faces, uv)
+    e1, e2 = _flat_edges(faces, uv)
+    twice = _twice_area(e1, e2)
+    sa = twice * 0.5
     with np.errstate(invalid="ignore", divide="ignore"):
         if frames is None:
             s1, s2 = singular_values(face_jacobians(points, faces, uv))
         else:
-            s1, s2 = _plane_singular_values(frames, faces, uv, sa)
+            s1, s2 = _plane_singular_values(frames, e1, e2, twice)
     bad = ~(np.isfinite(s1) & np.isfinite(s2)) | (sa == 0)
     s1 = np.where(bad, np.inf, s1)
     s2 = np.where(bad, 0.0, s2)
     return s1, s2, sa
 
 
-def _plane_singular_values(frames: FaceFrames, faces: ArrayLike, uv: ArrayLike, sa: Array
+def _plane_singular_values(frames: FaceFrames, e1: Array, e2: Array, det: Array
                            ) -> tuple[Array, Array]:
     """Singular values of ``M = L E^-1`` per face, ``L`` the face's edges in its plane
-    (columns ``(first, 0)`` and ``third``), ``E`` its flat edges (columns); ``sa`` the flat
-    signed areas (``det E = 2 sa``)."""
-    f = np.asarray(faces, dtype=np.int64)
-    q = np.asarray(uv, dtype=np.float64)
-    e1 = q[f[:, 1]] - q[f[:, 0]]
-    e2 = q[f[:, 2]] - q[f[:, 0]]
-    inv = 1.0 / (2.0 * sa)
+    (columns ``(first, 0)`` and ``third``), ``E = [e1 e2]`` its flat edges, ``det = det E``."""
+    inv = 1.0 / det
     x, (a, b) = frames.first, frames.third.T
     # M = [[x e2v - a e1v, a e1u - x e2u], [-b e1v, b e1u]] / det E
     m00 = (x * e2[:, 1] - a * e1[:, 1]) * inv
