@@ -226,28 +226,25 @@ def _degenerate(vertices: Array, faces: Index) -> np.ndarray:
 
 def _first_of_duplicates(faces: Index) -> Index:
     """Indices (sorted) of the faces kept: the first of each set of three vertices."""
-    n = int(faces.max()) + 1
-    if n < 1 << 21:  # the sorted triple as one int64 key, one stable sort
-        a, b, c = faces[:, 0], faces[:, 1], faces[:, 2]
-        lo = np.minimum(np.minimum(a, b), c)
-        hi = np.maximum(np.maximum(a, b), c)
-        key = (lo * n + (a + b + c - lo - hi)) * n + hi
+    a, b, c = faces[:, 0], faces[:, 1], faces[:, 2]
+    lo = np.minimum(np.minimum(a, b), c)
+    hi = np.maximum(np.maximum(a, b), c)
+    mid = a + b + c - lo - hi
+    n = int(hi.max()) + 1
+    # faces in order of their sorted triple, stably (a set's first face in the file first):
+    # one int64 key where it fits, else three
+    if n < 1 << 21:
+        key = (lo * n + mid) * n + hi
         order = np.argsort(key, kind="stable")
         k = key[order]
-        first = np.ones(len(k), dtype=bool)
-        first[1:] = k[1:] != k[:-1]
-        keep = np.zeros(len(faces), dtype=bool)
-        keep[order[first]] = True  # stable: each key's first face in the file
-        return np.flatnonzero(keep)
-    s = np.sort(faces, axis=1)
-    order = np.lexsort((s[:, 2], s[:, 1], s[:, 0]))
-    t = s[order]
-    new = np.ones(len(t), dtype=bool)
-    new[1:] = (t[1:] != t[:-1]).any(axis=1)
-    group = np.cumsum(new) - 1
-    first = np.full(int(group[-1]) + 1, len(faces), dtype=np.int64)
-    np.minimum.at(first, group, order)
-    return np.sort(first)
+        first = np.r_[True, k[1:] != k[:-1]]
+    else:
+        order = np.lexsort((hi, mid, lo))
+        t = np.stack([lo[order], mid[order], hi[order]], axis=1)
+        first = np.r_[True, (t[1:] != t[:-1]).any(axis=1)]
+    keep = np.zeros(len(faces), dtype=bool)
+    keep[order[first]] = True
+    return np.flatnonzero(keep)
 
 
 def _refuse_non_manifold(vertices: Array, e: topology.Edges, label: str) -> None:

@@ -72,9 +72,8 @@ def edges(faces: Index, n_vertices: int) -> Edges:
     of_half = np.empty(len(key), dtype=np.int64)
     of_half[order] = np.repeat(np.arange(len(keys)), count)
     ends = np.stack([keys // n_vertices, keys % n_vertices], axis=1)
-    first = starts
     two = np.flatnonzero(count == 2)
-    pairs = np.stack([order[first[two]], order[first[two] + 1]], axis=1)
+    pairs = np.stack([order[starts[two]], order[starts[two] + 1]], axis=1)
     return Edges(ends, of_half, count, pairs)
 
 
