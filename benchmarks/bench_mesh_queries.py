@@ -12,6 +12,9 @@ jittered (so that no cell line of the flat index falls on an edge), mapped by it
   ``igl.AABB.squared_distance``, float64), the BVH built beforehand, on points of the mesh;
 * ``closest open3d`` and ``closest igl``: :class:`meshmap.mesh.closest.ClosestPoints` with each
   backend (the search and the float64 answer) on the same points;
+* ``closest as given``: the Open3D backend answering the queries in the order given
+  (``spatial_order=False``), beside ``closest open3d``, which answers these random points in a
+  spatial order;
 * ``inverse``: :meth:`MeshSurface.inverse <meshmap.mesh.surface.MeshSurface.inverse>` of them
   (closest point, then flat coordinates);
 * ``closest open3d 1%`` and ``closest igl 1%``: points off the mesh, moved along the normal by
@@ -104,6 +107,7 @@ def run(faces: int = 100_000, queries: int = 1_000_000, repeat: int = 3, check: 
     on, n, _ = surface.evaluate(uv)
     near = on + rng.uniform(-0.01, 0.01, (queries, 1)) * surface.size * n
     backends = {name: ClosestPoints(surface.xyz, surface.faces, name) for name in ("open3d", "igl")}
+    backends["as given"] = ClosestPoints(surface.xyz, surface.faces, spatial_order=False)
     for closest in backends.values():  # the BVHs are built before the timing
         closest.query(near[:10])
 
@@ -114,6 +118,7 @@ def run(faces: int = 100_000, queries: int = 1_000_000, repeat: int = 3, check: 
         "igl search": lambda: backends["igl"]._search(on),
         "closest open3d": lambda: backends["open3d"].query(on),
         "closest igl": lambda: backends["igl"].query(on),
+        "closest as given": lambda: backends["as given"].query(on),
         "inverse": lambda: surface.inverse(on),
         "closest open3d 1%": lambda: backends["open3d"].query(near),
         "closest igl 1%": lambda: backends["igl"].query(near),
@@ -133,7 +138,8 @@ def run(faces: int = 100_000, queries: int = 1_000_000, repeat: int = 3, check: 
         pick = rng.choice(queries, size=min(CHECKED, queries), replace=False)
         tol = 1e-9 * surface.size
         truth = {"on": brute_closest(surface, on[pick]), "near": brute_closest(surface, near[pick])}
-        for name in ("closest open3d", "closest igl", "closest open3d 1%", "closest igl 1%"):
+        for name in ("closest open3d", "closest igl", "closest as given", "closest open3d 1%",
+                     "closest igl 1%"):
             expected = truth["near" if name.endswith("1%") else "on"]
             checked[name] = bool(np.max(np.abs(results[name].distance[pick] - expected)) <= tol)
         for name in ("open3d search", "igl search"):
@@ -185,7 +191,8 @@ def main(argv: list[str] | None = None) -> int:
               f" {r['per_second']:12,.0f}  {goal:9s}  {ok}")
     by = {r["what"]: r for r in rows}
     for o3d, igl in (("open3d search", "igl search"), ("closest open3d", "closest igl"),
-                     ("closest open3d 1%", "closest igl 1%")):
+                     ("closest open3d 1%", "closest igl 1%"),
+                     ("closest as given", "closest open3d")):
         a, b = by[o3d], by[igl]
         print(f"{igl} / {o3d}: time {b['seconds'] / a['seconds']:.2f}x,"
               f" CPU time {b['cpu_seconds'] / a['cpu_seconds']:.2f}x")

@@ -338,6 +338,36 @@ def test_closest_points_agree_with_brute_force(surface, backend):
                                rtol=0, atol=1e-12 * surface.size)
 
 
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_many_queries_in_a_spatial_order_give_the_same_answers(backend):
+    """Enough queries to be answered in a Morton order (random points near and off the mesh,
+    some beyond its box, some not finite) give bit for bit the answers of the same points
+    asked a few at a time, in the order given; a path's points are answered as given."""
+    if backend == "igl":
+        pytest.importorskip("igl")
+    from meshmap.mesh import closest
+
+    s = height_field(n=41, jitter=0.3)
+    rng = np.random.default_rng(5)
+    lo, hi = s.xyz.min(axis=0), s.xyz.max(axis=0)
+    q = rng.uniform(lo - 0.3 * (hi - lo), hi + 0.3 * (hi - lo), (closest._SORT_FROM + 999, 3))
+    q[::997] = np.nan
+    many = ClosestPoints(s.xyz, s.faces, backend)
+    assert many._spatial_order(q[1:997]) is not None  # random points: reordered
+    got = many.query(q)
+    few = ClosestPoints(s.xyz, s.faces, backend)
+    parts = [few.query(q[i:i + 4000]) for i in range(0, len(q), 4000)]
+    for name in ("points", "face", "bary", "distance"):
+        np.testing.assert_array_equal(getattr(got, name),
+                                      np.concatenate([getattr(p, name) for p in parts]))
+    sample = np.flatnonzero(np.isfinite(q[:, 0]))[::80]
+    np.testing.assert_allclose(got.distance[sample], brute_distance(s, q[sample]), rtol=0,
+                               atol=1e-9 * s.size)
+    t = np.linspace(0, 1, 5000)
+    path = s.point(np.column_stack([9 * t * np.cos(40 * t), 9 * t * np.sin(40 * t)]))
+    assert many._spatial_order(path) is None
+
+
 def test_plane_foot_agrees_with_ericson_on_every_kind_of_triangle():
     """The fast path (the foot on the triangle's plane where it falls inside) gives Ericson's
     closest point and barycentrics, on ordinary triangles, slivers and degenerate ones."""

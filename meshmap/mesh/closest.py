@@ -9,6 +9,12 @@ float32's reach of the triangle's boundary, the triangles sharing a vertex with 
 too (the true nearest may be across the edge). A point on the mesh thus comes back to within
 rounding (1e-15 of the size), not float32's 1e-7.
 
+Many queries (16,384 or more) in no spatial order (a scan's points, random points) are
+answered in one, a Morton order of cells of the mesh's bounding box: queries in one cell walk
+the same part of the BVH and read the same triangles, which stay in the cache
+(``benchmarks/bench_mesh_queries.py`` times it). The answers are the same, bit for bit.
+Queries along a path are in such an order already and are answered as given.
+
 libigl's ``AABB`` (float64 throughout, single-threaded) is the other backend; the benchmark
 ``benchmarks/bench_mesh_queries.py`` times both and Open3D is the default because it measures
 faster (see ``docs/dependencies.md``).
@@ -41,6 +47,26 @@ _CHUNK = 1 << 21
 #: Queries refined in float64 at a time: their temporaries stay in the cache (at 1M queries,
 #: 0.06 s less than all at once, measured in benchmarks/bench_mesh_queries.py).
 _BLOCK = 1 << 16
+#: From this many queries on, they are searched and refined in a spatial order (module doc).
+_SORT_FROM = 1 << 14
+#: Cells per side of the mesh's bounding box for that order (5 bits a coordinate: a 15-bit
+#: Morton key, which numpy sorts by radix).
+_SORT_CELLS = 32
+
+
+def _morton_table() -> NDArray[np.uint16]:
+    """The Morton key of each cell ``(i, j, k)`` of the order's grid, at ``i * 1024 + j * 32 +
+    k`` (the bits of i, j and k interleaved)."""
+    cell = np.arange(_SORT_CELLS ** 3)
+    ijk = (cell >> 10, (cell >> 5) & 31, cell & 31)
+    key = np.zeros(len(cell), dtype=np.uint16)
+    for bit in range(5):
+        for axis, c in enumerate(ijk):
+            key |= (((c >> bit) & 1) << (3 * bit + axis)).astype(np.uint16)
+    return key
+
+
+_MORTON = _morton_table()
 
 
 def _dot(x: Array, y: Array) -> Array:
@@ -149,6 +175,9 @@ class ClosestPoints:
     backend : str
         ``open3d`` (default: Embree's BVH, float32, refined in float64) or ``igl`` (libigl's
         AABB, float64). The BVH is built on the first query.
+    spatial_order : bool
+        Answer many queries in no spatial order in one (module doc; the default), or each
+        call's queries as given (False: the same answers, slower for random points).
 
     Examples
     --------
@@ -159,17 +188,20 @@ class ClosestPoints:
     ([[0.25, 0.5, 0.0], [1.0, 0.5, 0.0]], [2.0, 2.0])
     """
 
-    def __init__(self, vertices: ArrayLike, faces: ArrayLike, backend: str = "open3d") -> None:
+    def __init__(self, vertices: ArrayLike, faces: ArrayLike, backend: str = "open3d", *,
+                 spatial_order: bool = True) -> None:
         if backend not in BACKENDS:
             raise ValueError(f"unknown closest-point backend {backend!r} (backends:"
                              f" {', '.join(BACKENDS)})")
         self.vertices = np.ascontiguousarray(vertices, dtype=np.float64)
         self.faces = np.ascontiguousarray(faces, dtype=np.int64)
         self.backend = backend
+        self.spatial_order = spatial_order
         lo, hi = self.vertices.min(axis=0), self.vertices.max(axis=0)
         # float32 is most precise near 0: the search runs about the mesh's middle
         self._shift = 0.5 * (lo + hi)
         self.size = float(np.linalg.norm(hi - lo))
+        self._box = (lo, _SORT_CELLS / max(float(np.max(hi - lo)), 1e-300))
         self._corners = [self.vertices[self.faces[:, k]] for k in range(3)]
         a, b, c = self._corners
         # heights: distance of each corner from the opposite side (a point's distance from
@@ -223,8 +255,10 @@ class ClosestPoints:
         p = np.asarray(xyz, dtype=np.float64)
         shape = p.shape[:-1]
         flat = p.reshape(-1, 3)
-        if 0 < len(flat) <= _CHUNK and self._searchable(flat.min(axis=0), flat.max(axis=0)).all():
-            # the usual case, without copies (min and max are NaN if a coordinate is)
+        if 0 < len(flat) <= _CHUNK and self._searchable(flat.min(), flat.max()).all():
+            # the usual case, without copies (min and max are NaN if a coordinate is; over all
+            # coordinates at once they are 40 times faster than by column, and a coordinate
+            # beyond the reach of any sends the call to the row by row path)
             points, face, bary = self._answer(np.ascontiguousarray(flat))
         else:
             ok = self._searchable(flat, flat).all(axis=1)
@@ -248,6 +282,33 @@ class ClosestPoints:
         return np.isfinite(lo) & np.isfinite(hi)
 
     def _answer(self, p: Array) -> tuple[Array, Index, Array]:
+        order = (self._spatial_order(p) if self.spatial_order and len(p) >= _SORT_FROM
+                 else None)
+        if order is None:
+            return self._answer_in_order(p)
+        q, face, bary = self._answer_in_order(np.take(p, order, axis=0))
+        back = np.empty_like(order)  # np.take is several times faster than fancy indexing
+        back[order] = np.arange(len(order))
+        return (np.take(q, back, axis=0), np.take(face, back),
+                np.take(bary, back, axis=0))
+
+    def _spatial_order(self, p: Array) -> Index | None:
+        """An order of the points ``p`` (finite, (n, 3)) by the Morton keys of their cells
+        in the mesh's bounding box (points beyond it in its outermost cells); None when they
+        are in such an order already (one in eight or fewer leave the cell of the point
+        before, as along a path)."""
+        lo, per_length = self._box
+        cell = np.empty(p.shape, dtype=np.uint16)
+        scaled = (p - lo) * per_length
+        np.clip(scaled, 0, _SORT_CELLS - 1, out=scaled)
+        np.floor(scaled, out=scaled)
+        cell[...] = scaled
+        key = _MORTON[(cell[:, 0] << 10) | (cell[:, 1] << 5) | cell[:, 2]]
+        if np.count_nonzero(key[1:] != key[:-1]) <= len(key) // 8:
+            return None
+        return np.argsort(key, kind="stable")
+
+    def _answer_in_order(self, p: Array) -> tuple[Array, Index, Array]:
         face = self._search(p)
         if len(p) <= _BLOCK:
             return self._refine(p, face)
