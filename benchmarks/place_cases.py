@@ -17,6 +17,9 @@ dense grid covers every theta), made from a known K on seven kinds of surface, t
 affine and similarity, and prints the median time of each group (transform and count of way
 points) beside the baseline's, with the largest relative difference of ||K||^2.
 ``--infeasible`` adds two slow placements whose goals cannot be met (10-30 s each).
+``--bounded N`` adds N random placements through one or two way points under a z bound that
+cuts into their free path (:func:`bounded_cases`; exact and inside, some infeasible): the
+robustness of the general search with bounds, case by case beside the baseline.
 """
 
 from __future__ import annotations
@@ -154,12 +157,45 @@ def random_cases(count: int, seed: int) -> dict:
     return out
 
 
+def bounded_cases(count: int, seed: int) -> dict:
+    """Name -> a function that runs one of ``count`` random placements under a z bound
+    (``--bounded``): a spiral through one or two random points of a sphere, a paraboloid or a
+    cylinder, its z range cut to below 85% of the way points' own optimum's (and reaching 0.1
+    below it, or half way to the paraboloid's vertex), exact or inside. Some are infeasible."""
+    import numpy as np
+
+    from meshmap import make_surface
+    from meshmap.patterns import make_pattern
+    from meshmap.placement import Bound, place
+
+    out = {}
+    pattern = make_pattern("spiral", {"alpha": 0.1, "omega": 1.0})
+    theta_range = (0.0, 2 * math.pi)
+    for i in range(count):
+        rng = np.random.default_rng(seed + 100 + i)
+        kind = ("sphere", "paraboloid", "cylinder")[i % 3]
+        surface = make_surface(kind, {"R": 2.0} if kind == "sphere" else {"a": 1.0})
+        k = 1 + i % 2
+        points = surface.point(rng.normal(scale=0.4, size=(k, 2)))
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            free = place(pattern, surface, points, theta_range=theta_range)
+        z = free.path.points[:, 2]
+        lo, hi = float(z.min()), float(z.max())
+        low = 0.5 * lo if kind == "paraboloid" else lo - 0.1
+        mode = ("exact", "inside")[(i // 3) % 2]
+        out[f"bounded {i}: {kind} k={k} {mode}"] = (
+            lambda s=surface, w=points, b=Bound("z", low, hi - 0.15 * (hi - lo)), m=mode:
+            place(pattern, s, w, [b], theta_range=theta_range, bounds_mode=m))
+    return out
+
+
 def run_cases(seed: int, starts: int, repeat: int, pick: str | None, random: int = 0,
-              infeasible: bool = False) -> dict[str, dict]:
+              infeasible: bool = False, bounded: int = 0) -> dict[str, dict]:
     """Run every case ``repeat`` times; name -> the last run's figures and every run's time."""
     out: dict[str, dict] = {}
     todo = dict(cases(seed, starts), **(infeasible_cases() if infeasible else {}),
-                **random_cases(random, seed))
+                **random_cases(random, seed), **bounded_cases(bounded, seed))
     for name, run in todo.items():
         if pick and pick not in name:
             continue
@@ -183,7 +219,8 @@ def run_cases(seed: int, starts: int, repeat: int, pick: str | None, random: int
 def _baseline(checkout: str, args: argparse.Namespace) -> dict[str, dict]:
     """One pass of the cases on another checkout of meshmap, in a subprocess."""
     cmd = [sys.executable, str(Path(__file__).resolve()), "--json", "--repeat", "1",
-           "--seed", str(args.seed), "--starts", str(args.starts), "--random", str(args.random)]
+           "--seed", str(args.seed), "--starts", str(args.starts), "--random", str(args.random),
+           "--bounded", str(args.bounded)]
     if args.infeasible:
         cmd.append("--infeasible")
     if args.cases:
@@ -218,6 +255,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--json", action="store_true", help="one JSON object per case")
     ap.add_argument("--random", type=int, default=0, metavar="N",
                     help="N random placements through one to three way points besides")
+    ap.add_argument("--bounded", type=int, default=0, metavar="N",
+                    help="N random placements through way points under a z bound besides")
     ap.add_argument("--infeasible", action="store_true",
                     help="two slow infeasible placements besides (10-30 s each)")
     args = ap.parse_args(argv)
@@ -227,13 +266,13 @@ def main(argv: list[str] | None = None) -> int:
 
     if args.json:
         for name, row in run_cases(args.seed, args.starts, args.repeat, args.cases,
-                                   args.random, args.infeasible).items():
+                                   args.random, args.infeasible, args.bounded).items():
             print(json.dumps(dict(row, case=name, module=meshmap.__file__)), flush=True)
         return 0
     ours, theirs = [], []
     for _ in range(args.repeat):  # interleaved: each pass of ours, then one of the baseline
         ours.append(run_cases(args.seed, args.starts, 1, args.cases, args.random,
-                              args.infeasible))
+                              args.infeasible, args.bounded))
         if args.baseline:
             theirs.append(_baseline(args.baseline, args))
     now, before = _merge(ours), _merge(theirs)

@@ -206,6 +206,38 @@ def test_inside_bounds_keep_the_path_inside():
     assert placed.path.points[:, 2].min() >= -1 - 1e-9 and placed.path.points[:, 2].max() <= 2 + 1e-9
 
 
+def test_exact_bounds_are_met_from_the_way_points_own_optimum():
+    """A way point and an exact z range on a cylinder: the screened starts' polish runs off
+    (it once ended "infeasible" with ||K||^2 = 1.25e9); bending the way point's own optimum
+    onto the bounds meets every goal with a K of ordinary size."""
+    cyl = make_surface("cylinder", {"a": 1.0})
+    pattern = make_pattern("spiral", {"alpha": 0.1, "omega": 1.0})
+    point = [[0.9997888996582449, 0.020546438137931198, 1.1699269564582637]]
+    bound = Bound("z", 0.5672400003090977, 1.0945239130358886)
+    r = _place(pattern, cyl, point, [bound], theta_range=(0, 2 * math.pi), bounds_mode="exact")
+    assert r.verdict == "feasible"
+    assert r.max_error <= 1e-9
+    z = r.path.points[:, 2]
+    assert z.min() >= bound.low - 1e-9 and z.max() <= bound.high + 1e-9
+    assert r.norm2 < 2.5
+
+
+def test_least_squares_compromises_equal_to_rounding_are_ranked_by_the_objective():
+    from types import SimpleNamespace
+
+    from meshmap.placement.combination import LEAST_SQUARES
+    from meshmap.tolerances import GOAL_MET
+
+    def key(sse, objective):
+        return LEAST_SQUARES.rank_key(SimpleNamespace(sse=sse, objective=objective), 2.0)
+
+    # the same optimum reached from two starts: its misses differ in the last digits
+    assert key(0.000130113800179143, 21.2) < key(0.00013011380017914154, 2824.0)
+    # misses apart by more than GOAL_MET of the size: the smaller wins, whatever K costs
+    rms = 0.0114
+    assert key(rms**2, 5000.0) < key((rms + 4 * GOAL_MET)**2, 1.0)
+
+
 def test_ordered_waypoints_keep_their_order():
     surface = make_surface("plane", {})
     pattern = make_pattern("spiral", {"omega": 1.0})

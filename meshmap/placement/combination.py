@@ -9,8 +9,9 @@ regime          equations                               solutions ranked by
 constrained     equality constraints; the objective     feasible first (every goal met), then
                 ``p^T Q p`` is minimised subject to      the objective; infeasible ones by their
                 them and to the inequalities            worst miss
-least squares   their misses' sum of squares is the     that sum (the objective breaks ties)
-                objective (with a tiny ``p^T Q p``)
+least squares   their misses' sum of squares is the     that sum (the objective breaks ties,
+                objective (with a tiny ``p^T Q p``)     and misses equal to ``GOAL_MET`` of
+                                                        the size are tied)
 ==============  ======================================  ========================================
 
 ``inside`` bounds stay inequality constraints in both; the other local extremes of an exact
@@ -24,6 +25,8 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from typing import TYPE_CHECKING, ClassVar
+
+import numpy as np
 
 from meshmap.tolerances import GOAL_MET, MOVED_LEAST_SQUARES, POLISH_MET
 
@@ -93,8 +96,13 @@ class LeastSquares(GoalCombination):
     equations_constrained = False
 
     def rank_key(self, sol: Solution, scale: float) -> tuple:
-        """The sum of squared misses, then the objective."""
-        return (sol.sse, sol.objective)
+        """The misses' root sum of squares in steps of ``GOAL_MET`` of the size, then the
+        objective: compromises whose misses differ by rounding (the same least-squares
+        optimum reached from two starts) are told apart by their ``p^T Q p``, not by the
+        rounding."""
+        with np.errstate(invalid="ignore", over="ignore"):
+            step = np.floor(np.sqrt(sol.sse) / (GOAL_MET * scale))
+        return (float(step), sol.objective, sol.sse)
 
     def settled(self, sol: Solution, scale: float) -> bool:
         """Always: the best polished start's refinement is the compromise."""

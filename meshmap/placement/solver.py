@@ -47,7 +47,8 @@ def solve(problem: Problem, seed: int = 0, n_starts: int = STARTS,
     solution's ``optimality`` says which (``certified`` or ``best found`` with why).
     """
     t0 = time.perf_counter()
-    inactive = _bounds_inactive(problem, seed, n_starts, n_polished)
+    free = _without_bounds(problem, seed, n_starts, n_polished)
+    inactive = _bounds_inactive(problem, free)
     if inactive is not None:
         inactive.seconds = time.perf_counter() - t0
         return inactive
@@ -60,26 +61,33 @@ def solve(problem: Problem, seed: int = 0, n_starts: int = STARTS,
             found.seconds = time.perf_counter() - t0
             return found
         why = "no consistent thetas at the dense grid's resolution"
-    solution = _solve_local(problem, seed, n_starts, n_polished)
+    solution = _solve_local(problem, seed, n_starts, n_polished, free)
     solution.optimality = {"status": "best found", "why": why}
     solution.seconds = time.perf_counter() - t0
     return solution
 
 
-def _bounds_inactive(problem: Problem, seed: int, n_starts: int, n_polished: int | None
-                     ) -> Solution | None:
-    """Way points with ``inside`` bounds only: the placement without the bounds, when its path
-    keeps inside them, with the bounds' extremes (None otherwise).
+def _without_bounds(problem: Problem, seed: int, n_starts: int, n_polished: int | None
+                    ) -> Solution | None:
+    """For way points with bounds: the placement through the way points alone (certified
+    where :mod:`.dense` applies), else None."""
+    if not problem.goals or not problem.targets:
+        return None
+    if any(t.waypoint is None for t in problem.targets):
+        return None
+    return solve(dataclasses.replace(problem, goals=[], across=[]), seed, n_starts, n_polished)
+
+
+def _bounds_inactive(problem: Problem, free: Solution | None) -> Solution | None:
+    """Way points with ``inside`` bounds only: the placement without the bounds (``free``),
+    when its path keeps inside them, with the bounds' extremes (None otherwise).
 
     Inside bounds are inequalities: adding them cannot lower the least objective, so an
     optimum of the way points alone that meets them is an optimum with them, and its
     certificate (:mod:`.dense`) carries over. Bounds that are not inactive cost the solve
-    without them on top of the general search."""
-    if not problem.goals or any(g.mode != "below" for g in problem.goals):
+    without them on top of the general search (where it is a start, :func:`_solve_local`)."""
+    if free is None or any(g.mode != "below" for g in problem.goals):
         return None
-    if not problem.targets or any(t.waypoint is None for t in problem.targets):
-        return None
-    free = solve(dataclasses.replace(problem, goals=[], across=[]), seed, n_starts, n_polished)
     bounded = evaluate(problem, free.p, free.target_theta)
     if not problem.met(bounded):
         return None
@@ -87,9 +95,25 @@ def _bounds_inactive(problem: Problem, seed: int, n_starts: int, n_polished: int
         free.optimality or {}, bounds="inactive: the optimum without them keeps inside them"))
 
 
-def _solve_local(problem: Problem, seed: int, n_starts: int, n_polished: int | None
-                 ) -> Solution:
-    """The local searches of :func:`solve` (where the dense method does not apply)."""
+def _from_free(problem: Problem, free: Solution) -> tuple[Solution | None, Solution]:
+    """From the way points' optimum without the bounds: the least-squares compromise of every
+    goal, and, when that compromise meets them all, the constrained refinement from it (else
+    None). A start near the least ``p^T Q p`` whose path is then bent onto the bounds: where
+    the screened starts' polish runs off after goals it cannot meet exactly, this one often
+    meets them all."""
+    compromise = dataclasses.replace(problem, combination=LEAST_SQUARES)
+    least = refine(compromise, evaluate(compromise, free.p, free.target_theta))
+    start = evaluate(problem, least.p, least.target_theta)
+    if not problem.met(start):
+        return None, least
+    refined = refine(problem, start)
+    return (refined if problem.met(refined) else start), least
+
+
+def _solve_local(problem: Problem, seed: int, n_starts: int, n_polished: int | None,
+                 free: Solution | None = None) -> Solution:
+    """The local searches of :func:`solve` (where the dense method does not apply), with the
+    way points' optimum without the bounds (``free``) as one more start where given."""
     t0 = time.perf_counter()
     if n_polished is None:
         n_polished = POLISHED if problem.goals else POLISHED_TARGETS_ONLY
@@ -122,15 +146,19 @@ def _solve_local(problem: Problem, seed: int, n_starts: int, n_polished: int | N
             solution = dataclasses.replace(direct, method="separable")
     polished = [] if solution is not None else sorted(
         (polish(problem, c) for c in chosen), key=lambda x: rank_key(problem, x))
+    least = None
+    if free is not None and solution is None:
+        # the start from the way points' own optimum competes with the polished ones (which
+        # are still refined, from the best, until one meets every goal)
+        solution, least = _from_free(problem, free)
     # a polish that ran off (goals missed by a thousand sizes) is not worth refining
     kept = [c for c in polished if c.violation <= DIVERGED * problem.scale]
     polished = kept or polished[:1]
     # goals no polished start comes near are not met by refining either: straight to the
     # least-squares compromise
-    hopeless = (solution is None and bool(polished)
-                and problem.combination.equations_constrained
+    hopeless = (bool(polished) and problem.combination.equations_constrained
                 and min(c.violation for c in polished) > UNMET * problem.scale)
-    if hopeless:
+    if hopeless and solution is None:
         solution = polished[0]
     # refine the best; while the result misses a goal, the next best too
     for candidate in [] if hopeless else polished:
@@ -148,8 +176,9 @@ def _solve_local(problem: Problem, seed: int, n_starts: int, n_polished: int | N
         tried = [refine(compromise, polish(compromise, c.p)) for c in polished[:2]]
         tried += [refine(compromise, evaluate(compromise, c.p, c.target_theta))
                   for c in polished[:3]]
+        tried += [least] if least is not None else []
         fallback = min(tried, key=lambda x: rank_key(compromise, x))
-        if fallback.sse < solution.sse:
+        if rank_key(compromise, fallback) < rank_key(compromise, solution):
             solution = fallback
     solution.starts = n_starts
     solution.seconds = time.perf_counter() - t0
