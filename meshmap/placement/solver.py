@@ -70,10 +70,16 @@ def solve(problem: Problem, seed: int = 0, n_starts: int = STARTS,
 def _without_bounds(problem: Problem, seed: int, n_starts: int, n_polished: int | None
                     ) -> Solution | None:
     """For way points with bounds: the placement through the way points alone (certified
-    where :mod:`.dense` applies), else None."""
+    where :mod:`.dense` applies), else None. Also None for an over-determined placement with
+    bounds other than ``inside`` ones: the start from it (:func:`_from_free`) is for goals met
+    as constraints, and on Fig. 4 (six way points, four bound sides) it tripled the time for
+    the same compromise."""
     if not problem.goals or not problem.targets:
         return None
     if any(t.waypoint is None for t in problem.targets):
+        return None
+    inside_only = all(g.mode == "below" for g in problem.goals)
+    if not inside_only and not problem.combination.equations_constrained:
         return None
     return solve(dataclasses.replace(problem, goals=[], across=[]), seed, n_starts, n_polished)
 
@@ -95,12 +101,15 @@ def _bounds_inactive(problem: Problem, free: Solution | None) -> Solution | None
         free.optimality or {}, bounds="inactive: the optimum without them keeps inside them"))
 
 
-def _from_free(problem: Problem, free: Solution) -> tuple[Solution | None, Solution]:
-    """From the way points' optimum without the bounds: the least-squares compromise of every
-    goal, and, when that compromise meets them all, the constrained refinement from it (else
-    None). A start near the least ``p^T Q p`` whose path is then bent onto the bounds: where
-    the screened starts' polish runs off after goals it cannot meet exactly, this one often
-    meets them all."""
+def _from_free(problem: Problem, free: Solution) -> tuple[Solution | None, Solution | None]:
+    """From the way points' optimum without the bounds (a start near the least ``p^T Q p``,
+    whose path is bent onto the bounds: where the screened starts' polish runs off after goals
+    it cannot meet exactly, this one often meets them all), the candidate and a compromise.
+
+    The least-squares compromise of every goal is solved from it; when that meets every
+    goal, the constrained refinement from it is the candidate (else None), and the compromise
+    is one more for the least-squares fallback. (Over-determined placements, solved in the
+    least-squares sense, have no such start: :func:`_without_bounds`.)"""
     compromise = dataclasses.replace(problem, combination=LEAST_SQUARES)
     least = refine(compromise, evaluate(compromise, free.p, free.target_theta))
     start = evaluate(problem, least.p, least.target_theta)
@@ -147,7 +156,7 @@ def _solve_local(problem: Problem, seed: int, n_starts: int, n_polished: int | N
     polished = [] if solution is not None else sorted(
         (polish(problem, c) for c in chosen), key=lambda x: rank_key(problem, x))
     least = None
-    if free is not None and solution is None:
+    if free is not None and solution is None and problem.combination.equations_constrained:
         # the start from the way points' own optimum competes with the polished ones (which
         # are still refined, from the best, until one meets every goal)
         solution, least = _from_free(problem, free)
