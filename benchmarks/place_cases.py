@@ -75,6 +75,11 @@ def cases(seed: int, starts: int) -> dict:
         "cone, 6 way points": lambda: place(
             spiral(), make_surface("cone", {"a": 1.0}), read_points(DATA / "paper-fig4-cone.csv"),
             project_waypoints_=True, **kw),
+        "Fig. 4, with its bounds": lambda: place(
+            make_pattern("square_spiral", {"alpha": 1.0, "omega": 5.0}),
+            make_surface("cone", {"a": 1.0}), read_points(DATA / "paper-fig4-cone.csv"),
+            [Bound("z", 1.07, 2.8), Bound("y", -0.67, 1.4)], theta_range=(0, 4 * math.pi),
+            project_waypoints_=True, **kw),
         "sphere, spiral": lambda: place(
             spiral(), sphere, read_points(DATA / "paper-sphere-spiral.csv"),
             project_waypoints_=True, **kw),
