@@ -323,9 +323,10 @@ def test_bounds_at_the_surface_extreme_are_rims_and_met(kind, params, bound, rim
 
 
 def test_a_refinement_that_stalls_off_the_goals_stops_after_two_rounds(monkeypatch):
-    """Two rounds in a row that SLSQP cannot finish and that leave the worst miss where it
-    was end a constrained refinement (an infeasible placement would run all 8 to SLSQP's
-    iteration limit); a start that meets every goal is not cut short."""
+    """Two rounds in a row that leave the worst miss above 90% of the least so far end a
+    constrained refinement, whether SLSQP finished them or stopped at its iteration limit (an
+    infeasible placement would run all 8, most to that limit); a start that meets every goal
+    is not cut short."""
     from types import SimpleNamespace
 
     from meshmap.placement import polish, solver
@@ -357,3 +358,12 @@ def test_a_refinement_that_stalls_off_the_goals_stops_after_two_rounds(monkeypat
     calls.clear()
     polish._polish_tracked(problem, good.p, good.target_theta)
     assert len(calls) == 8  # met from the start: every round runs
+
+    def finished_slsqp(task, z0, d, theta_range, maxiter, ftol):
+        calls.append(1)  # SLSQP says it converged, and the goals are no nearer
+        return SimpleNamespace(x=np.array(z0, dtype=float), status=0)
+
+    monkeypatch.setattr(polish, "_slsqp", finished_slsqp)
+    calls.clear()
+    off = polish._polish_tracked(problem, 0.8 * good.p, good.target_theta)
+    assert not problem.met(off) and len(calls) == 2

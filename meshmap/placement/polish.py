@@ -458,7 +458,7 @@ class _Tracked(_Cached):
 
 
 #: A constrained round "brought the goals no nearer" when its worst miss is above this share
-#: of the round before's; that many such rounds in a row end the tracked polish.
+#: of the least of the rounds before; that many such rounds in a row end the tracked polish.
 STALL = 0.9
 STALLED_ROUNDS = 2
 
@@ -470,9 +470,8 @@ def _polish_tracked(problem: Problem, p: Array, th: Array, rounds: int = 8,
     lo, hi = problem.theta_range
     p_ref = float(np.max(np.linalg.eigvalsh(problem.Q)))
     sol = evaluate(problem, p, th, 0)
-    stalled = 0
+    stalled, nearest = 0, sol.violation
     for it in range(rounds):
-        before = sol.violation
         shifts = target_shifts(problem, p, th)
         exact = _Tracked(problem, sol.extremes, sol.values, shifts, p_ref)
         z0 = np.r_[p, th]
@@ -488,12 +487,13 @@ def _polish_tracked(problem: Problem, p: Array, th: Array, rounds: int = 8,
         if problem.combination.round_settled(moved, sol, problem.scale, step=MOVED_TRACKED,
                                              converged=res.status == 0):
             break
-        # rounds that the solver could not finish and that brought the goals no nearer,
+        # rounds that brought the goals no nearer than the nearest round so far,
         # STALLED_ROUNDS in a row: the goals are out of this start's reach (an infeasible
-        # placement would otherwise run every round to the iteration limit)
-        stuck = (problem.combination.equations_constrained and res.status != 0
-                 and not problem.met(sol) and sol.violation > STALL * before)
+        # placement would otherwise run every round, most to the iteration limit)
+        stuck = (problem.combination.equations_constrained and not problem.met(sol)
+                 and sol.violation > STALL * nearest)
         stalled = stalled + 1 if stuck else 0
+        nearest = min(nearest, sol.violation)
         if stalled == STALLED_ROUNDS:
             break
     return sol
