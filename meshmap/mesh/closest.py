@@ -15,9 +15,9 @@ the same part of the BVH and read the same triangles, which stay in the cache
 (``benchmarks/bench_mesh_queries.py`` times it). The answers are the same, bit for bit.
 Queries along a path are in such an order already and are answered as given.
 
-libigl's ``AABB`` (float64 throughout, single-threaded) is the other backend; the benchmark
-``benchmarks/bench_mesh_queries.py`` times both and Open3D is the default because it measures
-faster (see ``docs/dependencies.md``).
+libigl's ``AABB`` (float64 throughout, its search threaded too) is the other backend; the
+benchmark ``benchmarks/bench_mesh_queries.py`` times both and Open3D is the default because it
+measures faster at a path's few thousand queries (see ``docs/dependencies.md``).
 
 What float32 search leaves open: when two parts of the mesh that share no vertex (two sheets
 of a thin part) are within float32's resolution (about 1e-7 of the mesh's size) of being
