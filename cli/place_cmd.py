@@ -158,6 +158,9 @@ def summary(r: dict) -> str:
         (f"  verdict     {pl['verdict']}: {pl['equations']} equations,"
          f" {pl['dof']} degrees of freedom"),
     ]
+    conflicts = (pl.get("optimality") or {}).get("infeasible")
+    if conflicts:
+        lines.append(f"  why         {conflicts}")
     for i, row in enumerate(pl["K"]):
         cells = "  ".join(f"{v:>12.6g}" for v in row)
         lines.append(f"  {'K' if i == 0 else '':<10}  [{cells} ]")

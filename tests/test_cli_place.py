@@ -379,3 +379,20 @@ def test_summary_says_the_certificate_and_that_inside_bounds_are_inactive(tmp_pa
     line = next(line for line in out.splitlines() if line.startswith("  optimality"))
     assert "certified global optimum at resolution" in line
     assert line.endswith("; the bounds are inactive at it")
+
+
+def test_a_way_point_beyond_an_inside_bound_is_infeasible_and_says_why(tmp_path, capsys):
+    """The path passes through its way points: one above the z max that it must keep makes
+    the placement infeasible before any search; the summary says which and by how much."""
+    wp = write_points(tmp_path / "wp.csv", [[0.0, 1.0, 0.5]])  # on the unit cylinder
+    args = ("place", "--surface", "cylinder", "--param", "a=1", "--pattern", "spiral",
+            "--theta", "0:2pi",
+            "--waypoints", wp, "--bounds", "z=-1:0.4", "--bounds-mode", "inside", *FAST)
+    code, out, err = run(capsys, *args, "--json")
+    assert code == 0, err
+    pl = json.loads(out)["placement"]
+    assert pl["verdict"] == "infeasible"
+    assert pl["optimality"]["infeasible"] == ("way point 1 is 0.1 above the z max 0.4 that the"
+                                              " path must keep")
+    code, out, err = run(capsys, *args)
+    assert "  why         way point 1 is 0.1 above the z max 0.4" in out

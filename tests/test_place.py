@@ -367,3 +367,32 @@ def test_a_refinement_that_stalls_off_the_goals_stops_after_two_rounds(monkeypat
     calls.clear()
     off = polish._polish_tracked(problem, 0.8 * good.p, good.target_theta)
     assert not problem.met(off) and len(calls) == 2
+
+
+def test_a_way_point_beyond_a_bound_skips_the_constrained_refinements(monkeypatch):
+    """A way point above the z max of an inside bound: infeasible, known before the search,
+    so no constrained refinement runs (each would walk SLSQP to its limit); the compromise is
+    the least-squares one, as when the refinements ran."""
+    from meshmap.placement import solver
+
+    cyl = make_surface("cylinder", {"a": 1.0})
+    pattern = make_pattern("spiral", {"alpha": 0.1, "omega": 1.0})
+    kwargs = dict(theta_range=(0, 2 * math.pi), bounds_mode="inside")
+    refined = []
+    refine = solver.refine
+
+    def spy(pr, sol):
+        refined.append(pr.combination.name if pr.goals else "free")
+        return refine(pr, sol)
+
+    monkeypatch.setattr(solver, "refine", spy)
+    r = _place(pattern, cyl, [[0.0, 1.0, 0.5]], [Bound("z", -1, 0.4)], **kwargs)
+    assert r.verdict == "infeasible"
+    assert r.optimality["infeasible"].startswith("way point 1 is 0.1 above the z max 0.4")
+    assert "constrained" not in refined and "least squares" in refined
+    # the way point is 0.1 beyond the bound: between them the misses' squares are at least
+    # 0.1^2 / 2; the compromise found meets the way point and misses the bound by 0.1, as the
+    # refinements' did
+    assert 0.005 <= r.E_cd <= 0.01 * (1 + 1e-6)
+    inside = _place(pattern, cyl, [[0.0, 1.0, 0.3]], [Bound("z", -1, 0.4)], **kwargs)
+    assert "infeasible" not in (inside.optimality or {})

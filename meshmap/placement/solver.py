@@ -12,6 +12,7 @@ import numpy as np
 
 from meshmap.placement import dense, targets
 from meshmap.placement.combination import LEAST_SQUARES
+from meshmap.placement.goals import AXES
 from meshmap.placement.polish import polish, refine
 from meshmap.placement.problem import (
     Array,
@@ -30,6 +31,10 @@ from meshmap.tolerances import DIVERGED, NEAR_FEASIBLE, SAME_START, UNMET
 STARTS = 32
 POLISHED = 3
 POLISHED_TARGETS_ONLY = 12
+#: A way point beyond a bound side the whole path keeps by more than this fraction of the size
+#: makes the placement infeasible, known before any search (a thousand times the tolerance of
+#: a met goal: the path meets a way point only to that tolerance).
+CONFLICT = 1e-6
 
 
 def solve(problem: Problem, seed: int = 0, n_starts: int = STARTS,
@@ -61,10 +66,32 @@ def solve(problem: Problem, seed: int = 0, n_starts: int = STARTS,
             found.seconds = time.perf_counter() - t0
             return found
         why = "no consistent thetas at the dense grid's resolution"
-    solution = _solve_local(problem, seed, n_starts, n_polished, free)
+    conflicts = way_point_conflicts(problem)
+    solution = _solve_local(problem, seed, n_starts, n_polished, free, bool(conflicts))
     solution.optimality = {"status": "best found", "why": why}
+    if conflicts:
+        solution.optimality["infeasible"] = "; ".join(conflicts)
     solution.seconds = time.perf_counter() - t0
     return solution
+
+
+def way_point_conflicts(problem: Problem) -> list[str]:
+    """Way points whose own x, y or z breaks a bound side that the whole path must keep (an
+    inside bound, or an exact bound, whose extreme is the path's), by more than
+    :data:`CONFLICT` of the size: no placement through them meets it. In words."""
+    out = []
+    for i, t in enumerate(problem.targets, 1):
+        if t.waypoint is None:
+            continue
+        for g in problem.goals:
+            if g.column >= len(AXES) or g.mode not in ("below", "equal"):
+                continue
+            excess = g.side * (float(t.waypoint.projected[g.column]) - g.value)
+            if excess > CONFLICT * problem.scale:
+                out.append(f"way point {i} is {excess:.3g} {'above' if g.side > 0 else 'below'}"
+                           f" the {AXES[g.column]} {'max' if g.side > 0 else 'min'}"
+                           f" {g.value:.6g} that the path must keep")
+    return out
 
 
 def _without_bounds(problem: Problem, seed: int, n_starts: int, n_polished: int | None
@@ -120,9 +147,11 @@ def _from_free(problem: Problem, free: Solution) -> tuple[Solution | None, Solut
 
 
 def _solve_local(problem: Problem, seed: int, n_starts: int, n_polished: int | None,
-                 free: Solution | None = None) -> Solution:
+                 free: Solution | None = None, infeasible: bool = False) -> Solution:
     """The local searches of :func:`solve` (where the dense method does not apply), with the
-    way points' optimum without the bounds (``free``) as one more start where given."""
+    way points' optimum without the bounds (``free``) as one more start where given;
+    ``infeasible`` (known beforehand: :func:`way_point_conflicts`) goes straight to the
+    least-squares compromise."""
     t0 = time.perf_counter()
     if n_polished is None:
         n_polished = POLISHED if problem.goals else POLISHED_TARGETS_ONLY
@@ -166,7 +195,7 @@ def _solve_local(problem: Problem, seed: int, n_starts: int, n_polished: int | N
     # goals no polished start comes near are not met by refining either: straight to the
     # least-squares compromise
     hopeless = (bool(polished) and problem.combination.equations_constrained
-                and min(c.violation for c in polished) > UNMET * problem.scale)
+                and (infeasible or min(c.violation for c in polished) > UNMET * problem.scale))
     if hopeless and solution is None:
         solution = polished[0]
     # refine the best; while the result misses a goal, the next best too
