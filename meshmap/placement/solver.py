@@ -50,6 +50,12 @@ def solve(problem: Problem, seed: int = 0, n_starts: int = STARTS,
     Where :mod:`.dense` applies (way points alone, affine or similarity K, at most as many
     way points as parameters), its certified global optimum is returned instead; the
     solution's ``optimality`` says which (``certified`` or ``best found`` with why).
+
+    Way points with bounds: the way points alone are placed first; that optimum is returned
+    when the bounds are inside ones it keeps (:func:`_bounds_inactive`), else it is one more
+    start (:func:`_from_free`). A way point beyond a bound side the whole path keeps
+    (:func:`way_point_conflicts`) makes the placement infeasible before the search, said in
+    ``optimality["infeasible"]``.
     """
     t0 = time.perf_counter()
     free = _without_bounds(problem, seed, n_starts, n_polished)
