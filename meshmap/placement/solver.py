@@ -144,12 +144,13 @@ def _from_free(problem: Problem, free: Solution) -> tuple[Solution | None, Solut
     is one more for the least-squares fallback. (Over-determined placements, solved in the
     least-squares sense, have no such start: :func:`_without_bounds`.)"""
     compromise = dataclasses.replace(problem, combination=LEAST_SQUARES)
+    # a solution's misses do not depend on how the goals are combined: the compromise is
+    # the constrained refinement's start as it is
     least = refine(compromise, evaluate(compromise, free.p, free.target_theta))
-    start = evaluate(problem, least.p, least.target_theta)
-    if not problem.met(start):
+    if not problem.met(least):
         return None, least
-    refined = refine(problem, start)
-    return (refined if problem.met(refined) else start), least
+    refined = refine(problem, least)
+    return (refined if problem.met(refined) else least), least
 
 
 def _solve_local(problem: Problem, seed: int, n_starts: int, n_polished: int | None,
@@ -218,8 +219,7 @@ def _solve_local(problem: Problem, seed: int, n_starts: int, n_polished: int | N
         # from the best two polished starts polished again in the least-squares sense, and from
         # the best three refined as they are (their basins differ: any may be the best)
         tried = [refine(compromise, polish(compromise, c.p)) for c in polished[:2]]
-        tried += [refine(compromise, evaluate(compromise, c.p, c.target_theta))
-                  for c in polished[:3]]
+        tried += [refine(compromise, c) for c in polished[:3]]
         tried += [least] if least is not None else []
         fallback = min(tried, key=lambda x: rank_key(compromise, x))
         if rank_key(compromise, fallback) < rank_key(compromise, solution):
