@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import sys
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -396,3 +397,21 @@ def test_a_way_point_beyond_a_bound_skips_the_constrained_refinements(monkeypatc
     assert 0.005 <= r.E_cd <= 0.01 * (1 + 1e-6)
     inside = _place(pattern, cyl, [[0.0, 1.0, 0.3]], [Bound("z", -1, 0.4)], **kwargs)
     assert "infeasible" not in (inside.optimality or {})
+
+
+def test_the_bounded_benchmark_cases_meet_their_bounds():
+    """``place_cases.py --bounded``: the cases are well formed, and a feasible one (the
+    cylinder's exact z range through one way point, once reported infeasible) meets its
+    bounds on the written path and passes its way point."""
+    import place_cases
+
+    cases = place_cases.bounded_cases(3, 0)
+    assert list(cases) == ["bounded 0: sphere k=1 exact", "bounded 1: paraboloid k=2 exact",
+                           "bounded 2: cylinder k=1 exact"]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        r = cases["bounded 2: cylinder k=1 exact"]()
+    assert r.verdict == "feasible" and r.max_error <= 1e-9
+    z = r.path.points[:, 2]
+    for b in r.bounds:
+        assert abs((z.max() if b["side"] == "max" else z.min()) - b["target"]) <= 1e-9
