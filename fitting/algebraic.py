@@ -23,7 +23,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from meshmap.fitting.chunks import over_chunks
+from meshmap.chunks import over_chunks
 
 Array = np.ndarray
 

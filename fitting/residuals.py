@@ -38,8 +38,8 @@ from collections.abc import Callable
 import numpy as np
 
 from meshmap.analytic import AnalyticSurface
+from meshmap.chunks import over_chunks
 from meshmap.fitting import distances
-from meshmap.fitting.chunks import over_chunks
 
 Array = np.ndarray
 

@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 from scipy.optimize import least_squares
 
+from meshmap.chunks import over_chunks, workers
 from meshmap.fitting import algebraic
-from meshmap.fitting.chunks import over_chunks, workers
 from meshmap.fitting.lm import levenberg_marquardt
 from meshmap.numerics import finite_rows
 

@@ -1,11 +1,12 @@
-"""Passes over every point of a large cloud: cache-sized chunks, on every core.
+"""Passes over many rows: cache-sized chunks, on every core.
 
-A pass over millions of points (the scatter matrix, the final distances) is memory-bound:
+A pass over millions of points (a fit's scatter matrix and final distances) or over the
+hundred thousand cells of a dense grid (:mod:`meshmap.placement.dense`) is memory-bound:
 numpy temporaries of a whole million-row chunk miss the caches, and one thread leaves the
 other cores idle. Chunks of :data:`CHUNK` rows keep the temporaries in cache, and a thread
 pool works on several at once (numpy releases the GIL inside its loops). Results come back
-in chunk order, so sums over them are the same whatever the threads' timing: the fit stays
-deterministic.
+in chunk order, so sums over them are the same whatever the threads' timing: the results
+are deterministic.
 """
 
 from __future__ import annotations
