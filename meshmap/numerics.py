@@ -39,12 +39,12 @@ def solve_spd_many(S: Array, b: Array) -> tuple[Array, Array]:
     ----------
     S : (n, n, N) array
         The matrices, the systems' index last (only the lower triangle is read).
-    b : (n, N) array
-        The right-hand sides.
+    b : (n, N) or (n, r, N) array
+        The right-hand sides (``r`` of them per system).
 
     Returns
     -------
-    x : (n, N) array
+    x : array shaped as ``b``
         The solutions; 0 where a system is not numerically positive definite.
     pivots : (n, N) array
         The factorisation's pivots ``L_jj^2``: a system is positive definite when all of its
@@ -85,7 +85,7 @@ def solve_spd_many(S: Array, b: Array) -> tuple[Array, Array]:
                 acc -= L[k][i] * x[k]
             x[i] = acc / L[i][i]
     out = np.array(x)
-    out[:, ~np.all(pivots > 0, axis=0)] = 0.0
+    out[..., ~np.all(pivots > 0, axis=0)] = 0.0
     return out, pivots
 
 

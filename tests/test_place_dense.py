@@ -213,3 +213,88 @@ def test_active_inside_bounds_are_searched_with_the_bounds():
     assert bounded.verdict == "feasible"
     assert bounded.path.points[:, 2].max() <= top + 1e-9 * sphere.size
     assert bounded.norm2 >= free.norm2 * (1 - 1e-12)  # a constraint more: never lower
+
+
+# the grid's pieces against plain numpy -------------------------------------------------------
+
+def _problem(transform: str, objective: str):
+    from meshmap.placement import transform_family
+    from meshmap.placement.problem import Problem
+
+    tr = transform_family(transform)
+    Q, q0 = tr.objective(objective)
+    return Problem(pattern=make_pattern("spiral", {"alpha": 0.3, "omega": 1.0}),
+                   surface=make_surface("plane", {}), transform=tr, Q=Q, q0=q0,
+                   theta_range=(0, 4 * math.pi), targets=[], goals=[], samples=200)
+
+
+@pytest.mark.parametrize("transform, objective",
+                         [("affine", "paper"), ("affine", "shape"), ("similarity", "paper")])
+def test_free_objective_matches_numpy(transform, objective):
+    """``F = y^T S^-1 y``, ``S = B Q^-1 B^T``, over a batch of thetas: the affine K under
+    ||K||^2 solves one system per coordinate of the targets, the others the whole one; both
+    as numpy's solve does, and NaN where the way points are dependent
+    (``det(S / (tr S / 2k)) <= 1e-12``: two on one pattern point, three nearly in line)."""
+    from meshmap.placement.dense import _free_F, _row_block
+
+    pr = _problem(transform, objective)
+    Qinv = np.linalg.inv(pr.Q)
+    assert (_row_block(pr, Qinv) is not None) == (objective == "paper" and transform == "affine")
+    rng = np.random.default_rng(5)
+    k = pr.transform.size // 2
+    y = rng.normal(size=(k, 2))
+    theta = rng.uniform(0, 4 * math.pi, size=(2000, k))
+    theta[:10, 1] = theta[:10, 0]  # dependent: one point twice
+    got = _free_F(pr, Qinv, theta, y)
+    B = pr.transform.basis(pr.pattern(theta)).reshape(len(theta), 2 * k, -1)
+    S = B @ Qinv @ np.swapaxes(B, 1, 2)
+    scale = np.trace(S, axis1=1, axis2=2) / (2 * k)
+    dependent = np.linalg.det(S / scale[:, None, None]) <= 1e-12
+    assert np.all(dependent[:10]) and not np.all(dependent)
+    want = np.einsum("i,ni->n", y.ravel(), np.linalg.solve(S[~dependent],
+                                                         y.ravel()[None, :, None])[..., 0])
+    assert np.array_equal(np.isnan(got), dependent)
+    np.testing.assert_allclose(got[~dependent], want, rtol=1e-9)
+
+
+def test_kept_minima_against_a_loop():
+    """A kept cell is a minimum when no kept neighbour (of the 3^m - 1 around it) whose
+    projected thetas lie within 3 cells of its own has a smaller F: the vectorised grid
+    against a loop over every pair."""
+    from itertools import product
+
+    from meshmap.placement.dense import _kept_minima
+
+    rng = np.random.default_rng(11)
+    n, m, h = 9, 3, 0.1
+    idx = np.sort(rng.choice(n**m, size=500, replace=False))
+    cells = np.stack(np.unravel_index(idx, (n,) * m), axis=-1)
+    # thetas near the cell's centre, a fifth of them on another branch, far away
+    z = np.concatenate([(cells + 0.5) * h, rng.uniform(0, 1, size=(len(idx), 1))], axis=1)
+    z[rng.random(len(idx)) < 0.2] += 1.0
+    F = rng.random(len(idx))
+    F[:5] = np.inf  # kept cells whose base points do not fix K
+    where = {tuple(c): i for i, c in enumerate(cells)}
+    want = []
+    for i, c in enumerate(cells):
+        if not np.isfinite(F[i]):
+            continue
+        better = False
+        for step in product((-1, 0, 1), repeat=m):
+            j = where.get(tuple(c + step)) if any(step) else None
+            if j is not None and np.max(np.abs(z[j] - z[i])) <= 3 * h and F[j] < F[i]:
+                better = True
+        if not better:
+            want.append(i)
+    assert _kept_minima(idx, z, F, n, m, h) == want
+
+
+def test_the_cover_is_the_same_on_one_core(monkeypatch):
+    """The grid's chunks run on every core; each cell's result depends on its cell only, so
+    one thread gives the same placement to the bit."""
+    import meshmap.chunks
+
+    both = _fig3(0)
+    monkeypatch.setattr(meshmap.chunks, "workers", lambda: 1)
+    one = _fig3(0)
+    assert np.array_equal(one.K, both.K) and one.optimality == both.optimality

@@ -35,3 +35,18 @@ def test_systems_not_positive_definite_are_flagged_and_zero():
     x, pivots = solve_spd_many(S, np.ones((2, 4)))
     assert np.all(pivots > 0, axis=0).tolist() == [True, False, False, False]
     assert np.allclose(x[:, 0], [0.5, 1.0]) and np.all(x[:, 1:] == 0)
+
+
+def test_several_right_hand_sides_at_once():
+    rng = np.random.default_rng(7)
+    N, n, r = 300, 3, 2
+    A = rng.normal(size=(N, n, n))
+    S = A @ np.swapaxes(A, 1, 2) + 1e-2 * np.eye(n)
+    S[0] = -np.eye(n)  # one system not positive definite: all of its solutions are 0
+    b = rng.normal(size=(n, r, N))
+    x, pivots = solve_spd_many(np.moveaxis(S, 0, -1), b)
+    assert x.shape == b.shape
+    for j in range(r):
+        one, piv = solve_spd_many(np.moveaxis(S, 0, -1), b[:, j])
+        assert np.array_equal(x[:, j], one) and np.array_equal(pivots, piv)
+    assert np.all(x[..., 0] == 0)

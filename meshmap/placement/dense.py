@@ -31,6 +31,7 @@ import dataclasses
 
 import numpy as np
 
+from meshmap.chunks import over_chunks
 from meshmap.numerics import solve_spd_many
 from meshmap.placement import targets
 from meshmap.placement.problem import Array, Problem, Solution
@@ -39,10 +40,13 @@ from meshmap.placement.problem import Array, Problem, Solution
 #: way points of the constrained case (by the count of base way points).
 FREE_GRID = {1: 4096, 2: 384, 3: 64}
 BASE_GRID = {2: 384, 3: 48}
-#: Grid points evaluated at once (memory: a few hundred bytes each).
-CHUNK = 1 << 17
-#: Samples of the pattern for the raster of the membership test.
+#: Grid cells evaluated at once (and projected, in the constrained case): a few hundred bytes
+#: of temporaries each, so that a chunk's fit in the caches; the chunks run on every core.
+CELLS = 1 << 14
+#: Samples of the pattern for the raster of the membership test, and the raster's cells
+#: along its longer side.
 CURVE_SAMPLES = 1 << 14
+RASTER = 512
 #: Gauss-Newton steps of the projection onto the consistent set, and its acceptance (of the
 #: pattern's extent).
 PROJECTION_STEPS = 5
@@ -171,10 +175,13 @@ def _free_minima(pr: Problem, Qinv: Array, y: Array) -> tuple[list[Array], int, 
     axis, h = _axis(pr, n)
     total = n**k
     F = np.empty(total)
-    for start in range(0, total, CHUNK):
-        idx = np.arange(start, min(total, start + CHUNK))
-        theta = axis[np.stack(np.unravel_index(idx, (n,) * k), axis=-1)]
-        F[idx] = _free_F(pr, Qinv, theta, y)
+
+    def cells(start: int, stop: int) -> None:
+        theta = axis[np.stack(np.unravel_index(np.arange(start, stop), (n,) * k), axis=-1)]
+        F[start:stop] = _free_F(pr, Qinv, theta, y)
+
+    for _ in over_chunks(total, cells, chunk=CELLS):
+        pass
     F = F.reshape((n,) * k)
     picks = _grid_local_minima(F, np.isfinite(F))
     picks = picks[np.argsort(F.ravel()[picks])][:DESCENDED]
@@ -226,8 +233,23 @@ def _free_F(pr: Problem, Qinv: Array, theta: Array, y: Array) -> Array:
     """``F(theta) = y^T S^-1 y`` for thetas (N, k); NaN where the way points are dependent
     (``det(S / (tr S / 2k)) <= 1e-12``)."""
     N, k = theta.shape
+    r = pr.pattern(theta)  # (N, k, 2)
+    block = _row_block(pr, Qinv)
+    if block is not None:  # S = G (x) I: one k x k system for both coordinates of the targets
+        Rt = np.stack([r[..., 0].T, r[..., 1].T, np.ones((k, N))])  # (3, k, N): (u, v, 1)
+        Ct = np.einsum("ab,bkn->akn", block, Rt)
+        G = np.empty((k, k, N))
+        for i in range(k):
+            for j in range(i + 1):
+                G[i, j] = np.einsum("an,an->n", Ct[:, i], Rt[:, j])
+        w, pivots = solve_spd_many(G, np.repeat(y[:, :, None], N, axis=2))
+        F = np.einsum("ic,icn->n", y, w)
+        diag = sum(G[i, i] for i in range(k))
+        with np.errstate(all="ignore"):
+            ok = np.all(pivots > 0, axis=0) & (np.prod(pivots / (diag / k), axis=0) ** 2 > 1e-12)
+        return np.where(ok, F, np.nan)
     n2 = 2 * k
-    B = pr.transform.basis(pr.pattern(theta)).reshape(N, n2, pr.transform.size)
+    B = pr.transform.basis(r).reshape(N, n2, pr.transform.size)
     Bt = np.ascontiguousarray(np.moveaxis(B, 0, -1))  # (2k, size, N): the rows' index last
     Ct = Qinv.T @ Bt  # (B Q^-1)^T row by row
     S = np.empty((n2, n2, N))  # B Q^-1 B^T, its lower triangle
@@ -239,6 +261,20 @@ def _free_F(pr: Problem, Qinv: Array, theta: Array, y: Array) -> Array:
         scale = sum(S[i, i] for i in range(n2)) / n2
         ok = np.all(pivots > 0, axis=0) & (np.prod(pivots / scale, axis=0) > 1e-12)
     return np.where(ok, y.ravel() @ w, np.nan)
+
+
+def _row_block(pr: Problem, Qinv: Array) -> Array | None:
+    """The 3 x 3 block of ``Q^-1`` on each row ``(m_i1, m_i2, t_i)`` of an affine K when the
+    two rows are alike and apart (as for ``||K||^2``), else None: each row of K then meets
+    its coordinate of the targets on its own, with the same matrix ``G = R Q1 R^T``
+    (``R``: the rows ``(u_i, v_i, 1)`` of the pattern's points)."""
+    if pr.transform.size != 6 or pr.transform.row_slices is None:
+        return None
+    first, second = pr.transform.row_slices
+    block = Qinv[first, first]
+    if np.array_equal(Qinv[second, second], block) and not np.any(Qinv[first, second]):
+        return block
+    return None
 
 
 # the constrained case --------------------------------------------------------------------
@@ -294,7 +330,7 @@ class _Distance:
     transform of a raster of the pattern's dense samples, less a cell's diagonal and half
     the samples' spacing."""
 
-    def __init__(self, samples: Array, step: float, cells: int = 1024) -> None:
+    def __init__(self, samples: Array, step: float, cells: int) -> None:
         from scipy.ndimage import distance_transform_edt
 
         self.lo = samples.min(axis=0)
@@ -339,7 +375,7 @@ def _constrained_minima(pr: Problem, y: Array):
     ts = np.linspace(lo, hi, CURVE_SAMPLES)
     curve = pr.pattern(ts)
     step = float(np.max(np.linalg.norm(np.diff(curve, axis=0), axis=-1)))
-    distance = _Distance(curve, step)
+    distance = _Distance(curve, step, RASTER)
     # within a cell each base theta is at most h/2 from its centre, so q_j moves at most
     # sum_i |Lambda_ji| (h/2) max |r'| over the cell i (the fastest of fine samples in it,
     # plus their spacing's worth of the next: a bound for the pattern's smooth pieces)
@@ -348,11 +384,15 @@ def _constrained_minima(pr: Problem, y: Array):
     cell_speed = np.maximum(speed[:-1], speed[1:]).reshape(n, 32).max(axis=1) * 1.05
     reach = 0.5 * h * cell_speed  # (n,)
     norms = [np.array([np.linalg.norm(c, 2) for c in row]) for row in coef]
-    r_axis = pr.pattern(axis)  # (n, 2)
-    total = n**m
-    kept_idx, kept_q = [], []
-    for start in range(0, total, CHUNK):
-        idx = np.arange(start, min(total, start + CHUNK))
+    r_axis, d_axis = pr.pattern.value_and_derivative(axis)  # (n, 2) each
+    d_curve = pr.pattern.derivative(ts)
+    extent = float(np.ptp(curve, axis=0).max())
+    met_within = PROJECTED_NEAR * max(extent, 1e-300) * 1e3
+
+    def cells(start: int, stop: int) -> tuple[Array, Array, Array]:
+        """The chunk's cells that pass the test, projected onto the set: their flat
+        indices, thetas (base first) and ``F``, for those whose projection met the set."""
+        idx = np.arange(start, stop)
         ijk = np.stack(np.unravel_index(idx, (n,) * m), axis=-1)
         r = r_axis[ijk]  # (N, m, 2)
         ok = np.ones(len(idx), dtype=bool)
@@ -361,24 +401,26 @@ def _constrained_minima(pr: Problem, y: Array):
             q = sum(r[:, i] @ row[i].T for i in range(m))
             ok &= distance.lower(q) <= reach[ijk] @ nrm
             qs.append(q)
-        kept_idx.append(idx[ok])
-        kept_q.append(np.stack([q[ok] for q in qs], axis=1))
-    idx = np.concatenate(kept_idx)
+        idx, ijk = idx[ok], ijk[ok]
+        if not len(idx):
+            return idx, np.empty((0, k)), np.empty(0)
+        q = np.stack([q[ok] for q in qs], axis=1)  # (N, k - m, 2)
+        # the other thetas: the nearest pattern sample to each q (then Gauss-Newton), where
+        # the pattern's points and derivatives are known, as they are at the cells' centres
+        sample = distance.nearest_sample(q.reshape(-1, 2)).reshape(len(idx), k - m)
+        known = (np.concatenate([r_axis[ijk], curve[sample]], axis=1),
+                 np.concatenate([d_axis[ijk], d_curve[sample]], axis=1))
+        z, miss, points = _project(pr, np.concatenate([axis[ijk], ts[sample]], axis=1), coef,
+                                   start=known)
+        good = miss <= met_within
+        return idx[good], z[good], _constrained_F(pr, z[good], y, base, others, points[good])
+
+    parts = list(over_chunks(n**m, cells, chunk=CELLS))
+    idx = np.concatenate([p[0] for p in parts])
     if not len(idx):
         return [], n, h, base
-    q = np.concatenate(kept_q)  # (N, k - m, 2)
-    # the other thetas: the nearest pattern sample to each q (then Gauss-Newton)
-    nearest = distance.nearest_sample(q.reshape(-1, 2))
-    th_other = ts[nearest].reshape(len(idx), k - m)
-    th_base = axis[np.stack(np.unravel_index(idx, (n,) * m), axis=-1)]
-    z = np.concatenate([th_base, th_other], axis=1)
-    z, miss = _project(pr, z, coef)
-    extent = float(np.ptp(curve, axis=0).max())
-    good = miss <= PROJECTED_NEAR * max(extent, 1e-300) * 1e3
-    idx, z = idx[good], z[good]
-    if not len(idx):
-        return [], n, h, base
-    F = _constrained_F(pr, z, y, base, others)
+    z = np.concatenate([p[1] for p in parts])
+    F = np.concatenate([p[2] for p in parts])
     picks = _kept_minima(idx, z, F, n, m, h)
     picks = np.array(picks)[np.argsort(F[picks])][:DESCENDED]
     z, F = _descend(pr, z[picks], F[picks], y, base, others, coef, h)
@@ -433,23 +475,28 @@ def _least_norm(a: list[list[Array]], e: list[Array], g: Array) -> Array:
     return np.where(np.isfinite(steps), steps, 0.0)
 
 
-def _project(pr: Problem, z: Array, coef: list[list[Array]],
-             steps: int = PROJECTION_STEPS) -> tuple[Array, Array]:
+def _project(pr: Problem, z: Array, coef: list[list[Array]], steps: int = PROJECTION_STEPS,
+             start: tuple[Array, Array] | None = None) -> tuple[Array, Array, Array]:
     """Gauss-Newton (minimum-norm steps) of every row of ``z = [base thetas, other thetas]``
-    onto ``r(theta_j) = q_j(theta_base)``; the thetas and the remaining miss (max norm).
-    A row stops once its miss is at ``SETTLED_MISS`` of the surface's size (its next steps
-    would move it by rounding only)."""
+    onto ``r(theta_j) = q_j(theta_base)``; the thetas, the remaining miss (max norm) and the
+    pattern's points at the thetas returned. ``start``: the pattern's points and derivatives
+    at ``z`` when known. A row stops once its miss is at ``SETTLED_MISS`` of the surface's
+    size (its next steps would move it by rounding only)."""
     lo, hi = pr.theta_range
     z = z.copy()
     miss = np.full(len(z), np.inf)
+    points = np.empty(z.shape + (2,))
     rows = np.arange(len(z))
     settled = (SETTLED_MISS * pr.scale) ** 2
     for done in range(steps + 1):
         zr = z[rows]
-        if done == steps:
+        if done == 0 and start is not None:
+            r, dr = start
+        elif done == steps:
             r, dr = pr.pattern(zr), None
         else:  # the derivative with the points: one evaluation of the pattern's trigonometry
             r, dr = pr.pattern.value_and_derivative(zr)
+        points[rows] = r
         g = _misses(r, coef)  # (N, nj, 2)
         squared = np.max(g[..., 0] ** 2 + g[..., 1] ** 2, axis=-1)
         miss[rows] = np.sqrt(squared)
@@ -459,7 +506,7 @@ def _project(pr: Problem, z: Array, coef: list[list[Array]],
         rows, zr, g = rows[going], zr[going], g[going]
         a, e = _blocks(dr[going], coef)
         z[rows] = np.clip(zr - _least_norm(a, e, g), lo, hi)
-    return z, miss
+    return z, miss, points
 
 
 def _misses(r: Array, coef: list[list[Array]]) -> Array:
@@ -469,10 +516,13 @@ def _misses(r: Array, coef: list[list[Array]]) -> Array:
                      for j in range(len(coef))], axis=1)
 
 
-def _constrained_F(pr: Problem, z: Array, y: Array, base: list[int], others: list[int]) -> Array:
+def _constrained_F(pr: Problem, z: Array, y: Array, base: list[int], others: list[int],
+                   points: Array | None = None) -> Array:
     """``p^T Q p`` of K fixed by the base way points at thetas ``z`` (N, k) (base first);
-    inf where their pattern points do not fix K."""
-    p, ok = _base_p(pr, pr.pattern(z[:, : len(base)]), y[base])
+    inf where their pattern points do not fix K. ``points``: the pattern's points at ``z``
+    when known."""
+    m = len(base)
+    p, ok = _base_p(pr, pr.pattern(z[:, :m]) if points is None else points[:, :m], y[base])
     F = np.einsum("ni,ij,nj->n", p, pr.Q, p)
     return np.where(ok & np.isfinite(F), F, np.inf)
 
@@ -520,8 +570,8 @@ def _descend(pr: Problem, z: Array, F: Array, y: Array, base: list[int], others:
             a, e = _blocks(pr.pattern.derivative(z), coef)
             d = grad - _least_norm(a, e, _apply(a, e, grad))
             d = np.nan_to_num(-d / np.linalg.norm(d, axis=1, keepdims=True))
-        moved, miss = _project(pr, np.clip(z + step[:, None] * d, lo, hi), coef, 3)
-        return (moved, _constrained_F(pr, moved, y, base, others),
+        moved, miss, points = _project(pr, np.clip(z + step[:, None] * d, lo, hi), coef, 3)
+        return (moved, _constrained_F(pr, moved, y, base, others, points),
                 miss <= PROJECTED_NEAR * 1e3 * pr.scale)
 
     return _walk(z, F, h, pr.theta_range, trial)
@@ -546,25 +596,26 @@ def _best_distinct(z: Array, F: Array, theta_range: tuple[float, float]) -> list
 def _kept_minima(idx: Array, z: Array, F: Array, n: int, m: int, h: float) -> list[int]:
     """Rows of the kept cells with no better kept neighbour on the same branch (its projected
     thetas within a few cells)."""
-    row = np.full(n**m, -1, dtype=np.int64)  # the row of each kept cell (a grid of n^m)
-    row[idx] = np.arange(len(idx))
-    best = np.isfinite(F)
-    cells = np.stack(np.unravel_index(idx, (n,) * m), axis=-1)
-    above, below = cells > 0, cells < n - 1  # (N, m): a neighbour exists on that side
-    strides = n ** np.arange(m - 1, -1, -1)
+    shape = (n,) * m
+    cells = np.unravel_index(idx, shape)
+    Fd = np.full(shape, np.inf)  # the grid of n^m cells: F and the thetas where kept
+    Fd[cells] = F
+    Zd = np.full((z.shape[1],) + shape, np.nan)  # one contiguous grid per theta
+    for t in range(z.shape[1]):
+        Zd[t][cells] = z[:, t]
+    best = np.isfinite(Fd)
     # each pair of neighbours once: the offsets after the centre in this order are the
     # negatives of those before it
     offsets = list(np.ndindex(*(3,) * m))
     for offset in offsets[len(offsets) // 2 + 1:]:
-        step = np.array(offset) - 1
-        inside = np.ones(len(idx), dtype=bool)
-        for d in np.flatnonzero(step):
-            inside &= below[:, d] if step[d] > 0 else above[:, d]
-        i = np.flatnonzero(inside)
-        j = row[idx[i] + step @ strides]
-        i, j = i[j >= 0], j[j >= 0]
-        same = np.max(np.abs(z[j] - z[i]), axis=-1) <= 3 * h
-        i, j = i[same], j[same]
-        best[i[F[j] < F[i]]] = False
-        best[j[F[i] < F[j]]] = False
-    return list(np.flatnonzero(best))
+        here = tuple(slice(max(0, 1 - o), n - max(0, o - 1)) for o in offset)
+        there = tuple(slice(max(0, o - 1), n - max(0, 1 - o)) for o in offset)
+        gap = np.abs(Zd[0][there] - Zd[0][here])
+        for t in range(1, len(Zd)):
+            np.maximum(gap, np.abs(Zd[t][there] - Zd[t][here]), out=gap)
+        with np.errstate(invalid="ignore"):  # NaN: no kept cell there, not the same branch
+            same = gap <= 3 * h
+        Fa, Fb = Fd[here], Fd[there]
+        best[here] &= ~(same & (Fb < Fa))
+        best[there] &= ~(same & (Fa < Fb))
+    return list(np.flatnonzero(best[cells]))
