@@ -217,14 +217,14 @@ def test_active_inside_bounds_are_searched_with_the_bounds():
 
 # the grid's pieces against plain numpy -------------------------------------------------------
 
-def _problem(transform: str, objective: str):
+def _problem(transform: str, objective: str, surface=None):
     from meshmap.placement import transform_family
     from meshmap.placement.problem import Problem
 
     tr = transform_family(transform)
     Q, q0 = tr.objective(objective)
     return Problem(pattern=make_pattern("spiral", {"alpha": 0.3, "omega": 1.0}),
-                   surface=make_surface("plane", {}), transform=tr, Q=Q, q0=q0,
+                   surface=surface or make_surface("plane", {}), transform=tr, Q=Q, q0=q0,
                    theta_range=(0, 4 * math.pi), targets=[], goals=[], samples=200)
 
 
@@ -298,3 +298,28 @@ def test_the_cover_is_the_same_on_one_core(monkeypatch):
     monkeypatch.setattr(meshmap.chunks, "workers", lambda: 1)
     one = _fig3(0)
     assert np.array_equal(one.K, both.K) and one.optimality == both.optimality
+
+
+def test_the_path_at_a_theta_array_seen_before_is_the_path_there():
+    """``Problem.path`` keeps the pattern's points at the last few large theta arrays: asked
+    again, at a changed copy, or at the same array changed in place, it answers as if new."""
+    pr = _problem("affine", "paper", make_surface("sphere", {"R": 3.0}))
+    rng = np.random.default_rng(2)
+    p = rng.normal(scale=0.3, size=6)
+    theta = np.linspace(0.0, 4.0, 200)
+
+    def fresh(theta):
+        M, T = pr.transform.linear_part(p), pr.transform.translation(p)
+        pts, jac = pr.surface.point_and_jacobian(pr.pattern(theta) @ M.T + T)
+        return pts, jac, pr.pattern.derivative(theta) @ M.T
+
+    for _ in range(2):
+        for got, want in zip(pr.path(p, theta), fresh(theta)):
+            assert np.array_equal(got, want)
+    moved = theta.copy()
+    moved[7] += 0.1
+    assert np.array_equal(pr.path(p, moved)[0], fresh(moved)[0])
+    theta[9] += 0.2  # the array asked for before, changed in place
+    assert np.array_equal(pr.path(p, theta)[2], fresh(theta)[2])
+    assert np.array_equal(pr.flat(p, theta), pr.pattern(theta) @ pr.transform.linear_part(p).T
+                          + pr.transform.translation(p))

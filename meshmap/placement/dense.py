@@ -458,10 +458,7 @@ def _least_norm(a: list[list[Array]], e: list[Array], g: Array) -> Array:
         for i in range(m):
             At[i, 2 * j:2 * j + 2] = -a[j][i].T
         At[m + j, 2 * j:2 * j + 2] = e[j].T
-    S = np.empty((n2, n2, N))  # J J^T, its lower triangle: the base columns' part ...
-    for p in range(n2):
-        for q in range(p + 1):
-            S[p, q] = np.einsum("in,in->n", At[:m, p], At[:m, q])
+    S = np.einsum("ipn,iqn->pqn", At[:m], At[:m])  # J J^T: the base columns' part ...
     for j in range(nj):  # ... and each way point's own column, in its two rows
         c = At[m + j, 2 * j:2 * j + 2]
         S[2 * j, 2 * j] += c[0] * c[0]

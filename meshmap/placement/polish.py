@@ -75,6 +75,7 @@ class _Window(_Cached):
         pr = problem
         self.pr, self.d, self.k = pr, pr.transform.size, len(pr.targets)
         self.shifts = shifts
+        self.q_scale = float(np.max(np.linalg.eigvalsh(pr.Q)))  # Q's largest eigenvalue
         lo, hi = pr.theta_range
         offsets = delta * np.arange(-self.WINDOW, self.WINDOW + 1)
         theta, col, row_sign, value, is_eq = [], [], [], [], []
@@ -125,7 +126,7 @@ class _Window(_Cached):
         """``p^T Q p / 2`` scaled to a Hessian of at most I; least squares: the goals' SSE."""
         d, Q = self.d, self.pr.Q
         p = z[:d]
-        scale = float(np.max(np.linalg.eigvalsh(Q)))
+        scale = self.q_scale
         if self.pr.combination.equations_constrained:
             g = np.zeros_like(z)
             g[:d] = Q @ p / scale

@@ -32,6 +32,11 @@ from meshmap.tolerances import GOAL_MET
 
 Array = NDArray[np.float64]
 
+#: Theta arrays whose pattern points a problem keeps (a solver's windows and samples), and
+#: the least size of an array kept.
+RECENT = 4
+CACHED_SIZE = 64
+
 
 @dataclass
 class FlatTarget:
@@ -76,6 +81,9 @@ class Problem:
     periods: tuple[float | None, float | None] = (None, None)
     scale: float = 1.0
     theta: Array = field(init=False)
+    #: The pattern's points and derivatives at the last few theta arrays the path was asked
+    #: for: a solver asks for the same samples at many K.
+    _recent: list = field(init=False, default_factory=list, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         lo, hi = self.theta_range
@@ -90,8 +98,9 @@ class Problem:
         (``mt``: M transposed, when the caller has it)."""
         if mt is None:
             mt = np.swapaxes(self.transform.linear_part(p), -1, -2)
-        t = self.transform.translation(p)
-        return self.pattern(theta) @ mt + t[..., None, :]
+        known = self._pattern_known(theta)
+        r = self.pattern(theta) if known is None else known[0]
+        return r @ mt + self.transform.translation(p)[..., None, :]
 
     def path(self, p: Array, theta: Array) -> tuple[Array, Array, Array]:
         """Columns along the path, their flat gradients, and ``d uv / d theta``.
@@ -100,9 +109,24 @@ class Problem:
         ``d uv / d theta (..., n, 2)`` for parameters ``p`` of shape ``(..., size)``.
         """
         mt = np.swapaxes(self.transform.linear_part(p), -1, -2)
-        uv = self.flat(p, theta, mt)
-        pts, jac = self.at(uv)
-        return pts, jac, self.pattern.derivative(theta) @ mt
+        known = self._pattern_known(theta)
+        r, dr = (self.pattern(theta), None) if known is None else known
+        pts, jac = self.at(r @ mt + self.transform.translation(p)[..., None, :])
+        return pts, jac, (self.pattern.derivative(theta) if dr is None else dr) @ mt
+
+    def _pattern_known(self, theta: Array) -> tuple[Array, Array] | None:
+        """The pattern's points and derivatives at ``theta``, kept for the last few arrays of
+        :data:`CACHED_SIZE` thetas or more asked for (not to be written to); None for fewer
+        thetas, which are cheaper evaluated than looked up."""
+        theta = np.asarray(theta, dtype=np.float64)
+        if theta.size < CACHED_SIZE:
+            return None
+        for seen, r, dr in self._recent:
+            if seen.shape == theta.shape and np.array_equal(seen, theta):
+                return r, dr
+        r, dr = self.pattern.value_and_derivative(theta)
+        self._recent = [(theta.copy(), r, dr), *self._recent[:RECENT - 1]]
+        return r, dr
 
     def at(self, uv: Array) -> tuple[Array, Array]:
         """Columns at flat points ``uv`` (..., 2) and their flat gradients (..., c, 2)."""
@@ -241,8 +265,9 @@ def target_residuals(problem: Problem, z: Array, shifts: Array) -> tuple[Array, 
     their Jacobian in ``z = [p, target thetas, ...]``."""
     d, k = problem.transform.size, len(problem.targets)
     p, th = z[:d], z[d: d + k]
-    basis = problem.transform.basis(problem.pattern(th))
-    dr = problem.pattern.derivative(th) @ problem.transform.linear_part(p).T
+    r, dr = problem.pattern.value_and_derivative(th)
+    basis = problem.transform.basis(r)
+    dr = dr @ problem.transform.linear_part(p).T
     val = (np.einsum("kjd,d->kj", basis, p) - np.array([t.target for t in problem.targets])
            - shifts).ravel()
     jac = np.zeros((2 * k, len(z)))
