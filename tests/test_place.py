@@ -67,8 +67,11 @@ def test_fig2_exported_samples_attain_the_bounds(fig2):
 def test_fig2_similarity_is_infeasible_and_goes_straight_to_the_compromise(monkeypatch):
     """A similarity cannot make the round spiral 3 tall in z and pi/3 wide round the axis:
     every polished start misses y min by more than 1, so no constrained refinement runs (it
-    took SLSQP's iteration limit 8 times over, for nothing), and the least-squares compromise
-    misses no more than that refinement did (E_cd 0.5560722, the version before)."""
+    took SLSQP's iteration limit 8 times over, for nothing). The least-squares compromise
+    meets z on both sides and y max, and misses y min by 0.598 (E_cd 0.3575): a round of its
+    refinement reached it, and a later round, tracking another extreme of y than the one that
+    became the least, ended at 0.746 (E_cd 0.5559), which was returned before the best round
+    was kept."""
     from meshmap.placement import solver
 
     regimes = []
@@ -85,10 +88,11 @@ def test_fig2_similarity_is_infeasible_and_goes_straight_to_the_compromise(monke
                     theta_range=(0, 6 * math.pi), transform="similarity")
     assert placed.verdict == "infeasible"
     assert regimes and set(regimes) == {"least squares"}
-    assert placed.E_cd <= 0.5560722
-    misses = [b["error"] for b in placed.bounds]
-    assert placed.E_cd == pytest.approx(sum(m * m for m in misses), rel=1e-12)
-    assert max(misses) == pytest.approx(0.7456, abs=1e-3)  # y min: the rest are met
+    assert placed.E_cd <= 0.3575
+    misses = {(b["axis"], b["side"]): b["error"] for b in placed.bounds}
+    assert placed.E_cd == pytest.approx(sum(m * m for m in misses.values()), rel=1e-12)
+    assert misses.pop(("y", "min")) == pytest.approx(0.5979, abs=1e-3)
+    assert max(misses.values()) < 1e-12  # the rest are met
 
 
 # --- Fig. 3: way points on a paraboloid ----------------------------------------------------------

@@ -29,6 +29,7 @@ from meshmap.tolerances import (
     AT_CORNER,
     FTOL_TRACKED,
     FTOL_WINDOW,
+    GOAL_MET,
     MOVED_TRACKED,
     MOVED_WINDOW,
     OBJECTIVE_SETTLED,
@@ -467,10 +468,17 @@ STALLED_ROUNDS = 2
 def _polish_tracked(problem: Problem, p: Array, th: Array, rounds: int = 8,
                     maxiter: int = 200) -> Solution:
     """Solve the exact problem from ``p``: SLSQP with tracked extremes; relocate every
-    extreme and repeat until a round changes nothing and every goal is met."""
+    extreme and repeat until a round changes nothing and every goal is met.
+
+    In the least-squares sense the round with the least misses whose path keeps to the
+    chart's domain is returned when the last one's misses are larger by more than rounding
+    (:func:`_less_missed`): a round can end with larger misses than the one before it, when
+    another local extreme than the one tracked becomes the global one as ``p`` moves. Under
+    constraints the last round is returned: it meets them to the polish's precision, where an
+    earlier one of smaller objective may only come near."""
     lo, hi = problem.theta_range
     p_ref = float(np.max(np.linalg.eigvalsh(problem.Q)))
-    sol = evaluate(problem, p, th, 0)
+    sol = best = evaluate(problem, p, th, 0)
     stalled, nearest = 0, sol.violation
     for it in range(rounds):
         shifts = target_shifts(problem, p, th)
@@ -485,6 +493,8 @@ def _polish_tracked(problem: Problem, p: Array, th: Array, rounds: int = 8,
         moved = np.linalg.norm(z[: len(p)] - p) / (1 + np.linalg.norm(p))
         p, th = z[: len(p)], z[len(p):]
         sol = evaluate(problem, p, th, it + 1)
+        if _less_missed(problem, sol, best) and _inside(problem, p):
+            best = sol
         if problem.combination.round_settled(moved, sol, problem.scale, step=MOVED_TRACKED,
                                              converged=res.status == 0):
             break
@@ -497,7 +507,20 @@ def _polish_tracked(problem: Problem, p: Array, th: Array, rounds: int = 8,
         nearest = min(nearest, sol.violation)
         if stalled == STALLED_ROUNDS:
             break
-    return sol
+    return best if _less_missed(problem, best, sol) else sol
+
+
+def _less_missed(problem: Problem, a: Solution, b: Solution) -> bool:
+    """In the least-squares sense, whether ``a``'s misses are less than ``b``'s by more than
+    rounding (their root sums of squares ``GOAL_MET`` of the size apart); never under
+    constraints."""
+    return (not problem.combination.equations_constrained
+            and np.sqrt(a.sse) < np.sqrt(b.sse) - GOAL_MET * problem.scale)
+
+
+def _inside(problem: Problem, p: Array) -> bool:
+    """Whether the path's samples for ``p`` lie in the chart's domain."""
+    return bool(np.all(problem.surface.contains(problem.flat(p, problem.theta))))
 
 
 def _newton(problem: Problem, task: _Tracked, z0: Array, d: int,
