@@ -374,6 +374,44 @@ def test_a_refinement_that_stalls_off_the_goals_stops_after_two_rounds(monkeypat
     assert not problem.met(off) and len(calls) == 2
 
 
+def test_a_least_squares_refinement_stops_after_two_rounds_that_lower_no_miss(monkeypatch):
+    """In the least-squares sense a round that does not lower the least misses so far is
+    stuck too: two in a row end the refinement (the cylinder band of place_cases.py ran its
+    rounds to SLSQP's iteration limit), and the round of least misses is returned, here the
+    start."""
+    from types import SimpleNamespace
+
+    from meshmap.placement import polish, solver
+
+    seen = []
+    refine = solver.refine
+
+    def spy(pr, sol):
+        seen.append((pr, refine(pr, sol)))
+        return seen[-1][1]
+
+    monkeypatch.setattr(solver, "refine", spy)
+    _place(make_pattern("spiral", {"alpha": 1.0, "omega": 2.0}),
+           make_surface("cylinder", {"a": 1.0}), bounds=[Bound("z", -1, 2), Bound("y", 0.5, 1)],
+           theta_range=(0, 6 * math.pi), transform="similarity")
+    problem, compromise = seen[0]  # Fig. 2 with a similarity: infeasible, least squares
+    assert problem.combination.name == "least squares"
+
+    calls = []
+
+    def away(task, z0, d, theta_range, maxiter, ftol):
+        calls.append(1)  # every round moves K 5% away from the compromise
+        z = np.array(z0, dtype=float)
+        z[:d] *= 1.05
+        return SimpleNamespace(x=z, status=0)
+
+    monkeypatch.setattr(polish, "_newton", lambda *args: None)
+    monkeypatch.setattr(polish, "_slsqp", away)
+    out = polish._polish_tracked(problem, compromise.p, compromise.target_theta)
+    assert len(calls) == polish.STALLED_ROUNDS == 2
+    assert out.sse == compromise.sse and np.array_equal(out.p, compromise.p)
+
+
 def test_a_way_point_beyond_a_bound_skips_the_constrained_refinements(monkeypatch):
     """A way point above the z max of an inside bound: infeasible, known before the search,
     so no constrained refinement runs (each would walk SLSQP to its limit); the compromise is

@@ -460,7 +460,8 @@ class _Tracked(_Cached):
 
 
 #: A constrained round "brought the goals no nearer" when its worst miss is above this share
-#: of the least of the rounds before; that many such rounds in a row end the tracked polish.
+#: of the least of the rounds before (a least-squares round, when it did not lower the least
+#: misses so far); that many such rounds in a row end the tracked polish.
 STALL = 0.9
 STALLED_ROUNDS = 2
 
@@ -493,16 +494,20 @@ def _polish_tracked(problem: Problem, p: Array, th: Array, rounds: int = 8,
         moved = np.linalg.norm(z[: len(p)] - p) / (1 + np.linalg.norm(p))
         p, th = z[: len(p)], z[len(p):]
         sol = evaluate(problem, p, th, it + 1)
-        if _less_missed(problem, sol, best) and _inside(problem, p):
+        improved = _less_missed(problem, sol, best)
+        if improved and _inside(problem, p):
             best = sol
         if problem.combination.round_settled(moved, sol, problem.scale, step=MOVED_TRACKED,
                                              converged=res.status == 0):
             break
         # rounds that brought the goals no nearer than the nearest round so far,
         # STALLED_ROUNDS in a row: the goals are out of this start's reach (an infeasible
-        # placement would otherwise run every round, most to the iteration limit)
-        stuck = (problem.combination.equations_constrained and not problem.met(sol)
-                 and sol.violation > STALL * nearest)
+        # placement would otherwise run every round, most to the iteration limit); in the
+        # least-squares sense, rounds that did not lower the least misses so far
+        if problem.combination.equations_constrained:
+            stuck = not problem.met(sol) and sol.violation > STALL * nearest
+        else:
+            stuck = not improved
         stalled = stalled + 1 if stuck else 0
         nearest = min(nearest, sol.violation)
         if stalled == STALLED_ROUNDS:
