@@ -41,7 +41,8 @@ from meshmap.placement.problem import Array, Problem, Solution
 FREE_GRID = {1: 4096, 2: 384, 3: 64}
 BASE_GRID = {2: 384, 3: 48}
 #: Grid cells evaluated at once (and projected, in the constrained case): a few hundred bytes
-#: of temporaries each, so that a chunk's fit in the caches; the chunks run on every core.
+#: of temporaries each, so that a chunk's temporaries fit in the caches; the chunks run on
+#: every core.
 CELLS = 1 << 14
 #: Samples of the pattern for the raster of the membership test, and the raster's cells
 #: along its longer side.
