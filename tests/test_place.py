@@ -327,14 +327,10 @@ def test_bounds_at_the_surface_extreme_are_rims_and_met(kind, params, bound, rim
         assert b["error"] < 1e-9 * make_surface(kind, params).size
 
 
-def test_a_refinement_that_stalls_off_the_goals_stops_after_two_rounds(monkeypatch):
-    """Two rounds in a row that leave the worst miss above 90% of the least so far end a
-    constrained refinement, whether SLSQP finished them or stopped at its iteration limit (an
-    infeasible placement would run all 8, most to that limit); a start that meets every goal
-    is not cut short."""
-    from types import SimpleNamespace
-
-    from meshmap.placement import polish, solver
+def _first_refinement(monkeypatch, omega: float, transform: str = "affine"):
+    """The problem and the result of the first refinement that Fig. 2's placement (its
+    spiral of frequency ``omega``) runs."""
+    from meshmap.placement import solver
 
     seen = []
     refine = solver.refine
@@ -344,10 +340,23 @@ def test_a_refinement_that_stalls_off_the_goals_stops_after_two_rounds(monkeypat
         return seen[-1][1]
 
     monkeypatch.setattr(solver, "refine", spy)
-    _place(make_pattern("spiral", {"alpha": 1.0, "omega": 1.0}),
+    _place(make_pattern("spiral", {"alpha": 1.0, "omega": omega}),
            make_surface("cylinder", {"a": 1.0}), bounds=[Bound("z", -1, 2), Bound("y", 0.5, 1)],
-           theta_range=(0, 6 * math.pi))
-    problem, good = seen[0]  # Fig. 2: every goal met
+           theta_range=(0, 6 * math.pi), transform=transform)
+    monkeypatch.setattr(solver, "refine", refine)
+    return seen[0]
+
+
+def test_a_refinement_that_stalls_off_the_goals_stops_after_two_rounds(monkeypatch):
+    """Two rounds in a row that leave the worst miss above 90% of the least so far end a
+    constrained refinement, whether SLSQP finished them or stopped at its iteration limit (an
+    infeasible placement would run all 8, most to that limit); a start that meets every goal
+    is not cut short."""
+    from types import SimpleNamespace
+
+    from meshmap.placement import polish
+
+    problem, good = _first_refinement(monkeypatch, 1.0)  # Fig. 2, omega 1: every goal met
     assert problem.combination.name == "constrained" and problem.met(good)
 
     calls = []
@@ -381,20 +390,10 @@ def test_a_least_squares_refinement_stops_after_two_rounds_that_lower_no_miss(mo
     start."""
     from types import SimpleNamespace
 
-    from meshmap.placement import polish, solver
+    from meshmap.placement import polish
 
-    seen = []
-    refine = solver.refine
-
-    def spy(pr, sol):
-        seen.append((pr, refine(pr, sol)))
-        return seen[-1][1]
-
-    monkeypatch.setattr(solver, "refine", spy)
-    _place(make_pattern("spiral", {"alpha": 1.0, "omega": 2.0}),
-           make_surface("cylinder", {"a": 1.0}), bounds=[Bound("z", -1, 2), Bound("y", 0.5, 1)],
-           theta_range=(0, 6 * math.pi), transform="similarity")
-    problem, compromise = seen[0]  # Fig. 2 with a similarity: infeasible, least squares
+    # Fig. 2 with a similarity: infeasible, least squares
+    problem, compromise = _first_refinement(monkeypatch, 2.0, "similarity")
     assert problem.combination.name == "least squares"
 
     calls = []
