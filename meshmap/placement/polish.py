@@ -76,7 +76,6 @@ class _Window(_Cached):
         pr = problem
         self.pr, self.d, self.k = pr, pr.transform.size, len(pr.targets)
         self.shifts = shifts
-        self.q_scale = float(np.max(np.linalg.eigvalsh(pr.Q)))  # Q's largest eigenvalue
         lo, hi = pr.theta_range
         offsets = delta * np.arange(-self.WINDOW, self.WINDOW + 1)
         theta, col, row_sign, value, is_eq = [], [], [], [], []
@@ -127,7 +126,7 @@ class _Window(_Cached):
         """``p^T Q p / 2`` scaled to a Hessian of at most I; least squares: the goals' SSE."""
         d, Q = self.d, self.pr.Q
         p = z[:d]
-        scale = self.q_scale
+        scale = self.pr.q_scale
         if self.pr.combination.equations_constrained:
             g = np.zeros_like(z)
             g[:d] = Q @ p / scale
@@ -280,11 +279,10 @@ class _Tracked(_Cached):
     """
 
     def __init__(self, problem: Problem, extremes: list[Extremes], values: Array,
-                 shifts: Array, p_ref: float) -> None:
+                 shifts: Array) -> None:
         self.pr = problem
         self.d = problem.transform.size
         self.shifts = shifts
-        self.norm = p_ref
         lo, hi = problem.theta_range
         theta, owner, touch = [], [], []
         for k, (g, ext) in enumerate(zip(problem.goals, extremes)):
@@ -417,10 +415,10 @@ class _Tracked(_Cached):
         if self.pr.combination.equations_constrained:
             g = np.zeros_like(z)
             # scaled so its Hessian is Q / max eig(Q): SLSQP's first quasi-Newton matrix is I
-            g[:d] = Q @ p / self.norm
-            return 0.5 * float(p @ Q @ p) / self.norm, g
+            g[:d] = Q @ p / self.pr.q_scale
+            return 0.5 * float(p @ Q @ p) / self.pr.q_scale, g
         res, jac = self.residuals(z)
-        reg = LEAST_SQUARES_WEIGHT * self.norm
+        reg = LEAST_SQUARES_WEIGHT * self.pr.q_scale
         g = 2 * res @ jac
         g[:d] += 2 * reg * Q @ p
         return float(res @ res) + reg * float(p @ Q @ p), g
@@ -478,12 +476,11 @@ def _polish_tracked(problem: Problem, p: Array, th: Array, rounds: int = 8,
     constraints the last round is returned: it meets them to the polish's precision, where an
     earlier one of smaller objective may only come near."""
     lo, hi = problem.theta_range
-    p_ref = float(np.max(np.linalg.eigvalsh(problem.Q)))
     sol = best = evaluate(problem, p, th, 0)
     stalled, nearest = 0, sol.violation
     for it in range(rounds):
         shifts = target_shifts(problem, p, th)
-        exact = _Tracked(problem, sol.extremes, sol.values, shifts, p_ref)
+        exact = _Tracked(problem, sol.extremes, sol.values, shifts)
         z0 = np.r_[p, th]
         res = _newton(problem, exact, z0, len(p), (lo, hi))
         if res is None:

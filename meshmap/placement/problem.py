@@ -81,6 +81,8 @@ class Problem:
     periods: tuple[float | None, float | None] = (None, None)
     scale: float = 1.0
     theta: Array = field(init=False)
+    #: ``Q``'s largest eigenvalue: the solvers scale ``p^T Q p`` by it.
+    q_scale: float = field(init=False)
     #: The pattern's points and derivatives at the last few theta arrays the path was asked
     #: for: a solver asks for the same samples at many K.
     _recent: list = field(init=False, default_factory=list, repr=False, compare=False)
@@ -91,6 +93,7 @@ class Problem:
         # a pattern in pieces: way points are sought on the pieces, not on the travels
         self.theta = theta[~self.pattern.on_travel(theta)]
         self._across = np.array(self.across).reshape(-1, 2)
+        self.q_scale = float(np.max(np.linalg.eigvalsh(self.Q)))
 
     # the path ----------------------------------------------------------------------------
     def flat(self, p: Array, theta: Array, mt: Array | None = None) -> Array:
