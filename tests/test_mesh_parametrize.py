@@ -154,8 +154,9 @@ def test_developable_mesh_is_unrolled_isometrically(shape, method):
 @pytest.mark.parametrize("solver", ["_arap_from", "_slim_from"])
 def test_arap_and_slim_converge_from_tutte(shape, solver):
     """Started from Tutte's embedding (far from isometric: boundary on a circle), the
-    iterations reach the exact unrolling to 1e-5 of the patch's size (measured: ARAP 4e-7
-    to 9e-7, SLIM 4e-6 to 6e-6; the stopping rule is a step below 1e-6 of the size)."""
+    iterations reach the exact unrolling to 1e-5 of the patch's size (measured: ARAP 1.4e-7
+    to 1.8e-7 in 19-22 accelerated iterations, SLIM 4e-6 to 6e-6; the stopping rules are a
+    step below 5e-8 and 1e-6 of the size)."""
     v, f, exact, _ = getattr(M, shape)()
     disk = P._check_disk(M.region_of(v, f))
     start = P._oriented(disk, P._tutte(disk))
@@ -165,6 +166,56 @@ def test_arap_and_slim_converge_from_tutte(shape, solver):
     assert "limit" not in note
     assert np.max(np.abs(M.procrustes(uv, exact) - exact)) < 1e-5 * size
     assert np.max(np.abs(M.edge_lengths(uv, f) / M.edge_lengths(v, f) - 1)) < 1e-4
+
+
+@pytest.mark.parametrize("shape", ["half_cylinder", "cone_patch"])
+def test_accelerated_arap_ends_where_plain_arap_converges(shape):
+    """From Tutte's embedding, ARAP accelerated ends within 1e-6 of the size of where 400
+    plain iterations converge, up to a rotation about the pin (ARAP's energy does not see
+    it), in under half as many iterations as the plain ones need to move no vertex by more
+    than the same step."""
+    import igl
+
+    v, f, _, _ = getattr(M, shape)()
+    disk = P._check_disk(M.region_of(v, f))
+    start = P._oriented(disk, P._tutte(disk))
+    start = start * P._arap_energy(disk, start)[1]
+    uv, note = P._arap_from(disk, start)
+    accelerated = int(note.split()[0])
+
+    pin = disk.center_vertices[:1].astype(np.int32)
+    data = igl.ARAPData()
+    data.max_iter = 1
+    igl.arap_precomputation(disk.points, disk.faces, 2, pin, data)
+    plain, plain_count = start.copy(), None
+    for k in range(1, 401):
+        new = igl.arap_solve(plain[pin], data, plain)
+        if plain_count is None and np.max(np.abs(new - plain)) <= P.ARAP_STEP_TOL * disk.size:
+            plain_count = k
+        plain = new
+    assert np.max(np.abs(M.procrustes(uv, plain) - plain)) < 1e-6 * disk.size
+    assert plain_count is not None and accelerated < plain_count / 2, (accelerated, plain_count)
+
+
+def test_accelerated_takes_plain_steps_when_a_combination_goes_astray():
+    """An iteration that answers every combined point with a larger residual than the point
+    before gets plain steps only, and still reaches its fixed point to the tolerance."""
+    target = np.array([[1.0, 2.0], [3.0, -1.0], [0.5, 0.25]])
+    start = np.zeros_like(target)
+    plain_points, astray = [start], []
+
+    def iterate(x):
+        if any(np.array_equal(x, p) for p in plain_points):
+            image = target + 0.5 * (x - target)
+            plain_points.append(image)
+            return image
+        astray.append(x)
+        return x + 10.0  # a residual of 10: larger than any so far
+
+    uv, note = P._accelerated(iterate, start, 500, 1e-9)
+    assert astray  # the combination was tried and refused
+    assert np.max(np.abs(uv - target)) <= 2e-9  # residual below 1e-9 at a contraction of 0.5
+    assert "limit" not in note
 
 
 def test_arap_start_is_picked_by_its_energy(cylinder):

@@ -25,8 +25,9 @@ The methods (``METHODS``: name -> kind):
 * ``arap`` (isometric): libigl's ARAP (``igl.arap_precomputation``/``igl.arap_solve``, one
   vertex of the centre face pinned) started from the LSCM map, the harmonic map or Tutte's
   embedding (uniform weights, boundary on the circle), whichever has the least ARAP energy
-  at its best scale (ARAP is sensitive to its start); iterated until no vertex moves by
-  more than :data:`STEP_TOL` of the region's size in :data:`ARAP_CHUNK` iterations.
+  at its best scale (ARAP is sensitive to its start); its local-global iterations are
+  sped up by Anderson acceleration (:data:`ANDERSON_MEMORY` iterations combined) and stop
+  when one iteration moves no vertex by more than :data:`ARAP_STEP_TOL` of the region's size.
 * ``slim`` (isometric): libigl's SLIM minimising the symmetric Dirichlet energy, started from
   the one-to-one map (no flipped face, boundary not crossing itself) of least symmetric
   Dirichlet energy among ARAP's, LSCM's and the harmonic map, else from Tutte's embedding,
@@ -81,14 +82,20 @@ AUTO = ("lscm", "arap", "slim", "harmonic", "logmap")
 #: A map whose area factor (3D area over flat area) spreads over more than this ratio between
 #: faces has collapsed part of the region.
 COLLAPSE = 100.0
-#: Iterations between convergence checks, and at most, for ARAP and SLIM.
-ARAP_CHUNK, ARAP_MAX = 5, 500
+#: Iterations at most, for ARAP and SLIM; SLIM's between convergence checks.
+ARAP_MAX = 500
 SLIM_CHUNK, SLIM_MAX = 1, 100
-#: ARAP and SLIM stop when no vertex moved by more than this fraction of the region's size
-#: over a chunk of iterations. ARAP's steps shrink about threefold every 10 iterations
-#: (measured on a 100k-face height field), so the map is then within about 2e-6 of the size
-#: of where the iterations converge.
+#: SLIM stops when no vertex moved by more than this fraction of the region's size over a
+#: chunk of iterations.
 STEP_TOL = 1e-6
+#: ARAP stops when one local-global iteration from the accelerated map moves no vertex by
+#: more than this fraction of the region's size. Plain iterations shrink their steps by
+#: about 0.77 each (measured on the 25k-face region of a 400k-face height field), so they
+#: would need about 30 to get there; accelerated, the same region takes 11, and the map is
+#: then 1.2e-7 of the size from where the iterations converge (1.7e-7 for 30 plain ones).
+ARAP_STEP_TOL = 5e-8
+#: How many past iterations ARAP's Anderson acceleration combines.
+ANDERSON_MEMORY = 5
 #: Below this length of world x's tangential part (x within 30 degrees of the normal), the
 #: flat u axis follows world y.
 X_TANGENT_MIN = 0.5
@@ -354,15 +361,16 @@ def _arap(disk: _Disk) -> Array:
 
 def _arap_from(disk: _Disk, start: Array) -> tuple[Array, str]:
     """libigl's ARAP from ``start`` (the centre's heaviest vertex pinned where ``start`` puts
-    it) until converged (:data:`STEP_TOL`) or :data:`ARAP_MAX` iterations; and a note."""
+    it), accelerated, until converged (:data:`ARAP_STEP_TOL`) or :data:`ARAP_MAX`
+    iterations; and a note."""
     import igl
 
     pin = disk.center_vertices[:1].astype(np.int32)
     data = igl.ARAPData()
-    data.max_iter = ARAP_CHUNK
+    data.max_iter = 1
     igl.arap_precomputation(disk.points, disk.faces, 2, pin, data)
-    return _until_still(lambda uv: igl.arap_solve(uv[pin], data, uv), start, ARAP_CHUNK,
-                        ARAP_MAX, STEP_TOL * disk.size)
+    return _accelerated(lambda uv: igl.arap_solve(uv[pin], data, uv), start, ARAP_MAX,
+                        ARAP_STEP_TOL * disk.size)
 
 
 def _slim(disk: _Disk) -> Array:
@@ -415,6 +423,51 @@ def _until_still(solve, start: Array, chunk: int, limit: int, tol: float
         if step <= tol:
             return uv, f"{done} iterations"
     return uv, f"{done} iterations, stopped at the limit with steps of {step:.3g}"
+
+
+def _accelerated(iterate, start: Array, limit: int, tol: float) -> tuple[Array, str]:
+    """The fixed point of ``iterate(uv) -> uv`` from ``start`` by Anderson acceleration (type
+    II, the last :data:`ANDERSON_MEMORY` iterations), until one iteration moves no vertex by
+    more than ``tol``, or ``limit`` iterations; and a note.
+
+    Each accelerated point is the image ``g = iterate(x)`` corrected by the combination of
+    past images whose residuals ``g - x`` best cancel the current one. When a corrected point
+    has a larger residual than the point before, the history is dropped and the plain image
+    is taken instead, so a step never ends farther from converging than a plain iteration
+    from the last good point would; the pinned vertex, the same in every image, stays put.
+    """
+    x = np.ascontiguousarray(start, dtype=np.float64)
+    g = iterate(x)
+    f = (g - x).ravel()
+    done, residual = 1, float(np.max(np.abs(f)))
+    images: list[Array] = []
+    residuals: list[Array] = []
+    while residual > tol and done < limit:
+        if residuals:
+            gamma = np.linalg.lstsq(np.column_stack(residuals), f, rcond=None)[0]
+            trial = (g.ravel() - np.column_stack(images) @ gamma).reshape(g.shape)
+        else:
+            trial = g
+        g_trial = iterate(trial)
+        done += 1
+        f_trial = (g_trial - trial).ravel()
+        r_trial = float(np.max(np.abs(f_trial)))
+        if residuals and r_trial > residual:  # the combination went astray: a plain step
+            images.clear()
+            residuals.clear()
+            trial, g_trial = g, iterate(g)
+            done += 1
+            f_trial = (g_trial - trial).ravel()
+            r_trial = float(np.max(np.abs(f_trial)))
+        else:
+            images.append((g_trial - g).ravel())
+            residuals.append(f_trial - f)
+            if len(residuals) > ANDERSON_MEMORY:
+                del images[0], residuals[0]
+        g, f, residual = g_trial, f_trial, r_trial
+    if residual <= tol:
+        return g, f"{done} iterations"
+    return g, f"{done} iterations, stopped at the limit with steps of {residual:.3g}"
 
 
 def _logmap_input(disk: _Disk) -> tuple[Array, Index, int, str]:
