@@ -440,6 +440,36 @@ def test_a_way_point_beyond_a_bound_skips_the_constrained_refinements(monkeypatc
     assert "infeasible" not in (inside.optimality or {})
 
 
+def test_a_start_whose_least_squares_refinement_misses_gets_no_constrained_one(monkeypatch):
+    """``place_cases.py --infeasible``'s spiral through two way points near a sphere's bottom,
+    under a z bound its path must cross: each polished start misses the bound, and refined in
+    the least-squares sense from it still misses, so no constrained refinement runs (the three
+    took 10 s of 15); the least-squares refinement of each start is made once, and the
+    compromise is the one the constrained refinements ended beside (||K||^2 242.0679, the
+    bound missed by 7.9e-4)."""
+    from meshmap.placement import solver
+
+    sphere = make_surface("sphere", {"R": 2.0})
+    two = [[2 * math.sin(a) * math.cos(b), 2 * math.sin(a) * math.sin(b), -2 * math.cos(a)]
+           for a, b in [(0.3, 0.2), (0.5, 2.0)]]
+    calls = []
+    refine = solver.refine
+
+    def spy(pr, sol):
+        calls.append((pr.combination.name if pr.goals else "free", sol.p.tobytes()))
+        return refine(pr, sol)
+
+    monkeypatch.setattr(solver, "refine", spy)
+    r = _place(make_pattern("spiral", {}), sphere, two, [Bound("z", -2, -1.6)],
+               theta_range=(0, 6 * math.pi), bounds_mode="inside")
+    assert r.verdict == "infeasible"
+    assert [c for c, _ in calls if c == "constrained"] == []
+    least = [start for c, start in calls if c == "least squares"]
+    assert len(least) == len(set(least))
+    assert r.norm2 == pytest.approx(242.0679, rel=1e-6)
+    assert r.max_error == pytest.approx(7.9e-4, rel=0.02)
+
+
 def test_the_bounded_benchmark_cases_meet_their_bounds():
     """``place_cases.py --bounded``: the cases are well formed, and a feasible one (the
     cylinder's exact z range through one way point, once reported infeasible) meets its

@@ -203,23 +203,31 @@ def _solve_local(problem: Problem, seed: int, n_starts: int, n_polished: int | N
     # least-squares compromise
     hopeless = (bool(polished) and problem.combination.equations_constrained
                 and (infeasible or min(c.violation for c in polished) > UNMET * problem.scale))
-    if hopeless and solution is None:
-        solution = polished[0]
-    # refine the best; while the result misses a goal, the next best too
-    for candidate in [] if hopeless else polished:
+    compromise = dataclasses.replace(problem, combination=LEAST_SQUARES)
+    # refine the best; while the result misses a goal, the next best too. A start that
+    # misses a goal is refined in the least-squares sense first: where that cannot meet
+    # every goal either, its constrained refinement (several times the cost) is skipped,
+    # and the least-squares result waits for the compromise
+    probed: dict[int, Solution] = {}
+    for i, candidate in enumerate([] if hopeless else polished):
+        if problem.combination.equations_constrained and not problem.met(candidate):
+            probed[i] = refine(compromise, candidate)
+            if not problem.met(probed[i]):
+                continue
         refined = refine(problem, candidate)
         if solution is None or rank_key(problem, refined) < rank_key(problem, solution):
             solution = refined
         if problem.combination.settled(solution, problem.scale):
             break
-    assert solution is not None
+    if solution is None:  # hopeless, or no start could meet every goal
+        solution = polished[0]
     if not problem.combination.settled(solution, problem.scale):
         # no start meets every goal: the best compromise is the least-squares one
-        compromise = dataclasses.replace(problem, combination=LEAST_SQUARES)
         # from the best two polished starts polished again in the least-squares sense, and from
         # the best three refined as they are (their basins differ: any may be the best)
         tried = [refine(compromise, polish(compromise, c.p)) for c in polished[:2]]
-        tried += [refine(compromise, c) for c in polished[:3]]
+        tried += [probed[i] if i in probed else refine(compromise, c)
+                  for i, c in enumerate(polished[:3])]
         tried += [least] if least is not None else []
         fallback = min(tried, key=lambda x: rank_key(compromise, x))
         if rank_key(compromise, fallback) < rank_key(compromise, solution):
