@@ -79,6 +79,31 @@ def test_paper_cases_no_worse_and_certified(case, before):
     assert _met_on_path(r, r.path.surface.size) <= GOAL_MET
 
 
+def test_no_walk_on_a_set_of_isolated_points(monkeypatch):
+    """Six way points of an affine K leave a consistent set of dimension 2m - k = 0: each
+    kept cell is projected onto one of its points, and there is nothing to walk down (the
+    walk only spent its steps halving). Four way points of an affine K leave a surface of
+    dimension 2, which is walked."""
+    from meshmap.placement import dense
+
+    walked = []
+    descend = dense._descend
+
+    def spy(*args, **kwargs):
+        walked.append(len(args[1]))
+        return descend(*args, **kwargs)
+
+    monkeypatch.setattr(dense, "_descend", spy)
+    cone = _place(make_pattern("spiral", {}), make_surface("cone", {"a": 1.0}),
+                  read_points(DATA / "paper-fig4-cone.csv"), project_waypoints_=True)
+    assert walked == []
+    assert cone.optimality["status"] == "certified" and cone.verdict == "feasible"
+    assert cone.norm2 == pytest.approx(1.2884842, rel=1e-7)
+    sphere = _place(make_pattern("spiral", {}), make_surface("sphere", {"R": 38.1}),
+                    read_points(DATA / "paper-sphere-spiral.csv"), project_waypoints_=True)
+    assert walked and sphere.optimality["status"] == "certified"
+
+
 def test_bounds_are_best_found_with_why():
     from meshmap.placement import Bound
 
