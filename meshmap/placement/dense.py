@@ -28,6 +28,7 @@ of them is returned. See docs/maths.md (Dense way points).
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 
@@ -307,6 +308,13 @@ def _as_matrix(z: complex) -> Array:
     return np.array([[z.real, -z.imag], [z.imag, z.real]])
 
 
+def _scale(c: Array) -> float:
+    """The spectral norm of a coefficient ``Lambda`` (:func:`_coefficients`): each is a
+    scaled rotation (``lambda I``, or a complex number as a matrix), whose norm is the length
+    of its first column."""
+    return math.hypot(c[0, 0], c[1, 0])
+
+
 def _choose_base(pr: Problem, y: Array) -> list[int]:
     """The ``m`` way points whose targets are the best-spread base (smallest combination
     coefficients of the others: the tightest membership bounds)."""
@@ -320,7 +328,7 @@ def _choose_base(pr: Problem, y: Array) -> list[int]:
         if not spread:
             continue
         coef = _coefficients(pr, y, list(subset))
-        size = sum(sum(np.linalg.norm(c, 2) for c in row) for row in coef)
+        size = sum(sum(_scale(c) for c in row) for row in coef)
         if size < best:
             best, pick = size, list(subset)
     return pick
@@ -384,7 +392,7 @@ def _constrained_minima(pr: Problem, y: Array):
     speed = np.linalg.norm(pr.pattern.derivative(fine), axis=-1)
     cell_speed = np.maximum(speed[:-1], speed[1:]).reshape(n, 32).max(axis=1) * 1.05
     reach = 0.5 * h * cell_speed  # (n,)
-    norms = [np.array([np.linalg.norm(c, 2) for c in row]) for row in coef]
+    norms = [np.array([_scale(c) for c in row]) for row in coef]
     r_axis, d_axis = pr.pattern.value_and_derivative(axis)  # (n, 2) each
     d_curve = pr.pattern.derivative(ts)
     extent = float(np.ptp(curve, axis=0).max())
