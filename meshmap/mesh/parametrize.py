@@ -433,8 +433,9 @@ def _accelerated(iterate, start: Array, limit: int, tol: float) -> tuple[Array, 
     Each accelerated point is the image ``g = iterate(x)`` corrected by the combination of
     past images whose residuals ``g - x`` best cancel the current one. When a corrected point
     has a larger residual than the point before, the history is dropped and the plain image
-    is taken instead, so a step never ends farther from converging than a plain iteration
-    from the last good point would; the pinned vertex, the same in every image, stays put.
+    of the point before is taken instead: a combination is kept only while it makes progress,
+    else the iteration goes on by plain steps. The pinned vertex, the same in every image,
+    stays put.
     """
     x = np.ascontiguousarray(start, dtype=np.float64)
     g = iterate(x)

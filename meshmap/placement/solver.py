@@ -31,6 +31,10 @@ from meshmap.tolerances import DIVERGED, NEAR_FEASIBLE, SAME_START, UNMET
 STARTS = 32
 POLISHED = 3
 POLISHED_TARGETS_ONLY = 12
+#: A start whose least-squares refinement still misses a goal by more than this fraction of
+#: the size (a thousand times the tolerance of a met goal) cannot meet the goals: its
+#: constrained refinement is skipped.
+PROBE_MISSED = 1e-6
 #: A way point beyond a bound side the whole path keeps by more than this fraction of the size
 #: makes the placement infeasible, known before any search (a thousand times the tolerance of
 #: a met goal: the path meets a way point only to that tolerance).
@@ -205,14 +209,14 @@ def _solve_local(problem: Problem, seed: int, n_starts: int, n_polished: int | N
                 and (infeasible or min(c.violation for c in polished) > UNMET * problem.scale))
     compromise = dataclasses.replace(problem, combination=LEAST_SQUARES)
     # refine the best; while the result misses a goal, the next best too. A start that
-    # misses a goal is refined in the least-squares sense first: where that cannot meet
-    # every goal either, its constrained refinement (several times the cost) is skipped,
-    # and the least-squares result waits for the compromise
+    # misses a goal is refined in the least-squares sense first: where that still misses one
+    # (by more than PROBE_MISSED), its constrained refinement (several times the cost) is
+    # skipped, and the least-squares result waits for the compromise
     probed: dict[int, Solution] = {}
     for i, candidate in enumerate([] if hopeless else polished):
         if problem.combination.equations_constrained and not problem.met(candidate):
             probed[i] = refine(compromise, candidate)
-            if not problem.met(probed[i]):
+            if probed[i].violation > PROBE_MISSED * problem.scale:
                 continue
         refined = refine(problem, candidate)
         if solution is None or rank_key(problem, refined) < rank_key(problem, solution):
