@@ -218,6 +218,20 @@ def test_accelerated_takes_plain_steps_when_a_combination_goes_astray():
     assert "limit" not in note
 
 
+def test_accelerated_stops_where_the_map_is_not_finite():
+    """An iteration that returns infinite coordinates stops the acceleration at once (no
+    least-squares combination of infinite residuals), and says so."""
+    calls = []
+
+    def iterate(x):
+        calls.append(1)
+        return np.full_like(x, np.inf) if len(calls) > 2 else 0.5 * x
+
+    uv, note = P._accelerated(iterate, np.ones((4, 2)), 500, 1e-9)
+    assert len(calls) == 4 and not np.all(np.isfinite(uv))  # the fourth: the plain step
+    assert note == "4 iterations, stopped where the map is not finite"
+
+
 def test_arap_start_is_picked_by_its_energy(cylinder):
     p = P.parametrize(cylinder[4], "arap")
     assert any("arap: started from lscm (ARAP energy" in n for n in p.notes)

@@ -443,7 +443,7 @@ def _accelerated(iterate, start: Array, limit: int, tol: float) -> tuple[Array, 
     done, residual = 1, float(np.max(np.abs(f)))
     images: list[Array] = []
     residuals: list[Array] = []
-    while residual > tol and done < limit:
+    while math.isfinite(residual) and residual > tol and done < limit:
         if residuals:
             gamma = np.linalg.lstsq(np.column_stack(residuals), f, rcond=None)[0]
             trial = (g.ravel() - np.column_stack(images) @ gamma).reshape(g.shape)
@@ -468,6 +468,8 @@ def _accelerated(iterate, start: Array, limit: int, tol: float) -> tuple[Array, 
         g, f, residual = g_trial, f_trial, r_trial
     if residual <= tol:
         return g, f"{done} iterations"
+    if not math.isfinite(residual):  # the caller refuses a map that is not finite
+        return g, f"{done} iterations, stopped where the map is not finite"
     return g, f"{done} iterations, stopped at the limit with steps of {residual:.3g}"
 
 
