@@ -433,7 +433,7 @@ def _constrained_minima(pr: Problem, y: Array):
     picks = _kept_minima(idx, z, F, n, m, h)
     picks = np.array(picks)[np.argsort(F[picks])][:DESCENDED]
     z, F = z[picks], F[picks]
-    if 2 * m > k:  # a set of dimension 2m - k to walk down; of dimension 0, its points
+    if 2 * m > k:  # a set of dimension size - k = 2m - k to walk down; of dimension 0, points
         z, F = _descend(pr, z, F, y, base, others, coef, h)
     picks = _best_distinct(z, F, pr.theta_range)
     full = np.empty_like(z)
