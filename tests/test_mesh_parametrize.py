@@ -232,6 +232,20 @@ def test_accelerated_stops_where_the_map_is_not_finite():
     assert note == "4 iterations, stopped where the map is not finite"
 
 
+def test_slim_iterations_stop_where_the_map_is_not_finite():
+    """SLIM's loop, the twin of ARAP's acceleration, stops at the first call that returns
+    coordinates that are not finite (not after its 100 iterations), and says so."""
+    calls = []
+
+    def solve(uv):
+        calls.append(1)
+        return np.full_like(uv, np.nan) if len(calls) > 1 else 0.5 * uv
+
+    uv, note = P._until_still(solve, np.ones((4, 2)), 1, P.SLIM_MAX, 1e-9)
+    assert len(calls) == 2 and not np.all(np.isfinite(uv))
+    assert note == "2 iterations, stopped where the map is not finite"
+
+
 def test_arap_start_is_picked_by_its_energy(cylinder):
     p = P.parametrize(cylinder[4], "arap")
     assert any("arap: started from lscm (ARAP energy" in n for n in p.notes)

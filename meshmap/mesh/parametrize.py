@@ -413,16 +413,17 @@ def _slim_from(disk: _Disk, start: Array) -> tuple[Array, str]:
 def _until_still(solve, start: Array, chunk: int, limit: int, tol: float
                  ) -> tuple[Array, str]:
     """Run ``solve(uv) -> uv`` (``chunk`` iterations a call) from ``start`` until no vertex
-    moves by more than ``tol`` in a call, or ``limit`` iterations; and a note."""
+    moves by more than ``tol`` in a call, the map is not finite, or ``limit`` iterations;
+    and a note."""
     uv, done = np.ascontiguousarray(start, dtype=np.float64), 0
     while done < limit:
         new = solve(uv)
         done += chunk
         step = float(np.max(np.abs(new - uv)))
         uv = new
-        if step <= tol:
-            return uv, f"{done} iterations"
-    return uv, f"{done} iterations, stopped at the limit with steps of {step:.3g}"
+        if step <= tol or not math.isfinite(step):
+            break
+    return uv, _iterations_note(done, step, tol)
 
 
 def _accelerated(iterate, start: Array, limit: int, tol: float) -> tuple[Array, str]:
@@ -437,40 +438,47 @@ def _accelerated(iterate, start: Array, limit: int, tol: float) -> tuple[Array, 
     else the iteration goes on by plain steps. The pinned vertex, the same in every image,
     stays put.
     """
-    x = np.ascontiguousarray(start, dtype=np.float64)
-    g = iterate(x)
-    f = (g - x).ravel()
-    done, residual = 1, float(np.max(np.abs(f)))
+    def image(x: Array) -> tuple[Array, Array, float]:
+        """``x``'s image, the residual ``image - x`` (flat) and its largest entry."""
+        g = iterate(x)
+        f = (g - x).ravel()
+        return g, f, float(np.max(np.abs(f)))
+
+    g, f, residual = image(np.ascontiguousarray(start, dtype=np.float64))
+    done = 1
     images: list[Array] = []
     residuals: list[Array] = []
-    while math.isfinite(residual) and residual > tol and done < limit:
+    while residual > tol and math.isfinite(residual) and done < limit:
         if residuals:
             gamma = np.linalg.lstsq(np.column_stack(residuals), f, rcond=None)[0]
             trial = (g.ravel() - np.column_stack(images) @ gamma).reshape(g.shape)
         else:
             trial = g
-        g_trial = iterate(trial)
+        g_trial, f_trial, r_trial = image(trial)
         done += 1
-        f_trial = (g_trial - trial).ravel()
-        r_trial = float(np.max(np.abs(f_trial)))
         if residuals and r_trial > residual:  # the combination went astray: a plain step
             images.clear()
             residuals.clear()
-            trial, g_trial = g, iterate(g)
+            g_trial, f_trial, r_trial = image(g)
             done += 1
-            f_trial = (g_trial - trial).ravel()
-            r_trial = float(np.max(np.abs(f_trial)))
         else:
             images.append((g_trial - g).ravel())
             residuals.append(f_trial - f)
             if len(residuals) > ANDERSON_MEMORY:
                 del images[0], residuals[0]
         g, f, residual = g_trial, f_trial, r_trial
-    if residual <= tol:
-        return g, f"{done} iterations"
-    if not math.isfinite(residual):  # the caller refuses a map that is not finite
-        return g, f"{done} iterations, stopped where the map is not finite"
-    return g, f"{done} iterations, stopped at the limit with steps of {residual:.3g}"
+    return g, _iterations_note(done, residual, tol)
+
+
+def _iterations_note(done: int, step: float, tol: float) -> str:
+    """The note of an iterative map that ran ``done`` iterations, the last moving a vertex by
+    ``step``: converged (``step <= tol``), stopped where the map is not finite (the caller
+    refuses it), or stopped at the limit."""
+    if step <= tol:
+        return f"{done} iterations"
+    if not math.isfinite(step):
+        return f"{done} iterations, stopped where the map is not finite"
+    return f"{done} iterations, stopped at the limit with steps of {step:.3g}"
 
 
 def _logmap_input(disk: _Disk) -> tuple[Array, Index, int, str]:
