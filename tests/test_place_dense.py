@@ -282,6 +282,22 @@ def test_free_objective_matches_numpy(transform, objective):
     np.testing.assert_allclose(got[~dependent], want, rtol=1e-9)
 
 
+@pytest.mark.parametrize("transform", ["affine", "similarity"])
+def test_coefficient_scale_is_the_spectral_norm(transform):
+    """Each combination coefficient of the constrained case is a scaled rotation: its closed-
+    form scale is numpy's spectral norm, for every other way point and every base one."""
+    from meshmap.placement.dense import _coefficients, _scale
+
+    pr = _problem(transform, "paper")
+    m = pr.transform.size // 2
+    y = np.random.default_rng(11).normal(size=(m + 3, 2))
+    coef = _coefficients(pr, y, list(range(m)))
+    assert len(coef) == 3
+    for row in coef:
+        for c in row:
+            assert _scale(c) == pytest.approx(np.linalg.norm(c, 2), rel=1e-14, abs=1e-300)
+
+
 def test_kept_minima_against_a_loop():
     """A kept cell is a minimum when no kept neighbour (of the 3^m - 1 around it) whose
     projected thetas lie within 3 cells of its own has a smaller F: the vectorised grid
