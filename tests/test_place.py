@@ -87,7 +87,7 @@ def test_fig2_similarity_is_infeasible_and_goes_straight_to_the_compromise(monke
                     bounds=[Bound("z", -1, 2), Bound("y", 0.5, 1)],
                     theta_range=(0, 6 * math.pi), transform="similarity")
     assert placed.verdict == "infeasible"
-    assert regimes and set(regimes) == {"least squares"}
+    assert regimes and set(regimes) == {"compromise"}
     assert placed.E_cd <= 0.3575
     misses = {(b["axis"], b["side"]): b["error"] for b in placed.bounds}
     assert placed.E_cd == pytest.approx(sum(m * m for m in misses.values()), rel=1e-12)
@@ -361,7 +361,7 @@ def test_a_refinement_that_stalls_off_the_goals_stops_after_two_rounds(monkeypat
 
     calls = []
 
-    def stuck_slsqp(task, z0, d, theta_range, maxiter, ftol):
+    def stuck_slsqp(task, z0, d, theta_range, maxiter, ftol, slacks=0):
         calls.append(1)
         return SimpleNamespace(x=np.array(z0, dtype=float), status=9)  # iteration limit, unmoved
 
@@ -373,7 +373,7 @@ def test_a_refinement_that_stalls_off_the_goals_stops_after_two_rounds(monkeypat
     polish._polish_tracked(problem, good.p, good.target_theta)
     assert len(calls) == 8  # met from the start: every round runs
 
-    def finished_slsqp(task, z0, d, theta_range, maxiter, ftol):
+    def finished_slsqp(task, z0, d, theta_range, maxiter, ftol, slacks=0):
         calls.append(1)  # SLSQP says it converged, and the goals are no nearer
         return SimpleNamespace(x=np.array(z0, dtype=float), status=0)
 
@@ -394,11 +394,11 @@ def test_a_least_squares_refinement_stops_after_two_rounds_that_lower_no_miss(mo
 
     # Fig. 2 with a similarity: infeasible, least squares
     problem, compromise = _first_refinement(monkeypatch, 2.0, "similarity")
-    assert problem.combination.name == "least squares"
+    assert problem.combination.name == "compromise"
 
     calls = []
 
-    def away(task, z0, d, theta_range, maxiter, ftol):
+    def away(task, z0, d, theta_range, maxiter, ftol, slacks=0):
         calls.append(1)  # every round moves K 5% away from the compromise
         z = np.array(z0, dtype=float)
         z[:d] *= 1.05
@@ -431,7 +431,7 @@ def test_a_way_point_beyond_a_bound_skips_the_constrained_refinements(monkeypatc
     r = _place(pattern, cyl, [[0.0, 1.0, 0.5]], [Bound("z", -1, 0.4)], **kwargs)
     assert r.verdict == "infeasible"
     assert r.optimality["infeasible"].startswith("way point 1 is 0.1 above the z max 0.4")
-    assert "constrained" not in refined and "least squares" in refined
+    assert "constrained" not in refined and "compromise" in refined
     # the way point is 0.1 beyond the bound: between them the misses' squares are at least
     # 0.1^2 / 2; the compromise found meets the way point and misses the bound by 0.1, as the
     # refinements' did
@@ -444,9 +444,9 @@ def test_a_start_whose_least_squares_refinement_misses_gets_no_constrained_one(m
     """``place_cases.py --infeasible``'s spiral through two way points near a sphere's bottom,
     under a z bound its path must cross: each polished start misses the bound, and refined in
     the least-squares sense from it still misses, so no constrained refinement runs (the three
-    took 10 s of 15); the least-squares refinement of each start is made once, and the
-    compromise is the one the constrained refinements ended beside (||K||^2 242.0679, the
-    bound missed by 7.9e-4)."""
+    took 10 s of 15); the compromise refinement of each start is made once. The compromise
+    found misses the bound by 6.9e-4 (E_cd 4.73e-7; 7.9e-4 and 6.27e-7 when the bound was an
+    inequality of the least squares, and the constrained refinements ended there too)."""
     from meshmap.placement import solver
 
     sphere = make_surface("sphere", {"R": 2.0})
@@ -464,10 +464,87 @@ def test_a_start_whose_least_squares_refinement_misses_gets_no_constrained_one(m
                theta_range=(0, 6 * math.pi), bounds_mode="inside")
     assert r.verdict == "infeasible"
     assert [c for c, _ in calls if c == "constrained"] == []
-    least = [start for c, start in calls if c == "least squares"]
+    least = [start for c, start in calls if c == "compromise"]
     assert len(least) == len(set(least))
-    assert r.norm2 == pytest.approx(242.0679, rel=1e-6)
-    assert r.max_error == pytest.approx(7.9e-4, rel=0.02)
+    assert 4.7e-7 <= r.E_cd <= 4.7345e-7
+    assert r.max_error == pytest.approx(6.88e-4, rel=0.01)
+
+
+def _band(**kwargs):
+    """``place_cases.py --infeasible``'s rigid spiral 0.75 across through a way point of the
+    unit cylinder, kept inside a band 0.4 wide: no placement keeps it inside."""
+    return _place(make_pattern("spiral", {"alpha": 0.02, "omega": 2.0}),
+                  make_surface("cylinder", {"a": 1.0}), [[1.0, 0.0, 0.5]],
+                  [Bound("y", -0.2, 0.2)], theta_range=(0, 6 * math.pi), bounds_mode="inside",
+                  transform="rigid", **kwargs)
+
+
+def test_the_compromise_lets_inside_bounds_go_by_their_slack(monkeypatch):
+    """The band no placement keeps: as inequalities of the compromise its two sides left
+    SLSQP with incompatible constraints (its status 4) or at its iteration limit (9), round
+    after round (6-8 s in all); with a slack each, every compromise round ends converged, and
+    the compromise found misses less (E_cd 0.0334517 against 0.0334665)."""
+    from meshmap.placement import polish
+
+    statuses = []
+    slsqp = polish._slsqp
+
+    def spy(task, z0, d, theta_range, maxiter, ftol, slacks=0):
+        res = slsqp(task, z0, d, theta_range, maxiter, ftol, slacks)
+        if not task.pr.combination.equations_constrained:
+            statuses.append((slacks, res.status))
+        return res
+
+    monkeypatch.setattr(polish, "_slsqp", spy)
+    r = _band()
+    assert r.verdict == "infeasible"
+    assert statuses and all(slacks == 2 for slacks, _ in statuses)
+    assert not [s for _, s in statuses if s in (4, 9)], statuses
+    assert r.E_cd <= 0.0334518
+    # the band's two sides are both missed: the spiral is wider than it
+    assert all(b["error"] > 0.1 for b in r.bounds), r.bounds
+
+
+def test_the_compromise_task_counts_the_misses_as_evaluate_does(monkeypatch):
+    """The compromise's tracked task, at its start slacks: its sum of squares is the
+    solution's E_cd (as :func:`evaluate` counts the misses: each inside bound's at its
+    global extreme), its inequalities hold, and its gradient and constraint Jacobians agree
+    with central differences."""
+    from meshmap.placement import polish, solver
+    from meshmap.placement.problem import target_shifts
+
+    seen = []
+    refine = solver.refine
+
+    def spy(pr, sol):
+        seen.append((pr, sol))
+        return refine(pr, sol)
+
+    monkeypatch.setattr(solver, "refine", spy)
+    _band()
+    problem, sol = next((pr, s) for pr, s in seen if pr.combination.name == "compromise")
+    task = polish._Tracked(problem, sol.extremes, sol.values,
+                           target_shifts(problem, sol.p, sol.target_theta))
+    assert len(task.slacks) == 2
+    z = np.r_[sol.p, sol.target_theta]
+    z = np.r_[z, task.start_slacks(z)]
+    res, jac = task.residuals(z)
+    reg = polish.LEAST_SQUARES_WEIGHT * problem.q_scale * float(sol.p @ problem.Q @ sol.p)
+    f, g = task.objective(z)
+    norm = problem.transform.norm_condition(sol.p)[0] * problem.scale  # rigid: met
+    assert abs(norm) <= 1e-12
+    assert f - reg == pytest.approx(sol.sse, rel=1e-9)
+    ineq, ineq_jac = task.inequalities(z)
+    assert ineq.min() >= -1e-12
+    for j in range(len(z)):
+        h = 1e-6 * (1 + abs(z[j]))
+        up, down = z.copy(), z.copy()
+        up[j] += h
+        down[j] -= h
+        assert (task.objective(up)[0] - task.objective(down)[0]) / (2 * h) == pytest.approx(
+            g[j], rel=1e-5, abs=1e-8)
+        fd = (task.inequalities(up)[0] - task.inequalities(down)[0]) / (2 * h)
+        np.testing.assert_allclose(fd, ineq_jac[:, j], rtol=1e-5, atol=1e-7)
 
 
 def test_the_bounded_benchmark_cases_meet_their_bounds():

@@ -14,11 +14,13 @@ least squares   their misses' sum of squares is the     that sum (the objective 
                                                         the size are tied)
 ==============  ======================================  ========================================
 
-``inside`` bounds stay inequality constraints in both; the other local extremes of an exact
-bound, and (in the tracked polish) ridge lines, are inequalities of the constrained regime only.
+``inside`` bounds stay inequality constraints in both (not in the compromise, below); the
+other local extremes of an exact bound, and (in the tracked polish) ridge lines, are
+inequalities of the constrained regime only.
 :func:`meshmap.placement.place` solves an over-determined placement (more equations than the
 transform's degrees of freedom) in the least-squares sense, any other constrained; a
-constrained solve that meets no goal set falls back to the least-squares compromise.
+constrained solve that meets no goal set falls back to the *compromise*: least squares of
+every goal's miss, the inside bounds' too (:class:`Compromise`).
 """
 
 from __future__ import annotations
@@ -41,6 +43,9 @@ class GoalCombination(ABC):
     name: ClassVar[str]
     #: Equations are equality constraints (else their misses are minimised).
     equations_constrained: ClassVar[bool]
+    #: Inside bounds' misses join the least squares (through slack variables in the polish),
+    #: rather than staying inequalities.
+    inside_slack: ClassVar[bool] = False
 
     def __repr__(self) -> str:
         return f"<goals combined: {self.name}>"
@@ -114,5 +119,19 @@ class LeastSquares(GoalCombination):
         return moved < MOVED_LEAST_SQUARES
 
 
+class Compromise(LeastSquares):
+    """Least squares of every goal's miss as :func:`~meshmap.placement.problem.evaluate`
+    counts it, an inside bound's (at its global extreme) too: the compromise of goals that
+    cannot all be met, ranked by the same sum of squares it minimises. Kept as inequalities,
+    inside bounds that no placement keeps (a pattern wider than its band) leave SLSQP with
+    incompatible constraints, walking its iteration limit round after round; each inside
+    bound gets a slack variable instead, the most its path may pass it by, whose square joins
+    the misses (:class:`~meshmap.placement.polish._Tracked`)."""
+
+    name = "compromise"
+    inside_slack = True
+
+
 CONSTRAINED = Constrained()
 LEAST_SQUARES = LeastSquares()
+COMPROMISE = Compromise()

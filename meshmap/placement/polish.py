@@ -10,13 +10,13 @@ Gauss-Newton projections put the equalities at machine precision.
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import NDArray
 
 from meshmap.placement import newton
 from meshmap.placement.extremes import Extremes
 from meshmap.placement.piecewise import window_maxima
 from meshmap.placement.problem import (
     Array,
-    ExtremeGoal,
     Problem,
     Solution,
     evaluate,
@@ -36,6 +36,8 @@ from meshmap.tolerances import (
     PROJECTED,
     TRACK_STEP,
 )
+
+Index = NDArray[np.int64]
 
 #: Weight of ``p^T Q p`` beside the least-squares misses (it only breaks their ties).
 LEAST_SQUARES_WEIGHT = 1e-9
@@ -68,6 +70,9 @@ class _Window(_Cached):
     ``WINDOW`` points either side of it at spacing ``delta``, must stay inside the bound; a
     ridge line's extreme must reach it. The window keeps the round from moving an extreme past
     its neighbours unseen; each round relocates the extremes and shrinks ``delta``.
+
+    In the compromise (:class:`~meshmap.placement.combination.Compromise`) every inside
+    bound gets a slack variable, appended to ``z``, as in :class:`_Tracked`.
     """
 
     WINDOW = 3
@@ -78,30 +83,34 @@ class _Window(_Cached):
         self.shifts = shifts
         lo, hi = pr.theta_range
         offsets = delta * np.arange(-self.WINDOW, self.WINDOW + 1)
-        theta, col, row_sign, value, is_eq = [], [], [], [], []
+        theta, col, row_sign, value, is_eq, slack_of = [], [], [], [], [], []
+        self.slacks = _slacks(pr)
 
-        def add(t: Array, sign: float, equal: bool, goal: ExtremeGoal, v: float) -> None:
+        slot = {g: i for i, g in enumerate(self.slacks)}
+
+        def add(g: int, t: Array, sign: float, equal: bool) -> None:
             theta.append(t)
             row_sign.append(np.full(len(t), sign))
             is_eq.append(np.full(len(t), equal))
-            col.append(np.full(len(t), goal.column))
-            value.append(np.full(len(t), v))
+            col.append(np.full(len(t), pr.goals[g].column))
+            value.append(np.full(len(t), sol.values[g]))
+            slack_of.append(np.full(len(t), slot.get(g, -1)))
 
         for g, (goal, ext) in enumerate(zip(pr.goals, sol.extremes)):
-            v = sol.values[g]
             best = ext.theta[ext.best: ext.best + 1]
             if goal.mode == "reach":  # side * (f - value) >= 0 at the global extreme
-                add(best, -goal.side, False, goal, v)
+                add(g, best, -goal.side, False)
                 continue
             constrained = pr.combination.constrains(goal.mode)
             if goal.mode == "equal" and constrained:
-                add(best, goal.side, True, goal, v)
+                add(g, best, goal.side, True)
             if constrained:
-                add(np.unique(np.clip((ext.theta[:, None] + offsets).ravel(), lo, hi)),
-                    goal.side, False, goal, v)
+                add(g, np.unique(np.clip((ext.theta[:, None] + offsets).ravel(), lo, hi)),
+                    goal.side, False)
         cat = (lambda x, dt=float: np.concatenate(x).astype(dt) if x else np.zeros(0, dt))
         self.theta, self.col = cat(theta), cat(col, int)
         self.sign, self.value, self.is_eq = cat(row_sign), cat(value), cat(is_eq, bool)
+        self.slack_of = cat(slack_of, int)
         self.basis = pr.transform.basis(pr.pattern(self.theta))
         self.ls_goals = [(g, e) for g, (goal, e) in enumerate(zip(pr.goals, sol.extremes))
                          if goal.mode == "equal" and not pr.combination.constrains(goal.mode)]
@@ -153,7 +162,15 @@ class _Window(_Cached):
                                    pr.transform.basis(pr.pattern(theta)))
             vals.append(v[rows, col] - np.array([pr.goals[g].value for g, _ in self.ls_goals]))
             jacs.append(jac)
+        if self.slacks:
+            vals.append(z[len(z) - len(self.slacks):])
+            jacs.append(_slack_columns(len(self.slacks), len(z)))
         return np.concatenate(vals), np.concatenate(jacs)
+
+    def start_slacks(self, z: Array) -> Array:
+        """The least slacks that meet the inequalities at ``z`` (without slacks)."""
+        return _least_slacks(self.slacks, self.slack_of, self.sign,
+                             self.state(z)["f"] if len(self.theta) else np.zeros(0), self.value)
 
     def equalities(self, z: Array) -> tuple[Array, Array]:
         """Flat targets, exact bounds at their global extremes, the rigid norm."""
@@ -176,16 +193,53 @@ class _Window(_Cached):
         ineq = ~self.is_eq
         if np.any(ineq):
             s = self.sign[ineq]
-            vals.append(s * (self.value[ineq] - st["f"][ineq]))
-            jacs.append(-s[:, None] * st["f_jac"][ineq])
+            val, jac = s * (self.value[ineq] - st["f"][ineq]), -s[:, None] * st["f_jac"][ineq]
+            _allow_slacks(len(self.slacks), self.slack_of[ineq], z, val, jac)
+            vals.append(val)
+            jacs.append(jac)
         _add_order_rows(self.pr, z, vals, jacs)
         return _stack(vals, jacs, len(z))
 
 
+def _slacks(problem: Problem) -> list[int]:
+    """The goals that get a slack variable: the inside bounds, in the compromise."""
+    if not problem.combination.inside_slack:
+        return []
+    return [g for g, goal in enumerate(problem.goals) if goal.mode == "below"]
+
+
+def _allow_slacks(count: int, slack_of: Index, z: Array, val: Array, jac: Array) -> None:
+    """Add to inequality rows ``val >= 0`` (Jacobian ``jac``) their bound's slack, the last
+    ``count`` variables of ``z`` (``slack_of``: each row's, -1 for none), in place."""
+    if not count:
+        return
+    has = np.flatnonzero(slack_of >= 0)
+    col = len(z) - count + slack_of[has]
+    val[has] += z[col]
+    jac[has, col] = 1.0
+
+
+def _slack_columns(count: int, n: int) -> Array:
+    """The Jacobian of the last ``count`` of ``n`` variables as residuals."""
+    rows = np.zeros((count, n))
+    rows[:, n - count:] = np.eye(count)
+    return rows
+
+
+def _least_slacks(slacks: list[int], slack_of: Index, sign: Array, f: Array,
+                  value: Array) -> Array:
+    """Each slack's least value that meets its rows ``sign * (value - f) + slack >= 0``."""
+    out = np.zeros(len(slacks))
+    has = slack_of >= 0
+    np.maximum.at(out, slack_of[has], sign[has] * (f[has] - value[has]))
+    return out
+
+
 def _slsqp(task, z0: Array, d: int, theta_range: tuple[float, float], maxiter: int,
-           ftol: float):
+           ftol: float, slacks: int = 0):
     """Run SLSQP on ``task`` (``objective``, ``equalities``, ``inequalities`` with
-    Jacobians); the first ``d`` variables are free, the rest thetas within the range."""
+    Jacobians); the first ``d`` variables are free, the last ``slacks`` at least 0, the
+    rest thetas within the range."""
     from scipy.optimize import minimize
 
     cons = []
@@ -196,7 +250,8 @@ def _slsqp(task, z0: Array, d: int, theta_range: tuple[float, float], maxiter: i
         cons.append({"type": "ineq", "fun": lambda z: task.inequalities(z)[0],
                      "jac": lambda z: task.inequalities(z)[1]})
     return minimize(task.objective, z0, jac=True, method="SLSQP",
-                    bounds=[(None, None)] * d + [theta_range] * (len(z0) - d),
+                    bounds=([(None, None)] * d + [theta_range] * (len(z0) - d - slacks)
+                            + [(0.0, None)] * slacks),
                     constraints=cons, options={"maxiter": maxiter, "ftol": ftol})
 
 
@@ -243,12 +298,15 @@ def polish(problem: Problem, p: Array, rounds: int = 8) -> Solution:
         touches = _touches(sol)
         win = _Window(problem, sol, target_shifts(problem, p, th), delta)
         z0 = np.r_[p, th]
-        res = _slsqp(win, z0, len(p), (lo, hi), maxiter=100, ftol=FTOL_WINDOW)
+        ns = len(win.slacks)
+        if ns:
+            z0 = np.r_[z0, win.start_slacks(z0)]
+        res = _slsqp(win, z0, len(p), (lo, hi), maxiter=100, ftol=FTOL_WINDOW, slacks=ns)
         z = res.x if np.all(np.isfinite(res.x)) else z0
         z = _project(win, z, lo, hi)
         z[: len(p)] = problem.transform.feasible(z[: len(p)])
         moved = np.linalg.norm(z[: len(p)] - p) / (1 + np.linalg.norm(p))
-        p, th = z[: len(p)], z[len(p):]
+        p, th = z[: len(p)], z[len(p): len(z) - ns]
         before = sol.objective
         sol = evaluate(problem, p, th, it + 1)
         shift = np.max(np.abs(_touches(sol) - touches), initial=0.0)
@@ -276,6 +334,13 @@ class _Tracked(_Cached):
     differences) keep each at its stationary point; on a piecewise-linear chart each is
     relocated exactly instead (:meth:`_track_piecewise`). Extremes at corners of the pattern and
     at the ends of the range stay where they are.
+
+    In the compromise (:class:`~meshmap.placement.combination.Compromise`) every inside
+    bound gets a slack variable, appended to ``z``: the most its path may pass it by. The
+    slack's square joins the misses, and the inequalities at the bound's extremes allow it:
+    the least sum of squares is then the least of the misses as
+    :func:`~meshmap.placement.problem.evaluate` counts them (each bound's at its global
+    extreme), and the inequalities are always compatible.
     """
 
     def __init__(self, problem: Problem, extremes: list[Extremes], values: Array,
@@ -310,6 +375,11 @@ class _Tracked(_Cached):
         self.is_eq = self.touch & (self.mode == "equal")
         constrained = np.array([problem.combination.constrains(m) for m in self.mode], bool)
         self.is_ineq = constrained & ~self.is_eq
+        self.slacks = _slacks(problem)
+        # each tracked extreme's slack (its index among the slacks), -1 for none
+        self.slack_of = np.full(len(self.owner), -1)
+        for i, k in enumerate(self.slacks):
+            self.slack_of[self.owner == k] = i
         self.step = 1e-6 * (hi - lo)
         self.max_move = 10 * (hi - lo) / max(problem.samples, 2)
         self.last = self.theta0.copy()
@@ -404,7 +474,9 @@ class _Tracked(_Cached):
                 s = np.where(self.mode[sel] == "reach", -1.0, 1.0) * self.sign[sel]
                 rows = np.zeros((int(sel.sum()), len(z)))
                 rows[:, : self.d] = -s[:, None] * e_jac[sel]
-                vals.append(s * (self.value[sel] - e_val[sel]))
+                val = s * (self.value[sel] - e_val[sel])
+                _allow_slacks(len(self.slacks), self.slack_of[sel], z, val, rows)
+                vals.append(val)
                 jacs.append(rows)
         return vals, jacs
 
@@ -438,7 +510,17 @@ class _Tracked(_Cached):
             rows[:, : self.d] = np.where(short[:, None], self.sign[sel][:, None] * e_jac[sel],
                                          0.0)
             v2, j2 = v2 + [np.where(short, gap, 0.0)], j2 + [rows]
+        if self.slacks:
+            ns = len(self.slacks)
+            v2, j2 = v2 + [z[len(z) - ns:]], j2 + [_slack_columns(ns, len(z))]
         return _stack(v1 + v2, j1 + j2, len(z))
+
+    def start_slacks(self, z: Array) -> Array:
+        """The least slacks that meet the inequalities at ``z`` (without slacks): each
+        inside bound's largest miss at its tracked extremes, 0 where none."""
+        e_val = self.state(z)[2]
+        return _least_slacks(self.slacks, self.slack_of, self.sign,
+                             e_val if e_val is not None else np.zeros(0), self.value)
 
     def equalities(self, z: Array) -> tuple[Array, Array]:
         """Flat targets, exact bounds at their tracked extremes, the rigid norm."""
@@ -482,14 +564,18 @@ def _polish_tracked(problem: Problem, p: Array, th: Array, rounds: int = 8,
         shifts = target_shifts(problem, p, th)
         exact = _Tracked(problem, sol.extremes, sol.values, shifts)
         z0 = np.r_[p, th]
+        ns = len(exact.slacks)
+        if ns:
+            z0 = np.r_[z0, exact.start_slacks(z0)]
         res = _newton(problem, exact, z0, len(p), (lo, hi))
         if res is None:
-            res = _slsqp(exact, z0, len(p), (lo, hi), maxiter=maxiter, ftol=FTOL_TRACKED)
+            res = _slsqp(exact, z0, len(p), (lo, hi), maxiter=maxiter, ftol=FTOL_TRACKED,
+                         slacks=ns)
         z = res.x if np.all(np.isfinite(res.x)) else z0
         z = _project(exact, z, lo, hi)
         z[: len(p)] = problem.transform.feasible(z[: len(p)])
         moved = np.linalg.norm(z[: len(p)] - p) / (1 + np.linalg.norm(p))
-        p, th = z[: len(p)], z[len(p):]
+        p, th = z[: len(p)], z[len(p): len(z) - ns]
         sol = evaluate(problem, p, th, it + 1)
         improved = _less_missed(problem, sol, best)
         if improved and _inside(problem, p):

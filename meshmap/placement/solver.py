@@ -11,7 +11,7 @@ import time
 import numpy as np
 
 from meshmap.placement import dense, targets
-from meshmap.placement.combination import LEAST_SQUARES
+from meshmap.placement.combination import COMPROMISE
 from meshmap.placement.goals import AXES
 from meshmap.placement.polish import polish, refine
 from meshmap.placement.problem import (
@@ -147,7 +147,7 @@ def _from_free(problem: Problem, free: Solution) -> tuple[Solution | None, Solut
     goal, the constrained refinement from it is the candidate (else None), and the compromise
     is one more for the least-squares fallback. (Over-determined placements, solved in the
     least-squares sense, have no such start: :func:`_without_bounds`.)"""
-    compromise = dataclasses.replace(problem, combination=LEAST_SQUARES)
+    compromise = dataclasses.replace(problem, combination=COMPROMISE)
     # a solution's misses do not depend on how the goals are combined: the compromise is
     # the constrained refinement's start as it is
     least = refine(compromise, evaluate(compromise, free.p, free.target_theta))
@@ -207,7 +207,7 @@ def _solve_local(problem: Problem, seed: int, n_starts: int, n_polished: int | N
     # least-squares compromise
     hopeless = (bool(polished) and problem.combination.equations_constrained
                 and (infeasible or min(c.violation for c in polished) > UNMET * problem.scale))
-    compromise = dataclasses.replace(problem, combination=LEAST_SQUARES)
+    compromise = dataclasses.replace(problem, combination=COMPROMISE)
     # refine the best; while the result misses a goal, the next best too. A start that
     # misses a goal is refined in the least-squares sense first: where that still misses one
     # (by more than PROBE_MISSED), its constrained refinement (several times the cost) is
