@@ -383,6 +383,33 @@ def test_a_refinement_that_stalls_off_the_goals_stops_after_two_rounds(monkeypat
     assert not problem.met(off) and len(calls) == 2
 
 
+def test_a_windowed_polish_stops_after_two_rounds_at_the_iteration_limit_off_the_goals(
+        monkeypatch):
+    """Two rounds in a row that SLSQP ran to its iteration limit, leaving the worst miss
+    above 90% of the least so far, end a windowed polish (``place_cases.py --infeasible``'s
+    z bound ran its 8 rounds to that limit from its first start); rounds SLSQP ends
+    otherwise, and a start that meets every goal, are not cut short."""
+    from types import SimpleNamespace
+
+    from meshmap.placement import polish
+
+    problem, good = _first_refinement(monkeypatch, 1.0)  # Fig. 2, omega 1: every goal met
+    calls = []
+    status = {"value": 9}
+
+    def unmoved(task, z0, d, theta_range, maxiter, ftol, slacks=0):
+        calls.append(1)
+        return SimpleNamespace(x=np.array(z0, dtype=float), status=status["value"])
+
+    monkeypatch.setattr(polish, "_slsqp", unmoved)
+    off = polish.polish(problem, 0.8 * good.p)
+    assert not problem.met(off) and len(calls) == polish.STALLED_ROUNDS == 2
+    status["value"] = 8  # a failed line search: every round runs
+    calls.clear()
+    polish.polish(problem, 0.8 * good.p)
+    assert len(calls) == 8
+
+
 def test_a_least_squares_refinement_stops_after_two_rounds_that_lower_no_miss(monkeypatch):
     """In the least-squares sense a round that does not lower the least misses so far is
     stuck too: two in a row end the refinement (the cylinder band of place_cases.py ran its

@@ -45,6 +45,15 @@ LEAST_SQUARES_WEIGHT = 1e-9
 WINDOW_FLOOR = 1e-9
 #: Samples of the window in which a tracked extreme is relocated on a piecewise-linear chart.
 TRACK_WINDOW = 9
+#: A constrained round "brought the goals no nearer" when its worst miss is above this share
+#: of the least of the rounds before (a least-squares round, when it did not lower the least
+#: misses so far); that many such rounds in a row end a tracked polish
+#: (:func:`_polish_tracked`), and a windowed one (:func:`polish`) when SLSQP ran each to its
+#: iteration limit.
+STALL = 0.9
+STALLED_ROUNDS = 2
+#: SLSQP's status at its iteration limit.
+SLSQP_ITERATION_LIMIT = 9
 
 
 class _Cached:
@@ -288,12 +297,15 @@ def _stack(vals: list[Array], jacs: list[Array], n: int) -> tuple[Array, Array]:
 def polish(problem: Problem, p: Array, rounds: int = 8) -> Solution:
     """Solve the exact problem from ``p`` with rounds of SLSQP on :class:`_Window` problems
     (fixed extremes: fast and steady), relocating every extreme and shrinking the window
-    between rounds, each round ending with a Gauss-Newton projection onto the equalities."""
+    between rounds, each round ending with a Gauss-Newton projection onto the equalities.
+    Under constraints, :data:`STALLED_ROUNDS` rounds in a row at SLSQP's iteration limit
+    that bring the goals no nearer (:data:`STALL`) end it."""
     th = target_thetas(problem, p)
     lo, hi = problem.theta_range
     delta = 8 * (hi - lo) / max(problem.samples - 1, 1)
     floor = WINDOW_FLOOR * (hi - lo)
     sol = evaluate(problem, p, th, 0)
+    stalled, nearest = 0, sol.violation
     for it in range(rounds):
         touches = _touches(sol)
         win = _Window(problem, sol, target_shifts(problem, p, th), delta)
@@ -316,6 +328,17 @@ def polish(problem: Problem, p: Array, rounds: int = 8) -> Solution:
             delta = max(0.25 * delta, floor)
         if problem.combination.round_settled(moved, sol, problem.scale, step=MOVED_WINDOW):
             break
+        # rounds at SLSQP's iteration limit that bring the goals no nearer than the nearest
+        # round so far, STALLED_ROUNDS in a row: an infeasible start would run every round
+        # to that limit (the rounds SLSQP ends otherwise, at a failed line search, are not
+        # counted: the goals a later round meets can be beyond one)
+        if problem.combination.equations_constrained:
+            stuck = (res.status == SLSQP_ITERATION_LIMIT and not problem.met(sol)
+                     and sol.violation > STALL * nearest)
+            stalled = stalled + 1 if stuck else 0
+            nearest = min(nearest, sol.violation)
+            if stalled == STALLED_ROUNDS:
+                break
     return sol
 
 
@@ -537,13 +560,6 @@ class _Tracked(_Cached):
         vals, jacs = self._pieces(z, "ineq")
         _add_order_rows(self.pr, z, vals, jacs)
         return _stack(vals, jacs, len(z))
-
-
-#: A constrained round "brought the goals no nearer" when its worst miss is above this share
-#: of the least of the rounds before (a least-squares round, when it did not lower the least
-#: misses so far); that many such rounds in a row end the tracked polish.
-STALL = 0.9
-STALLED_ROUNDS = 2
 
 
 def _polish_tracked(problem: Problem, p: Array, th: Array, rounds: int = 8,
