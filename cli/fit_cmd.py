@@ -396,9 +396,9 @@ def serves_report(result, points, args: argparse.Namespace, is_mesh: bool) -> di
     import numpy as np
 
     from meshmap.fitting.noise import local_noise, quadric_serves
+    from meshmap.numerics import extent
 
-    # column by column: np.ptp(points, axis=0) is several times slower on an (n, 3) array
-    size = float(np.linalg.norm([np.ptp(points[:, i]) for i in range(3)]))
+    size = float(np.linalg.norm(extent(points)))
     out = quadric_serves(result.rms, local_noise(points, seed=args.seed), size)
     ratio = f"{out['ratio']:.3g} times" if out["ratio"] is not None else "above"
     cloud = "" if is_mesh else " --reconstruct poisson"

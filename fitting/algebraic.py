@@ -24,6 +24,7 @@ from collections.abc import Callable
 import numpy as np
 
 from meshmap.chunks import over_chunks
+from meshmap.numerics import median
 
 Array = np.ndarray
 
@@ -187,12 +188,12 @@ def sampson_distance(a: Array, p: Array) -> Array:
 
 def robust_scale(r: Array) -> float:
     """Standard deviation estimated from the median absolute residual (1.4826 MAD)."""
-    return float(1.4826 * np.median(np.abs(r)))
+    return float(1.4826 * median(np.abs(r)))
 
 
 def _median_distance(a: Array, p: Array) -> float:
     d = sampson_distance(a, p)
-    return float(np.median(np.where(np.isfinite(d), d, np.inf)))
+    return float(median(np.where(np.isfinite(d), d, np.inf)))
 
 
 def least_median_start(p: Array, a: Array, seed: int = 0, samples: int = 60,

@@ -25,6 +25,8 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike
 
+from meshmap.numerics import median
+
 __all__ = ["NOISE_RATIO", "chi2_median", "local_noise", "quadric_serves"]
 
 #: A fit serves when its RMS is at most this many times the local noise.
@@ -90,7 +92,7 @@ def local_noise(points: ArrayLike, *, seed: int = 0, neighbours: int = NEIGHBOUR
     resid = h - np.einsum("mkj,mj->mk", design, coef)
     # six coefficients, and two more for the tilt of the frame, fitted to the same points;
     # with Gaussian noise each sum of squares is sigma^2 chi^2(dof): divide its median out
-    return float(np.sqrt(np.median(np.sum(resid ** 2, axis=1)) / chi2_median(k - 8)))
+    return float(np.sqrt(median(np.sum(resid ** 2, axis=1)) / chi2_median(k - 8)))
 
 
 def chi2_median(dof: int) -> float:
@@ -150,7 +152,7 @@ def _cell_patches(p: np.ndarray, k: int, most: int, rng: np.random.Generator) ->
         counts = np.diff(np.r_[starts, len(p)])
         rank = np.empty(len(p), dtype=np.int64)  # each point's cell among the occupied ones
         rank[order] = np.cumsum(first) - 1
-        typical = float(np.median(counts[rank]))
+        typical = float(median(counts[rank]))
         # a surface's points per cell go as 1 / m^2
         if typical > 2 * fill and m < 1 << 20:  # cells too large: finer
             m = max(m + 1, int(m * math.sqrt(typical / fill)))

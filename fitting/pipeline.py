@@ -68,7 +68,7 @@ from meshmap.fitting.refine import (
 from meshmap.fitting.residuals import inliers_and_rms, surface_distances
 from meshmap.fitting.rules import FAMILIES, RULES, families_for, resolve
 from meshmap.limits import check_count
-from meshmap.numerics import finite_rows
+from meshmap.numerics import finite_rows, median
 
 Array = np.ndarray
 
@@ -114,6 +114,9 @@ FLAT = 2.0
 MAX_ASPECT = 300.0
 #: Rows per chunk of the exact two-pass moments (near-degenerate clouds only).
 CHUNK = 1_000_000
+#: Rows of a pass whose temporaries stay in the cache (:func:`carried_epsilon`: 14 ms at 5M
+#: points, against 21 ms a million rows at a time).
+CACHED_ROWS = 1 << 16
 #: Spreads from the scatter matrix are trusted down to this ratio of the largest one.
 TRUST_SPREADS = 1e-4
 
@@ -285,8 +288,8 @@ def carried_epsilon(points: Array) -> float:
     2.220446049250313e-16
     """
     with np.errstate(over="ignore"):
-        for s in range(0, len(points), CHUNK):
-            chunk = points[s:s + CHUNK]
+        for s in range(0, len(points), CACHED_ROWS):
+            chunk = points[s:s + CACHED_ROWS]
             if not np.array_equal(chunk.astype(np.float32), chunk):
                 return float(np.finfo(np.float64).eps)
     return float(np.finfo(np.float32).eps)
@@ -414,7 +417,7 @@ def _first_guesses(fam: Family, q: Array, frames: list[Array],
     for m in fam.guesses(q, full_frames if fam.axial else frames):
         r = np.abs(residuals(m, q, exact=False))
         # infinite distances (a cone's other nappe) count as large, NaN as infinite
-        scored.append((float(np.median(np.where(np.isnan(r), np.inf, r))), m))
+        scored.append((float(median(np.where(np.isnan(r), np.inf, r))), m))
     scored.sort(key=lambda t: t[0])
     return scored
 

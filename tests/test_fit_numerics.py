@@ -14,7 +14,7 @@ from scipy.optimize import least_squares
 from meshmap.chunks import over_chunks, workers
 from meshmap.fitting import algebraic
 from meshmap.fitting.lm import levenberg_marquardt
-from meshmap.numerics import finite_rows
+from meshmap.numerics import finite_rows, median
 
 
 # --- Levenberg-Marquardt -----------------------------------------------------------------
@@ -125,3 +125,19 @@ def test_finite_rows():
     assert finite_rows(p).tolist() == [True, True, False, True, False, True]
     big = np.full((4, 3), 1e308)  # finite, but the sum overflows: the row test decides
     assert finite_rows(big).all()
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 10, 11, 1000, 1001])
+def test_median_is_numpys(n):
+    """The fit's median is :func:`numpy.median`'s to the bit: odd and even counts, ties,
+    infinities, integers; NaN wherever a value is NaN, and for no value."""
+    rng = np.random.default_rng(n)
+    x = rng.normal(size=n)
+    cases = [x, np.round(x, 1), np.where(x > 1, np.inf, x), np.where(x < -1, -np.inf, x),
+             rng.integers(0, 5, n)]
+    for a in cases:
+        assert median(a) == float(np.median(a))
+    bad = x.copy()
+    bad[rng.integers(n)] = np.nan
+    assert np.isnan(median(bad))
+    assert np.isnan(median(np.zeros(0)))
