@@ -364,3 +364,22 @@ def test_the_path_at_a_theta_array_seen_before_is_the_path_there():
     assert np.array_equal(pr.path(p, theta)[2], fresh(theta)[2])
     assert np.array_equal(pr.flat(p, theta), pr.pattern(theta) @ pr.transform.linear_part(p).T
                           + pr.transform.translation(p))
+
+
+def test_the_walk_moves_only_the_rows_whose_step_is_still_open():
+    """A row whose step has halved below 1e-9 of the range has settled: the walk's later
+    trials leave it out (it spent them halving), and it keeps where it settled."""
+    from meshmap.placement import dense
+
+    calls = []
+
+    def trial(z, step):  # F = |theta|, every move towards 0
+        calls.append(len(z))
+        moved = z - step[:, None] * np.sign(z)
+        return moved, np.abs(moved[:, 0]), np.ones(len(z), dtype=bool)
+
+    z = np.array([[0.0], [1.0], [3.0]])
+    out, F = dense._walk(z, np.abs(z[:, 0]), 0.5, (-5.0, 5.0), trial)
+    assert calls[0] == 3 and min(calls) < 3
+    assert out[0, 0] == 0.0 and np.all(F == np.abs(out[:, 0]))
+    assert np.all(F <= 1e-5)  # 1 and 3 walked to within 1e-5 of 0 in the 40 steps

@@ -219,15 +219,18 @@ def _walk(z: Array, F: Array, h: float, theta_range: tuple[float, float], trial
     that lowers its objective and then tries a step half again as long, else half as long,
     until every step is below 1e-9 of the range or :data:`DESCENT_STEPS` moves."""
     lo, hi = theta_range
+    z, F = z.copy(), F.copy()
     step = np.full(len(z), h)
     for _ in range(DESCENT_STEPS):
-        moved, Fm, allowed = trial(z, step)
-        better = allowed & (Fm < F)
-        z = np.where(better[:, None], moved, z)
-        F = np.where(better, Fm, F)
-        step = np.where(better, 1.5 * step, 0.5 * step)
-        if np.all(step < 1e-9 * (hi - lo)):
+        # a row whose step fell below 1e-9 of the range has settled: only the others move
+        rows = np.flatnonzero(step >= 1e-9 * (hi - lo))
+        if not len(rows):
             break
+        moved, Fm, allowed = trial(z[rows], step[rows])
+        better = allowed & (Fm < F[rows])
+        z[rows[better]] = moved[better]
+        F[rows[better]] = Fm[better]
+        step[rows] = np.where(better, 1.5 * step[rows], 0.5 * step[rows])
     return z, F
 
 
@@ -562,17 +565,17 @@ def _descend(pr: Problem, z: Array, F: Array, y: Array, base: list[int], others:
     """Every row of ``z`` walked down ``F`` along the consistent set at once (:func:`_walk`):
     steps along the projected gradient (central differences), put back on the set by
     Gauss-Newton."""
-    N, k = z.shape
+    k = z.shape[1]
     lo, hi = pr.theta_range
     eps = 1e-6 * (hi - lo)
     m = len(base)
     # F depends on the base thetas only: its central differences along each of them
     shifts = np.concatenate([np.eye(m, k), -np.eye(m, k)]) * eps  # (2m, k)
-    grad = np.zeros_like(z)
 
     def trial(z: Array, step: Array) -> tuple[Array, Array, Array]:
         Fs = _constrained_F(pr, np.clip(z[None] + shifts[:, None], lo, hi).reshape(-1, k),
-                            y, base, others).reshape(2 * m, N)
+                            y, base, others).reshape(2 * m, len(z))
+        grad = np.zeros_like(z)
         grad[:, :m] = ((Fs[:m] - Fs[m:]) / (2 * eps)).T
         with np.errstate(all="ignore"):  # the gradient less its part across the set
             a, e = _blocks(pr.pattern.derivative(z), coef)
