@@ -16,7 +16,8 @@ adds N random placements through one to three way points (at most as many as fix
 dense grid covers every theta), made from a known K on seven kinds of surface, three patterns,
 affine and similarity, and prints the median time of each group (transform and count of way
 points) beside the baseline's, with the largest relative difference of ||K||^2.
-``--infeasible`` adds two slow placements whose goals cannot be met (10-30 s each).
+``--infeasible`` adds two slow placements whose goals cannot be met, each beside a feasible
+neighbour.
 ``--bounded N`` adds N random placements through one or two way points under a z bound that
 cuts into their free path (:func:`bounded_cases`; exact and inside, some infeasible): the
 robustness of the general search with bounds, case by case beside the baseline.
@@ -114,7 +115,8 @@ def infeasible_cases() -> dict:
     """Name -> a function that runs one of two slow infeasible placements (``--infeasible``):
     a rigid spiral 0.75 across through a way point of the unit cylinder, kept inside a band
     0.4 wide, and a spiral through two way points near a sphere's bottom kept under a z bound
-    its path must cross."""
+    its path must cross; and beside each a feasible neighbour, what a compromise's time is
+    measured against (the band 0.8 wide, the z bound 0.1 higher)."""
     from meshmap import make_surface
     from meshmap.patterns import make_pattern
     from meshmap.placement import Bound, place
@@ -127,8 +129,15 @@ def infeasible_cases() -> dict:
             make_pattern("spiral", {"alpha": 0.02, "omega": 2.0}),
             make_surface("cylinder", {"a": 1.0}), [[1.0, 0.0, 0.5]], [Bound("y", -0.2, 0.2)],
             theta_range=(0, 6 * math.pi), bounds_mode="inside", transform="rigid"),
+        "cylinder band 0.8, feasible": lambda: place(
+            make_pattern("spiral", {"alpha": 0.02, "omega": 2.0}),
+            make_surface("cylinder", {"a": 1.0}), [[1.0, 0.0, 0.5]], [Bound("y", -0.4, 0.4)],
+            theta_range=(0, 6 * math.pi), bounds_mode="inside", transform="rigid"),
         "sphere, 2 way points, z bound": lambda: place(
             make_pattern("spiral", {}), sphere, two, [Bound("z", -2, -1.6)],
+            theta_range=(0, 6 * math.pi), bounds_mode="inside"),
+        "sphere, z bound -1.5, feasible": lambda: place(
+            make_pattern("spiral", {}), sphere, two, [Bound("z", -2, -1.5)],
             theta_range=(0, 6 * math.pi), bounds_mode="inside"),
     }
 
@@ -263,7 +272,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--bounded", type=int, default=0, metavar="N",
                     help="N random placements through way points under a z bound besides")
     ap.add_argument("--infeasible", action="store_true",
-                    help="two slow infeasible placements besides (10-30 s each)")
+                    help="two slow infeasible placements besides, each with a feasible neighbour")
     args = ap.parse_args(argv)
     import scipy.optimize  # noqa: F401  (imported once here, not inside the first timing)
 
