@@ -50,8 +50,8 @@ def extent(points: Array, chunk: int = 1 << 15) -> Array:
 def median(values: ArrayLike) -> float:
     """The median of ``values`` (flattened), as :func:`numpy.median` gives it (the mean of the
     two middle values for an even count; NaN when any value is NaN or there is none), by the
-    same partition, without :func:`numpy.median`'s import of ``numpy.ma`` (17 ms, paid by the
-    first call in a process: a tenth of what ``meshmap fit`` spends beyond its reading).
+    same partition, without the import of ``numpy.ma`` (10-17 ms) that the first
+    :func:`numpy.median` of a process pays; nothing else a fit runs needs it.
 
     Examples
     --------
