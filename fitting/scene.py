@@ -47,6 +47,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from meshmap.errors import InputError, ParameterError
+from meshmap.numerics import extent
 
 Array = np.ndarray
 
@@ -217,7 +218,7 @@ def plane_threshold(points: Array, seed: int = 0) -> tuple[float, float]:
     from meshmap.fitting.pipeline import PRECISION_ULPS, coordinate_precision
 
     noise = local_noise(points, seed=seed) if len(points) >= 24 else math.nan
-    size = float(np.linalg.norm(np.ptp(points, axis=0))) if len(points) else 0.0
+    size = float(np.linalg.norm(extent(points))) if len(points) else 0.0
     floor = max(PRECISION_ULPS * coordinate_precision(points), 1e-9 * size)
     return max(PLANE_SIGMAS * noise if math.isfinite(noise) else 0.0, floor), noise
 

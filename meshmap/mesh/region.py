@@ -28,6 +28,7 @@ from meshmap.mesh.geodesic import Distances, _as_point, cache, closest_point, ed
 from meshmap.mesh.parts import CLOSED, TUBE, default_centre, refuse_non_disk
 from meshmap.mesh.parts import parts as mesh_parts
 from meshmap.mesh.repair import plural, point_text
+from meshmap.numerics import extent
 
 __all__ = ["CLOSED", "TUBE", "select_region"]
 
@@ -120,7 +121,7 @@ def _size(mesh: Mesh) -> float:
     """The diagonal of the mesh's bounding box."""
     store = cache(mesh)
     if "size" not in store:
-        store["size"] = float(np.linalg.norm(np.ptp(mesh.vertices, axis=0)))
+        store["size"] = float(np.linalg.norm(extent(mesh.vertices)))
     return store["size"]
 
 

@@ -92,10 +92,7 @@ class _Window(_Cached):
         self.shifts = shifts
         lo, hi = pr.theta_range
         offsets = delta * np.arange(-self.WINDOW, self.WINDOW + 1)
-        theta, col, row_sign, value, is_eq, slack_of = [], [], [], [], [], []
-        self.slacks = _slacks(pr)
-
-        slot = {g: i for i, g in enumerate(self.slacks)}
+        theta, col, row_sign, value, is_eq, owner = [], [], [], [], [], []
 
         def add(g: int, t: Array, sign: float, equal: bool) -> None:
             theta.append(t)
@@ -103,7 +100,7 @@ class _Window(_Cached):
             is_eq.append(np.full(len(t), equal))
             col.append(np.full(len(t), pr.goals[g].column))
             value.append(np.full(len(t), sol.values[g]))
-            slack_of.append(np.full(len(t), slot.get(g, -1)))
+            owner.append(np.full(len(t), g))
 
         for g, (goal, ext) in enumerate(zip(pr.goals, sol.extremes)):
             best = ext.theta[ext.best: ext.best + 1]
@@ -119,7 +116,8 @@ class _Window(_Cached):
         cat = (lambda x, dt=float: np.concatenate(x).astype(dt) if x else np.zeros(0, dt))
         self.theta, self.col = cat(theta), cat(col, int)
         self.sign, self.value, self.is_eq = cat(row_sign), cat(value), cat(is_eq, bool)
-        self.slack_of = cat(slack_of, int)
+        self.slacks = _slacks(pr)
+        self.slack_of = _slack_of(self.slacks, cat(owner, int))
         self.basis = pr.transform.basis(pr.pattern(self.theta))
         self.ls_goals = [(g, e) for g, (goal, e) in enumerate(zip(pr.goals, sol.extremes))
                          if goal.mode == "equal" and not pr.combination.constrains(goal.mode)]
@@ -215,6 +213,15 @@ def _slacks(problem: Problem) -> list[int]:
     if not problem.combination.inside_slack:
         return []
     return [g for g, goal in enumerate(problem.goals) if goal.mode == "below"]
+
+
+def _slack_of(slacks: list[int], owner: Index) -> Index:
+    """Each row's slack (its index among ``slacks``) from the goal that owns the row; -1 for
+    none."""
+    out = np.full(len(owner), -1)
+    for i, g in enumerate(slacks):
+        out[owner == g] = i
+    return out
 
 
 def _allow_slacks(count: int, slack_of: Index, z: Array, val: Array, jac: Array) -> None:
@@ -399,10 +406,7 @@ class _Tracked(_Cached):
         constrained = np.array([problem.combination.constrains(m) for m in self.mode], bool)
         self.is_ineq = constrained & ~self.is_eq
         self.slacks = _slacks(problem)
-        # each tracked extreme's slack (its index among the slacks), -1 for none
-        self.slack_of = np.full(len(self.owner), -1)
-        for i, k in enumerate(self.slacks):
-            self.slack_of[self.owner == k] = i
+        self.slack_of = _slack_of(self.slacks, self.owner)
         self.step = 1e-6 * (hi - lo)
         self.max_move = 10 * (hi - lo) / max(problem.samples, 2)
         self.last = self.theta0.copy()

@@ -138,7 +138,8 @@ def _bounds_inactive(problem: Problem, free: Solution | None) -> Solution | None
         free.optimality or {}, bounds="inactive: the optimum without them keeps inside them"))
 
 
-def _from_free(problem: Problem, free: Solution) -> tuple[Solution | None, Solution | None]:
+def _from_free(problem: Problem, compromise: Problem, free: Solution
+               ) -> tuple[Solution | None, Solution | None]:
     """From the way points' optimum without the bounds (a start near the least ``p^T Q p``,
     whose path is bent onto the bounds: where the screened starts' polish runs off after goals
     it cannot meet exactly, this one often meets them all), the candidate and a compromise.
@@ -146,8 +147,8 @@ def _from_free(problem: Problem, free: Solution) -> tuple[Solution | None, Solut
     The least-squares compromise of every goal is solved from it; when that meets every
     goal, the constrained refinement from it is the candidate (else None), and the compromise
     is one more for the least-squares fallback. (Over-determined placements, solved in the
-    least-squares sense, have no such start: :func:`_without_bounds`.)"""
-    compromise = dataclasses.replace(problem, combination=COMPROMISE)
+    least-squares sense, have no such start: :func:`_without_bounds`.) ``compromise``: the
+    problem with its goals combined as the compromise."""
     # a solution's misses do not depend on how the goals are combined: the compromise is
     # the constrained refinement's start as it is
     least = refine(compromise, evaluate(compromise, free.p, free.target_theta))
@@ -196,10 +197,11 @@ def _solve_local(problem: Problem, seed: int, n_starts: int, n_polished: int | N
     polished = [] if solution is not None else sorted(
         (polish(problem, c) for c in chosen), key=lambda x: rank_key(problem, x))
     least = None
+    compromise = dataclasses.replace(problem, combination=COMPROMISE)
     if free is not None and solution is None and problem.combination.equations_constrained:
         # the start from the way points' own optimum competes with the polished ones (which
         # are still refined, from the best, until one meets every goal)
-        solution, least = _from_free(problem, free)
+        solution, least = _from_free(problem, compromise, free)
     # a polish that ran off (goals missed by a thousand sizes) is not worth refining
     kept = [c for c in polished if c.violation <= DIVERGED * problem.scale]
     polished = kept or polished[:1]
@@ -207,7 +209,6 @@ def _solve_local(problem: Problem, seed: int, n_starts: int, n_polished: int | N
     # least-squares compromise
     hopeless = (bool(polished) and problem.combination.equations_constrained
                 and (infeasible or min(c.violation for c in polished) > UNMET * problem.scale))
-    compromise = dataclasses.replace(problem, combination=COMPROMISE)
     # refine the best; while the result misses a goal, the next best too. A start that
     # misses a goal is refined in the least-squares sense first: where that still misses one
     # (by more than PROBE_MISSED), its constrained refinement (several times the cost) is
