@@ -7,6 +7,10 @@ bit-identical from run to run.
 
 from __future__ import annotations
 
+import subprocess
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
 from scipy.optimize import least_squares
@@ -141,3 +145,15 @@ def test_median_is_numpys(n):
     bad[rng.integers(n)] = np.nan
     assert np.isnan(median(bad))
     assert np.isnan(median(np.zeros(0)))
+
+
+def test_a_fit_imports_no_numpy_ma(tmp_path):
+    """``meshmap fit`` on a shipped scan, with its report, never imports ``numpy.ma`` (10-17 ms
+    of a fit's start, which numpy.median's first call would pay)."""
+    scan = Path(__file__).resolve().parent.parent / "data" / "scans" / "cylinder-partial.ply"
+    code = ("import sys; from meshmap.cli.main import main; main(['fit', sys.argv[1], '--json']);"
+            " print('numpy.ma' in sys.modules, file=sys.stderr)")
+    # run away from the source tree, whose meshmap/ folder would shadow the installed package
+    out = subprocess.run([sys.executable, "-c", code, str(scan)], capture_output=True,
+                         text=True, check=True, cwd=tmp_path)
+    assert out.stderr.strip().splitlines()[-1] == "False"
