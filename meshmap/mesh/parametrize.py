@@ -28,7 +28,8 @@ The methods (``METHODS``: name -> kind):
   at its best scale (ARAP is sensitive to its start); its local-global iterations are
   sped up by Anderson acceleration (:data:`ANDERSON_MEMORY` iterations combined) and stop
   when one iteration moves no vertex by more than :data:`ARAP_STEP_TOL` of the region's size.
-* ``slim`` (isometric): libigl's SLIM minimising the symmetric Dirichlet energy, started from
+* ``slim`` (isometric): SLIM minimising the symmetric Dirichlet energy (libigl's iterations,
+  their linear solves by conjugate gradients: :mod:`meshmap.mesh.slim`), started from
   the one-to-one map (no flipped face, boundary not crossing itself) of least symmetric
   Dirichlet energy among ARAP's, LSCM's and the harmonic map, else from Tutte's embedding,
   which is one-to-one for a disk. SLIM's line search never flips a face, so it is what
@@ -398,16 +399,13 @@ def _slim(disk: _Disk) -> Array:
 
 
 def _slim_from(disk: _Disk, start: Array) -> tuple[Array, str]:
-    """libigl's SLIM (symmetric Dirichlet) from the flip-free ``start`` until converged
-    (:data:`STEP_TOL`) or :data:`SLIM_MAX` iterations; and a note."""
-    import igl
+    """SLIM (symmetric Dirichlet, :class:`meshmap.mesh.slim.Slim`, libigl's iterations) from
+    the flip-free ``start`` until converged (:data:`STEP_TOL`) or :data:`SLIM_MAX`
+    iterations; and a note."""
+    from meshmap.mesh.slim import Slim
 
-    data = igl.slim_precompute(
-        np.asfortranarray(disk.points), np.asfortranarray(disk.faces, dtype=np.int32),
-        np.asfortranarray(start), igl.MappingEnergyType.SYMMETRIC_DIRICHLET,
-        np.zeros(0, dtype=np.int32), np.zeros((0, 2), order="F"), 0.0)
-    return _until_still(lambda uv: np.ascontiguousarray(igl.slim_solve(data, SLIM_CHUNK)),
-                        start, SLIM_CHUNK, SLIM_MAX, STEP_TOL * disk.size)
+    slim = Slim(disk.points, disk.faces, disk.frames)
+    return _until_still(slim.step, start, SLIM_CHUNK, SLIM_MAX, STEP_TOL * disk.size)
 
 
 def _until_still(solve, start: Array, chunk: int, limit: int, tol: float
