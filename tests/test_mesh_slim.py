@@ -113,3 +113,17 @@ def test_parametrize_slim_keeps_its_figures():
     result = P.parametrize(M.region_of(v, f), "slim")
     assert result.distortion["flipped"] == 0
     assert result.distortion["length_mean"] == pytest.approx(0.147, abs=5e-4)
+
+
+def test_an_isometry_stays_put():
+    # a flat grid mapped by its own coordinates: every singular value 1, weights 1, and the
+    # global step's solution is the map itself
+    v, f = M.height_field(11)
+    flat = v.copy()
+    flat[:, 2] = 0.0
+    slim = S.Slim(flat, f)
+    uv = flat[:, :2].copy()
+    assert slim.step(uv) == pytest.approx(uv, abs=1e-12)
+    assert slim.cg_steps == [0]
+    assert slim.energy(uv) == pytest.approx(4 * np.sum(0.5 * np.abs(np.cross(
+        flat[f[:, 1]] - flat[f[:, 0]], flat[f[:, 2]] - flat[f[:, 0]])[:, 2])), rel=1e-12)

@@ -161,6 +161,9 @@ class Slim:
             self._precondition(cuu, cvv)
         r = rhs - self._apply(x, cuu, cuv, cvv)
         goal = CG_RTOL * float(np.linalg.norm(rhs))
+        if float(np.linalg.norm(r)) <= goal:  # already the solution (an isometry, say)
+            self.cg_steps.append(0)
+            return x
         z = self._factor.solve(r)
         p = z.copy()
         rz = float(np.vdot(r, z))
