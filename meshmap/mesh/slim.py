@@ -21,12 +21,12 @@ it afresh with Eigen's simplicial LDLT in every iteration. Here the system is ne
 conjugate gradients apply it face by face, preconditioned by one factorisation of a scalar
 ``m x m`` Laplacian weighted by each face's mean weight, which both of the coupled
 coordinates share. From a start near an isometry (ARAP's map, the usual start) the weights
-hardly change, the factorisation serves every iteration, and the solve takes 4 or 5
+hardly change, the factorisation serves every iteration, and the solve takes 2 to 7
 conjugate-gradient steps. Measured (``benchmarks/bench_mesh_slim.py``,
 ``tests/test_mesh_slim.py``): the iterates are libigl's to 4e-9 of the region's size or
 closer over 30 iterations from Tutte's and the harmonic map (1e-12 from ARAP's map), in 0.13
 to 0.37 times libigl's time; where the conjugate gradients do not converge (:data:`CG_MAX`
-steps) the whole system is factored instead, as libigl does.
+steps) the whole system is factored instead, as libigl does in every iteration.
 """
 
 from __future__ import annotations
@@ -100,8 +100,7 @@ class Slim:
         self._stiff_rows = np.repeat(faces, 3, axis=1).ravel()
         self._stiff_cols = np.tile(faces, (1, 3)).ravel()
         self._stiff = stiff.reshape(k, 9)
-        self._factor = None
-        self._weights: tuple[Array, Array, Array] | None = None
+        self._factor = None  # the preconditioner's factorisation, made at the first solve
         self.cg_steps: list[int] = []  # conjugate-gradient steps of each solve, for reports
 
     # -------------------------------------------------------------------------- the pieces
@@ -199,7 +198,7 @@ class Slim:
         lu = splu(matrix, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
                   options={"SymmetricMode": True})
         self.cg_steps.append(-1)
-        self._factor = None
+        self._factor = None  # the weights are far from its: the next solve refactors
         return lu.solve(rhs.T.ravel()).reshape(2, m).T
 
     def _max_step(self, uv: Array, step: Array) -> float:
@@ -229,11 +228,12 @@ class Slim:
         """One SLIM iteration from the flip-free map ``uv`` ((m, 2)); the map it ends at."""
         uv = np.ascontiguousarray(uv, dtype=np.float64)
         cuu, cuv, cvv, cos, sin = self._local(uv)
-        # right-hand side: grad^T A (C R), laid out as the matrix's product
-        target = np.empty((len(cuu), 2, 2))  # [f, axis, coordinate]
+        # right-hand side grad^T A (C R): target[f, axis, coordinate] = A_f (C R)[coordinate,
+        # axis], laid out as in _apply; R = [[cos, -sin], [sin, cos]]
+        target = np.empty((len(cuu), 2, 2))
         w = self.area
-        target[:, 0, 0] = w * (cuu * cos + cuv * sin)   # (C R)_uu, R = [[cos, -sin], [sin, cos]]
-        target[:, 1, 0] = w * (-cuu * sin + cuv * cos)  # (C R)_u,axis2
+        target[:, 0, 0] = w * (cuu * cos + cuv * sin)
+        target[:, 1, 0] = w * (-cuu * sin + cuv * cos)
         target[:, 0, 1] = w * (cuv * cos + cvv * sin)
         target[:, 1, 1] = w * (-cuv * sin + cvv * cos)
         rhs = self._grad_t @ target.reshape(-1, 2) + PROXIMAL * uv
