@@ -34,8 +34,8 @@ The methods (``METHODS``: name -> kind):
   Dirichlet energy among ARAP's, LSCM's and the harmonic map, else from Tutte's embedding,
   which is one-to-one for a disk. SLIM's line search never flips a face, so it is what
   repairs a folded map; same stopping rule. Measured on 100k faces: from ARAP's map SLIM
-  stops after 1-2 iterations, from LSCM's after 31 (3-4 s each), so ARAP's start, though it
-  costs the ARAP map first, makes ``slim`` several times faster.
+  stops after 1-2 iterations (0.4 s), from LSCM's after 31 (5.4 s), so ARAP's start, though
+  it costs the ARAP map first (2.4 s), makes ``slim`` faster.
 * ``logmap`` (none): the log map (geodesic polar coordinates; the affine heat method,
   :func:`meshmap.mesh.logmap.log_map`) from the region's centre. The centre is made a vertex by
   splitting its face in three (on a copy) when it is not already one, so the map is the log
