@@ -23,7 +23,8 @@ def _disk(name):
 
 
 def _start(disk, name):
-    uv = P._oriented(disk, {"tutte": P._tutte, "harmonic": P._harmonic}[name](disk))
+    solvers = {"tutte": P._tutte, "harmonic": P._harmonic, "lscm": P._lscm, "arap": P._arap}
+    uv = P._oriented(disk, solvers[name](disk))
     return uv * P._dirichlet_energy(disk, uv)[1]
 
 
@@ -53,6 +54,25 @@ def test_iterates_are_libigls(mesh, start, refactored):
     assert worst <= 1e-8 * disk.size
     assert (max(slim.cg_steps) > S.CG_REFACTOR) == refactored
     assert np.all(P.signed_areas(disk.faces, uv) > 0)
+
+
+@pytest.mark.parametrize("start", ["arap", "lscm"])
+def test_the_benchmarks_starts_until_the_stopping_rule(start):
+    # bench_mesh_slim.py's starts on a smaller height field: meshmap's stopping rule, then
+    # libigl for as many iterations
+    disk = _disk("height field")
+    uv = _start(disk, start)
+    slim = S.Slim(disk.points, disk.faces, disk.frames)
+    maps = []
+    while len(maps) < P.SLIM_MAX:
+        new = slim.step(uv)
+        maps.append(new)
+        moved, uv = float(np.max(np.abs(new - uv))), new
+        if moved <= P.STEP_TOL * disk.size:
+            break
+    assert len(maps) < P.SLIM_MAX
+    for mine, theirs in zip(maps, _libigl(disk, _start(disk, start), len(maps))):
+        assert np.max(np.abs(mine - theirs)) <= 1e-8 * disk.size
 
 
 def test_whole_system_solve_is_the_same_step(monkeypatch):
@@ -86,12 +106,13 @@ def test_max_step_is_the_first_flip(rng):
         a, b, c = (uv[faces[which, k]] + t[:, None] * d[faces[which, k]] for k in range(3))
         return (b - a)[:, 0] * (c - a)[:, 1] - (b - a)[:, 1] * (c - a)[:, 0]
 
-    everyone = np.arange(len(faces))
     checked = 0
     for _ in range(20):
         d = rng.normal(0, 0.5, uv.shape)
         ts = np.linspace(0, 20, 20001)
-        signs = np.sign([det(np.full(len(faces), t), d, everyone) for t in ts])  # (t, face)
+        moved = uv[None] + ts[:, None, None] * d[None]  # (t, vertex, 2)
+        a, b, c = (moved[:, faces[:, k]] for k in range(3))
+        signs = np.sign((b - a)[..., 0] * (c - a)[..., 1] - (b - a)[..., 1] * (c - a)[..., 0])
         flips = np.flatnonzero(np.any(signs <= 0, axis=0))
         if not len(flips):
             assert slim._max_step(uv, d) > 20
