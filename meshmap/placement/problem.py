@@ -101,9 +101,7 @@ class Problem:
         (``mt``: M transposed, when the caller has it)."""
         if mt is None:
             mt = np.swapaxes(self.transform.linear_part(p), -1, -2)
-        known = self._pattern_known(theta)
-        r = self.pattern(theta) if known is None else known[0]
-        return r @ mt + self.transform.translation(p)[..., None, :]
+        return self._placed(p, theta, mt)[0]
 
     def path(self, p: Array, theta: Array) -> tuple[Array, Array, Array]:
         """Columns along the path, their flat gradients, and ``d uv / d theta``.
@@ -112,10 +110,16 @@ class Problem:
         ``d uv / d theta (..., n, 2)`` for parameters ``p`` of shape ``(..., size)``.
         """
         mt = np.swapaxes(self.transform.linear_part(p), -1, -2)
+        uv, dr = self._placed(p, theta, mt)
+        pts, jac = self.at(uv)
+        return pts, jac, (self.pattern.derivative(theta) if dr is None else dr) @ mt
+
+    def _placed(self, p: Array, theta: Array, mt: Array) -> tuple[Array, Array | None]:
+        """The placed pattern ``r M^T + T`` at ``theta``, and the pattern's derivative there
+        when it was at hand (None: not evaluated)."""
         known = self._pattern_known(theta)
         r, dr = (self.pattern(theta), None) if known is None else known
-        pts, jac = self.at(r @ mt + self.transform.translation(p)[..., None, :])
-        return pts, jac, (self.pattern.derivative(theta) if dr is None else dr) @ mt
+        return r @ mt + self.transform.translation(p)[..., None, :], dr
 
     def _pattern_known(self, theta: Array) -> tuple[Array, Array] | None:
         """The pattern's points and derivatives at ``theta``, kept for the last few arrays of
