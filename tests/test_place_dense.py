@@ -373,13 +373,29 @@ def test_the_walk_moves_only_the_rows_whose_step_is_still_open():
 
     calls = []
 
-    def trial(z, step):  # F = |theta|, every move towards 0
+    def trial(z, step, at_z):  # F = |theta|, every move towards 0
         calls.append(len(z))
         moved = z - step[:, None] * np.sign(z)
-        return moved, np.abs(moved[:, 0]), np.ones(len(z), dtype=bool)
+        return moved, np.abs(moved[:, 0]), np.ones(len(z), dtype=bool), ()
 
     z = np.array([[0.0], [1.0], [3.0]])
     out, F = dense._walk(z, np.abs(z[:, 0]), 0.5, (-5.0, 5.0), trial)
     assert calls[0] == 3 and min(calls) < 3
     assert out[0, 0] == 0.0 and np.all(F == np.abs(out[:, 0]))
     assert np.all(F <= 1e-5)  # 1 and 3 walked to within 1e-5 of 0 in the 40 steps
+
+
+def test_the_walk_hands_each_trial_what_its_rows_own_trial_gave():
+    """A trial's ``at_z`` is what the trial that moved each row there returned (the start's
+    state for a row not moved yet): the free walk's parameters at z, not computed twice."""
+    from meshmap.placement import dense
+
+    def trial(z, step, at_z):  # F = |theta|; the state is the theta it was made at
+        (made_at,) = at_z
+        assert np.array_equal(made_at, z)
+        moved = z - step[:, None] * np.sign(z)
+        return moved, np.abs(moved[:, 0]), np.ones(len(z), dtype=bool), (moved.copy(),)
+
+    z = np.array([[0.5], [1.0], [-3.0]])
+    out, _ = dense._walk(z, np.abs(z[:, 0]), 0.5, (-5.0, 5.0), trial, (z.copy(),))
+    assert np.all(np.abs(out) <= 1e-5)

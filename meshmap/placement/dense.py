@@ -200,36 +200,43 @@ def _free_descend(pr: Problem, Qinv: Array, z: Array, F: Array, y: Array, h: flo
     its gradient (exact, :func:`targets._least_p`), within the theta range."""
     lo, hi = pr.theta_range
 
-    def trial(z: Array, step: Array) -> tuple[Array, Array, Array]:
-        p, _, w = targets._least_p(pr, Qinv, z, y)
+    def trial(z: Array, step: Array, at_z: tuple[Array, ...]):
+        p, w = at_z  # the least-objective parameters and S^-1 y at z, from its own trial
         m_dr = np.einsum("nkj,nij->nki", pr.pattern.derivative(z), pr.transform.linear_part(p))
         with np.errstate(all="ignore"):
             grad = -2 * np.einsum("nkj,nkj->nk", w, m_dr)
             d = np.nan_to_num(-grad / np.linalg.norm(grad, axis=1, keepdims=True))
         moved = np.clip(z + step[:, None] * d, lo, hi)
-        return moved, targets._least_p(pr, Qinv, moved, y)[1], np.ones(len(z), dtype=bool)
+        p, Fm, w = targets._least_p(pr, Qinv, moved, y)
+        return moved, Fm, np.ones(len(z), dtype=bool), (p, w)
 
-    return _walk(z, F, h, pr.theta_range, trial)
+    p, _, w = targets._least_p(pr, Qinv, z, y)
+    return _walk(z, F, h, pr.theta_range, trial, (p, w))
 
 
-def _walk(z: Array, F: Array, h: float, theta_range: tuple[float, float], trial
-          ) -> tuple[Array, Array]:
-    """Rows ``z`` with objectives ``F`` walked down at once: ``trial(z, step)`` gives each
-    row's moved thetas, their objective and whether the move is allowed; a row keeps a move
-    that lowers its objective and then tries a step half again as long, else half as long,
-    until every step is below 1e-9 of the range or :data:`DESCENT_STEPS` moves."""
+def _walk(z: Array, F: Array, h: float, theta_range: tuple[float, float], trial,
+          state: tuple[Array, ...] = ()) -> tuple[Array, Array]:
+    """Rows ``z`` with objectives ``F`` walked down at once: ``trial(z, step, at_z)`` gives
+    each row's moved thetas, their objective, whether the move is allowed and what the next
+    trial from there needs (``at_z``: those arrays of the rows' current thetas, starting from
+    ``state``); a row keeps a move that lowers its objective and then tries a step half again
+    as long, else half as long, until every step is below 1e-9 of the range or
+    :data:`DESCENT_STEPS` moves."""
     lo, hi = theta_range
     z, F = z.copy(), F.copy()
+    state = tuple(a.copy() for a in state)
     step = np.full(len(z), h)
     for _ in range(DESCENT_STEPS):
         # a row whose step fell below 1e-9 of the range has settled: only the others move
         rows = np.flatnonzero(step >= 1e-9 * (hi - lo))
         if not len(rows):
             break
-        moved, Fm, allowed = trial(z[rows], step[rows])
+        moved, Fm, allowed, at_moved = trial(z[rows], step[rows], tuple(a[rows] for a in state))
         better = allowed & (Fm < F[rows])
         z[rows[better]] = moved[better]
         F[rows[better]] = Fm[better]
+        for kept, new in zip(state, at_moved):
+            kept[rows[better]] = new[better]
         step[rows] = np.where(better, 1.5 * step[rows], 0.5 * step[rows])
     return z, F
 
@@ -572,7 +579,7 @@ def _descend(pr: Problem, z: Array, F: Array, y: Array, base: list[int], others:
     # F depends on the base thetas only: its central differences along each of them
     shifts = np.concatenate([np.eye(m, k), -np.eye(m, k)]) * eps  # (2m, k)
 
-    def trial(z: Array, step: Array) -> tuple[Array, Array, Array]:
+    def trial(z: Array, step: Array, _: tuple[Array, ...]):
         Fs = _constrained_F(pr, np.clip(z[None] + shifts[:, None], lo, hi).reshape(-1, k),
                             y, base, others).reshape(2 * m, len(z))
         grad = np.zeros_like(z)
@@ -583,7 +590,7 @@ def _descend(pr: Problem, z: Array, F: Array, y: Array, base: list[int], others:
             d = np.nan_to_num(-d / np.linalg.norm(d, axis=1, keepdims=True))
         moved, miss, points = _project(pr, np.clip(z + step[:, None] * d, lo, hi), coef, 3)
         return (moved, _constrained_F(pr, moved, y, base, others, points),
-                miss <= PROJECTED_NEAR * 1e3 * pr.scale)
+                miss <= PROJECTED_NEAR * 1e3 * pr.scale, ())
 
     return _walk(z, F, h, pr.theta_range, trial)
 
