@@ -444,7 +444,7 @@ def _constrained_minima(pr: Problem, y: Array):
     picks = np.array(picks)[np.argsort(F[picks])][:DESCENDED]
     z, F = z[picks], F[picks]
     if 2 * m > k:  # a set of dimension size - k = 2m - k to walk down; of dimension 0, points
-        z, F = _descend(pr, z, F, y, base, others, coef, h)
+        z, F = _descend(pr, z, F, y, base, coef, h)
     picks = _best_distinct(z, F, pr.theta_range)
     full = np.empty_like(z)
     full[:, base], full[:, others] = z[:, :m], z[:, m:]
@@ -540,7 +540,13 @@ def _constrained_F(pr: Problem, z: Array, y: Array, base: list[int], others: lis
     inf where their pattern points do not fix K. ``points``: the pattern's points at ``z``
     when known."""
     m = len(base)
-    p, ok = _base_p(pr, pr.pattern(z[:, :m]) if points is None else points[:, :m], y[base])
+    return _base_F(pr, pr.pattern(z[:, :m]) if points is None else points[:, :m], y[base])
+
+
+def _base_F(pr: Problem, r: Array, yb: Array) -> Array:
+    """``p^T Q p`` of K taking the base pattern points ``r`` (N, m, 2) to ``yb``; inf where
+    they do not fix K."""
+    p, ok = _base_p(pr, r, yb)
     F = np.einsum("ni,ij,nj->n", p, pr.Q, p)
     return np.where(ok & np.isfinite(F), F, np.inf)
 
@@ -567,7 +573,7 @@ def _base_p(pr: Problem, r: Array, yb: Array) -> tuple[Array, Array]:
     return tr.params_many(M, T), ok
 
 
-def _descend(pr: Problem, z: Array, F: Array, y: Array, base: list[int], others: list[int],
+def _descend(pr: Problem, z: Array, F: Array, y: Array, base: list[int],
              coef: list[list[Array]], h: float) -> tuple[Array, Array]:
     """Every row of ``z`` walked down ``F`` along the consistent set at once (:func:`_walk`):
     steps along the projected gradient (central differences), put back on the set by
@@ -579,20 +585,27 @@ def _descend(pr: Problem, z: Array, F: Array, y: Array, base: list[int], others:
     # F depends on the base thetas only: its central differences along each of them
     shifts = np.concatenate([np.eye(m, k), -np.eye(m, k)]) * eps  # (2m, k)
 
-    def trial(z: Array, step: Array, _: tuple[Array, ...]):
-        Fs = _constrained_F(pr, np.clip(z[None] + shifts[:, None], lo, hi).reshape(-1, k),
-                            y, base, others).reshape(2 * m, len(z))
+    def value_and_gradient(z: Array, r: Array) -> tuple[Array, Array]:
+        """F at thetas ``z`` (the pattern's points there: ``r``) and its central differences,
+        in one evaluation."""
+        shifted = np.clip(z[None] + shifts[:, None], lo, hi).reshape(-1, k)
+        Fs = _base_F(pr, np.concatenate([r[:, :m], pr.pattern(shifted[:, :m])]), y[base])
+        Fd = Fs[len(z):].reshape(2 * m, len(z))
         grad = np.zeros_like(z)
-        grad[:, :m] = ((Fs[:m] - Fs[m:]) / (2 * eps)).T
+        grad[:, :m] = ((Fd[:m] - Fd[m:]) / (2 * eps)).T
+        return Fs[:len(z)], grad
+
+    def trial(z: Array, step: Array, at_z: tuple[Array, ...]):
+        (grad,) = at_z  # F's gradient at z, from the trial that moved the row there
         with np.errstate(all="ignore"):  # the gradient less its part across the set
             a, e = _blocks(pr.pattern.derivative(z), coef)
             d = grad - _least_norm(a, e, _apply(a, e, grad))
             d = np.nan_to_num(-d / np.linalg.norm(d, axis=1, keepdims=True))
         moved, miss, points = _project(pr, np.clip(z + step[:, None] * d, lo, hi), coef, 3)
-        return (moved, _constrained_F(pr, moved, y, base, others, points),
-                miss <= PROJECTED_NEAR * 1e3 * pr.scale, ())
+        Fm, grad = value_and_gradient(moved, points)
+        return moved, Fm, miss <= PROJECTED_NEAR * 1e3 * pr.scale, (grad,)
 
-    return _walk(z, F, h, pr.theta_range, trial)
+    return _walk(z, F, h, pr.theta_range, trial, (value_and_gradient(z, pr.pattern(z))[1],))
 
 
 def _best_distinct(z: Array, F: Array, theta_range: tuple[float, float]) -> list[int]:
