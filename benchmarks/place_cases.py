@@ -1,7 +1,8 @@
 """Time and quality of ``place`` on the paper's cases and a few others, beside a baseline.
 
 For each case: the solve's wall time (``Placement.solve_time``, the median of ``--repeat``
-runs), the verdict, ||K||^2, the sum of squared misses E_cd, the worst goal miss, the
+runs after one untimed run, so that first calls' imports and caches are not timed, here or in
+the baseline), the verdict, ||K||^2, the sum of squared misses E_cd, the worst goal miss, the
 optimality status (``placement.optimality``, ``-`` on versions without it) and the method that
 found it (``general``, ``separable`` or ``way points``). With ``--baseline CHECKOUT`` the same
 cases run on another checkout of meshmap (a subprocess with ``PYTHONPATH=CHECKOUT``, one pass
@@ -214,6 +215,9 @@ def run_cases(seed: int, starts: int, repeat: int, pick: str | None, random: int
         if pick and pick not in name:
             continue
         times = []
+        with warnings.catch_warnings():  # untimed: first calls import and cache what later
+            warnings.simplefilter("ignore")  # ones reuse, in this process and a baseline's
+            run()
         for _ in range(repeat):
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")

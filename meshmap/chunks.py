@@ -33,25 +33,6 @@ def workers() -> int:
     return max(1, min(MAX_WORKERS, cores))
 
 
-def balanced(n: int, chunk: int) -> int:
-    """Rows per chunk, at most ``chunk``, that split ``n`` rows into a multiple of
-    :func:`workers` chunks of nearly equal size: no thread is left with one chunk more than
-    the others at the end of a pass.
-
-    >>> from unittest import mock
-    >>> with mock.patch(f"{__name__}.workers", return_value=2):
-    ...     balanced(110_592, 16_384), balanced(147_456, 16_384), balanced(1000, 16_384)
-    (13824, 14746, 500)
-    """
-    threads = workers()
-    fewest = max(1, -(-(-(-n // chunk)) // threads) * threads)  # chunks, a multiple of threads
-    first = max(1, -(-n // fewest))
-    for size in range(first, max(0, first - 64 * threads), -1):
-        if -(-n // size) % threads == 0:  # this size makes a multiple of threads chunks
-            return size
-    return first  # fewer rows than threads, say
-
-
 def over_chunks(n: int, work: Callable[[int, int], T], *, chunk: int = CHUNK,
                 progress: Callable[[int, int], None] | None = None) -> Iterator[T]:
     """``work(start, stop)`` for consecutive chunks of ``range(n)``, results in order.

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from scipy.optimize import least_squares
 
-from meshmap.chunks import balanced, over_chunks, workers
+from meshmap.chunks import over_chunks, workers
 from meshmap.fitting import algebraic
 from meshmap.fitting.lm import levenberg_marquardt
 from meshmap.numerics import finite_rows, median
@@ -87,20 +87,6 @@ def test_over_chunks_in_order_with_progress():
     assert out == [(0, 3), (3, 6), (6, 9), (9, 10)]
     assert seen == [(3, 10), (6, 10), (9, 10), (10, 10)]
     assert workers() >= 1
-
-
-@pytest.mark.parametrize("threads", [1, 2, 3, 8])
-def test_balanced_chunks_split_evenly_among_the_threads(monkeypatch, threads):
-    import meshmap.chunks
-
-    monkeypatch.setattr(meshmap.chunks, "workers", lambda: threads)
-    for n in [1, 7, 1000, 16_384, 16_385, 110_592, 147_456, 262_144, 5_000_000]:
-        for chunk in [1, 100, 16_384, 65_536]:
-            c = balanced(n, chunk)
-            count = -(-n // c)
-            assert 1 <= c <= max(chunk, 1)
-            assert count % threads == 0 or c == 1
-            assert c - (n - (count - 1) * c) < count  # the last chunk short by < 1 a chunk
 
 
 def test_over_chunks_writes_every_row_once():

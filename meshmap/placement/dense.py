@@ -32,7 +32,7 @@ import math
 
 import numpy as np
 
-from meshmap.chunks import balanced, over_chunks
+from meshmap.chunks import over_chunks
 from meshmap.numerics import solve_spd_many
 from meshmap.placement import targets
 from meshmap.placement.problem import Array, Problem, Solution
@@ -182,7 +182,7 @@ def _free_minima(pr: Problem, Qinv: Array, y: Array) -> tuple[list[Array], int, 
         theta = axis[np.stack(np.unravel_index(np.arange(start, stop), (n,) * k), axis=-1)]
         F[start:stop] = _free_F(pr, Qinv, theta, y)
 
-    for _ in over_chunks(total, cells, chunk=balanced(total, CELLS)):
+    for _ in over_chunks(total, cells, chunk=CELLS):
         pass
     F = F.reshape((n,) * k)
     picks = _grid_local_minima(F, np.isfinite(F))
@@ -434,7 +434,7 @@ def _constrained_minima(pr: Problem, y: Array):
         good = miss <= met_within
         return idx[good], z[good], _constrained_F(pr, z[good], y, base, others, points[good])
 
-    parts = list(over_chunks(n**m, cells, chunk=balanced(n**m, CELLS)))
+    parts = list(over_chunks(n**m, cells, chunk=CELLS))
     idx = np.concatenate([p[0] for p in parts])
     if not len(idx):
         return [], n, h, base
