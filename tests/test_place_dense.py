@@ -60,6 +60,18 @@ def test_fig3_certified_below_the_local_optimum_from_every_seed():
     assert np.allclose(results[0].K, results[1].K, rtol=0, atol=1e-12)
 
 
+def test_fig3_warns_of_nothing_numerical():
+    """The walk's refused moves may have no F; their differences are not kept, and say
+    nothing (a user's ``place`` would print them)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the placement's own warnings have their tests
+        warnings.simplefilter("error", RuntimeWarning)
+        place(make_pattern("square_spiral", {"alpha": 1.0, "omega": 5.0}),
+              make_surface("paraboloid", {"a": 1.0}),
+              read_points(DATA / "paper-fig3-paraboloid.csv"),
+              theta_range=(0, 4 * math.pi), project_waypoints_=True)
+
+
 @pytest.mark.parametrize("case, before", [
     ("cone", 1.5297039), ("sphere-spiral", 2.1004221), ("sphere-rose", 1277.125)])
 def test_paper_cases_no_worse_and_certified(case, before):

@@ -592,7 +592,8 @@ def _descend(pr: Problem, z: Array, F: Array, y: Array, base: list[int],
         Fs = _base_F(pr, np.concatenate([r[:, :m], pr.pattern(shifted[:, :m])]), y[base])
         Fd = Fs[len(z):].reshape(2 * m, len(z))
         grad = np.zeros_like(z)
-        grad[:, :m] = ((Fd[:m] - Fd[m:]) / (2 * eps)).T
+        with np.errstate(invalid="ignore"):  # inf - inf: a move the walk refuses, not kept
+            grad[:, :m] = ((Fd[:m] - Fd[m:]) / (2 * eps)).T
         return Fs[:len(z)], grad
 
     def trial(z: Array, step: Array, at_z: tuple[Array, ...]):
