@@ -432,7 +432,7 @@ def _constrained_minima(pr: Problem, y: Array):
         z, miss, points = _project(pr, np.concatenate([axis[ijk], ts[sample]], axis=1), coef,
                                    start=known)
         good = miss <= met_within
-        return idx[good], z[good], _constrained_F(pr, z[good], y, base, others, points[good])
+        return idx[good], z[good], _base_F(pr, points[good][:, :m], y[base])
 
     parts = list(over_chunks(n**m, cells, chunk=CELLS))
     idx = np.concatenate([p[0] for p in parts])
@@ -534,18 +534,9 @@ def _misses(r: Array, coef: list[list[Array]]) -> Array:
                      for j in range(len(coef))], axis=1)
 
 
-def _constrained_F(pr: Problem, z: Array, y: Array, base: list[int], others: list[int],
-                   points: Array | None = None) -> Array:
-    """``p^T Q p`` of K fixed by the base way points at thetas ``z`` (N, k) (base first);
-    inf where their pattern points do not fix K. ``points``: the pattern's points at ``z``
-    when known."""
-    m = len(base)
-    return _base_F(pr, pr.pattern(z[:, :m]) if points is None else points[:, :m], y[base])
-
-
 def _base_F(pr: Problem, r: Array, yb: Array) -> Array:
-    """``p^T Q p`` of K taking the base pattern points ``r`` (N, m, 2) to ``yb``; inf where
-    they do not fix K."""
+    """``p^T Q p`` of K taking the base pattern points ``r`` (N, m, 2) to the base targets
+    ``yb``; inf where they do not fix K. It depends on the base thetas only."""
     p, ok = _base_p(pr, r, yb)
     F = np.einsum("ni,ij,nj->n", p, pr.Q, p)
     return np.where(ok & np.isfinite(F), F, np.inf)
