@@ -170,8 +170,9 @@ class _Window(_Cached):
             vals.append(v[rows, col] - np.array([pr.goals[g].value for g, _ in self.ls_goals]))
             jacs.append(jac)
         if self.slacks:
-            vals.append(z[len(z) - len(self.slacks):])
-            jacs.append(_slack_columns(len(self.slacks), len(z)))
+            val, jac = _slack_residuals(len(self.slacks), z)
+            vals.append(val)
+            jacs.append(jac)
         return np.concatenate(vals), np.concatenate(jacs)
 
     def start_slacks(self, z: Array) -> Array:
@@ -235,11 +236,19 @@ def _allow_slacks(count: int, slack_of: Index, z: Array, val: Array, jac: Array)
     jac[has, col] = 1.0
 
 
-def _slack_columns(count: int, n: int) -> Array:
-    """The Jacobian of the last ``count`` of ``n`` variables as residuals."""
-    rows = np.zeros((count, n))
-    rows[:, n - count:] = np.eye(count)
-    return rows
+def _slack_residuals(count: int, z: Array) -> tuple[Array, Array]:
+    """The last ``count`` variables of ``z`` as residuals (the slacks' squares join the
+    least squares), and their Jacobian."""
+    rows = np.zeros((count, len(z)))
+    rows[:, len(z) - count:] = np.eye(count)
+    return z[len(z) - count:], rows
+
+
+def _start(task, p: Array, th: Array) -> Array:
+    """``z0`` of a round: the parameters, the thetas, and the least slacks that meet the
+    task's inequalities there (none outside the compromise)."""
+    z0 = np.r_[p, th]
+    return np.r_[z0, task.start_slacks(z0)] if task.slacks else z0
 
 
 def _least_slacks(slacks: list[int], slack_of: Index, sign: Array, f: Array,
@@ -316,10 +325,7 @@ def polish(problem: Problem, p: Array, rounds: int = 8) -> Solution:
     for it in range(rounds):
         touches = _touches(sol)
         win = _Window(problem, sol, target_shifts(problem, p, th), delta)
-        z0 = np.r_[p, th]
-        ns = len(win.slacks)
-        if ns:
-            z0 = np.r_[z0, win.start_slacks(z0)]
+        z0, ns = _start(win, p, th), len(win.slacks)
         res = _slsqp(win, z0, len(p), (lo, hi), maxiter=100, ftol=FTOL_WINDOW, slacks=ns)
         z = res.x if np.all(np.isfinite(res.x)) else z0
         z = _project(win, z, lo, hi)
@@ -538,8 +544,8 @@ class _Tracked(_Cached):
                                          0.0)
             v2, j2 = v2 + [np.where(short, gap, 0.0)], j2 + [rows]
         if self.slacks:
-            ns = len(self.slacks)
-            v2, j2 = v2 + [z[len(z) - ns:]], j2 + [_slack_columns(ns, len(z))]
+            val, jac = _slack_residuals(len(self.slacks), z)
+            v2, j2 = v2 + [val], j2 + [jac]
         return _stack(v1 + v2, j1 + j2, len(z))
 
     def start_slacks(self, z: Array) -> Array:
@@ -583,10 +589,7 @@ def _polish_tracked(problem: Problem, p: Array, th: Array, rounds: int = 8,
     for it in range(rounds):
         shifts = target_shifts(problem, p, th)
         exact = _Tracked(problem, sol.extremes, sol.values, shifts)
-        z0 = np.r_[p, th]
-        ns = len(exact.slacks)
-        if ns:
-            z0 = np.r_[z0, exact.start_slacks(z0)]
+        z0, ns = _start(exact, p, th), len(exact.slacks)
         res = _newton(problem, exact, z0, len(p), (lo, hi))
         if res is None:
             res = _slsqp(exact, z0, len(p), (lo, hi), maxiter=maxiter, ftol=FTOL_TRACKED,
