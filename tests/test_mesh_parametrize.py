@@ -241,7 +241,7 @@ def test_slim_iterations_stop_where_the_map_is_not_finite():
         calls.append(1)
         return np.full_like(uv, np.nan) if len(calls) > 1 else 0.5 * uv
 
-    uv, note = P._until_still(solve, np.ones((4, 2)), 1, P.SLIM_MAX, 1e-9)
+    uv, note = P._until_still(solve, np.ones((4, 2)), P.SLIM_MAX, 1e-9)
     assert len(calls) == 2 and not np.all(np.isfinite(uv))
     assert note == "2 iterations, stopped where the map is not finite"
 

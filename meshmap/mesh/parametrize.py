@@ -83,11 +83,11 @@ AUTO = ("lscm", "arap", "slim", "harmonic", "logmap")
 #: A map whose area factor (3D area over flat area) spreads over more than this ratio between
 #: faces has collapsed part of the region.
 COLLAPSE = 100.0
-#: Iterations at most, for ARAP and SLIM; SLIM's between convergence checks.
+#: Iterations at most, for ARAP and SLIM.
 ARAP_MAX = 500
-SLIM_CHUNK, SLIM_MAX = 1, 100
-#: SLIM stops when no vertex moved by more than this fraction of the region's size over a
-#: chunk of iterations.
+SLIM_MAX = 100
+#: SLIM stops when no vertex moved by more than this fraction of the region's size in an
+#: iteration.
 STEP_TOL = 1e-6
 #: ARAP stops when one local-global iteration from the accelerated map moves no vertex by
 #: more than this fraction of the region's size. Plain iterations shrink their steps by
@@ -405,18 +405,17 @@ def _slim_from(disk: _Disk, start: Array) -> tuple[Array, str]:
     from meshmap.mesh.slim import Slim
 
     slim = Slim(disk.points, disk.faces, disk.frames)
-    return _until_still(slim.step, start, SLIM_CHUNK, SLIM_MAX, STEP_TOL * disk.size)
+    return _until_still(slim.step, start, SLIM_MAX, STEP_TOL * disk.size)
 
 
-def _until_still(solve, start: Array, chunk: int, limit: int, tol: float
-                 ) -> tuple[Array, str]:
-    """Run ``solve(uv) -> uv`` (``chunk`` iterations a call) from ``start`` until no vertex
-    moves by more than ``tol`` in a call, the map is not finite, or ``limit`` iterations;
-    and a note."""
+def _until_still(solve, start: Array, limit: int, tol: float) -> tuple[Array, str]:
+    """Run ``solve(uv) -> uv`` (one iteration a call) from ``start`` until no vertex moves by
+    more than ``tol`` in an iteration, the map is not finite, or ``limit`` iterations; and a
+    note."""
     uv, done = np.ascontiguousarray(start, dtype=np.float64), 0
     while done < limit:
         new = solve(uv)
-        done += chunk
+        done += 1
         step = float(np.max(np.abs(new - uv)))
         uv = new
         if step <= tol or not math.isfinite(step):

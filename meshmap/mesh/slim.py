@@ -89,14 +89,14 @@ class Slim:
         x1, (x2, y2) = frames.first, frames.third.T
         gx = np.stack([-1.0 / x1, 1.0 / x1, np.zeros(k)], axis=1)
         gy = np.stack([(x2 / x1 - 1.0) / y2, -(x2 / x1) / y2, 1.0 / y2], axis=1)
-        self._g = np.stack([gx, gy], axis=1)  # (k, 2, 3)
+        g = np.stack([gx, gy], axis=1)  # (k, 2, 3)
         rows = np.repeat(np.arange(2 * k).reshape(k, 2), 3, axis=1).ravel()
         cols = np.repeat(faces, 2, axis=0).ravel()
         #: (2k, m): rows 2f and 2f + 1 give face f's derivatives along its plane's two axes
-        self._grad = sp.csr_matrix((self._g.ravel(), (rows, cols)), shape=(2 * k, self.m))
+        self._grad = sp.csr_matrix((g.ravel(), (rows, cols)), shape=(2 * k, self.m))
         self._grad_t = self._grad.T.tocsr()
         # the per-face 3 x 3 stiffness (g^T g) laid out for one sparse matrix of weights
-        stiff = np.einsum("kai,kaj->kij", self._g, self._g)
+        stiff = np.einsum("kai,kaj->kij", g, g)
         self._stiff_rows = np.repeat(faces, 3, axis=1).ravel()
         self._stiff_cols = np.tile(faces, (1, 3)).ravel()
         self._stiff = stiff.reshape(k, 9)
@@ -144,14 +144,23 @@ class Slim:
 
     def _precondition(self, cuu: Array, cvv: Array) -> None:
         """Factor the scalar Laplacian weighted by each face's mean weight."""
+        self._factor = self._factored([[0.5 * (cuu + cvv)]])
+
+    def _factored(self, blocks: list[list[Array]]):
+        """The sparse LU of ``sum_f A_f kron(C_f, g_f^T g_f) + p I``, ``C_f`` the faces' n x n
+        ``blocks`` of weights (one block: a scalar Laplacian; 2 x 2: the whole system)."""
         from scipy.sparse.linalg import splu
 
-        mean = 0.5 * (cuu + cvv) * self.area
-        matrix = sp.csc_matrix(((self._stiff * mean[:, None]).ravel(),
-                                (self._stiff_rows, self._stiff_cols)), shape=(self.m, self.m))
-        matrix = matrix + PROXIMAL * sp.identity(self.m, format="csc")
-        self._factor = splu(matrix, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
-                            options={"SymmetricMode": True})
+        m, n, w = self.m, len(blocks), self.area[:, None]
+        pairs = [(i, j) for i in range(n) for j in range(n)]
+        rows = np.concatenate([self._stiff_rows + i * m for i, _ in pairs])
+        cols = np.concatenate([self._stiff_cols + j * m for _, j in pairs])
+        vals = np.concatenate([(self._stiff * (w * blocks[i][j][:, None])).ravel()
+                               for i, j in pairs])
+        matrix = sp.csc_matrix((vals, (rows, cols)), shape=(n * m, n * m))
+        matrix = matrix + PROXIMAL * sp.identity(n * m, format="csc")
+        return splu(matrix, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+                    options={"SymmetricMode": True})
 
     def _solve(self, rhs: Array, x: Array, cuu: Array, cuv: Array, cvv: Array) -> Array:
         """The global step: preconditioned conjugate gradients from ``x``; the whole system
@@ -185,21 +194,10 @@ class Slim:
 
     def _direct(self, rhs: Array, cuu: Array, cuv: Array, cvv: Array) -> Array:
         """The global step by one sparse LU of the whole ``2m x 2m`` system."""
-        from scipy.sparse.linalg import splu
-
-        m, w = self.m, self.area[:, None]
-        blocks = [[cuu, cuv], [cuv, cvv]]
-        rows = np.concatenate([self._stiff_rows + i * m for i in (0, 0, 1, 1)])
-        cols = np.concatenate([self._stiff_cols + j * m for j in (0, 1, 0, 1)])
-        vals = np.concatenate([(self._stiff * (w * blocks[i][j][:, None])).ravel()
-                               for i, j in ((0, 0), (0, 1), (1, 0), (1, 1))])
-        matrix = sp.csc_matrix((vals, (rows, cols)), shape=(2 * m, 2 * m))
-        matrix = matrix + PROXIMAL * sp.identity(2 * m, format="csc")
-        lu = splu(matrix, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
-                  options={"SymmetricMode": True})
+        lu = self._factored([[cuu, cuv], [cuv, cvv]])
         self.cg_steps.append(-1)
         self._factor = None  # the weights are far from its: the next solve refactors
-        return lu.solve(rhs.T.ravel()).reshape(2, m).T
+        return lu.solve(rhs.T.ravel()).reshape(2, self.m).T
 
     def _max_step(self, uv: Array, step: Array) -> float:
         """The first positive ``t`` at which a face of ``uv + t step`` has no area (inf if
