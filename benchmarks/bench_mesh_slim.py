@@ -56,19 +56,20 @@ def _libigl(disk, start, iterations: int) -> tuple[list[np.ndarray], float]:
     return maps, time.perf_counter() - t0
 
 
-def _meshmap(disk, start, limit: int | None) -> tuple[list[np.ndarray], float, list[int]]:
-    from meshmap.mesh.parametrize import SLIM_MAX, STEP_TOL
+def _meshmap(disk, start) -> tuple[list[np.ndarray], float, list[int]]:
+    """meshmap's iterations under ``parametrize``'s own stopping rule, each map kept."""
+    from meshmap.mesh.parametrize import SLIM_MAX, STEP_TOL, _until_still
     from meshmap.mesh.slim import Slim
 
     t0 = time.perf_counter()
     slim = Slim(disk.points, disk.faces, disk.frames)
-    maps, uv = [], start
-    while len(maps) < (limit or SLIM_MAX):
-        new = slim.step(uv)
-        maps.append(new)
-        step, uv = float(np.max(np.abs(new - uv))), new
-        if limit is None and step <= STEP_TOL * disk.size:
-            break
+    maps: list[np.ndarray] = []
+
+    def step(uv: np.ndarray) -> np.ndarray:
+        maps.append(slim.step(uv))
+        return maps[-1]
+
+    _until_still(step, start, SLIM_MAX, STEP_TOL * disk.size)
     return maps, time.perf_counter() - t0, slim.cg_steps
 
 
@@ -104,7 +105,7 @@ def main() -> None:
     for name, disk, start in setups:
         ours, theirs, worst, steps = [], [], 0.0, []
         for _ in range(args.repeat):
-            maps, t_ours, steps = _meshmap(disk, start, None)
+            maps, t_ours, steps = _meshmap(disk, start)
             ref, t_theirs = _libigl(disk, start, len(maps))
             ours.append(t_ours)
             theirs.append(t_theirs)

@@ -61,16 +61,15 @@ def test_the_benchmarks_starts_until_the_stopping_rule(start):
     # bench_mesh_slim.py's starts on a smaller height field: meshmap's stopping rule, then
     # libigl for as many iterations
     disk = _disk("height field")
-    uv = _start(disk, start)
     slim = S.Slim(disk.points, disk.faces, disk.frames)
     maps = []
-    while len(maps) < P.SLIM_MAX:
-        new = slim.step(uv)
-        maps.append(new)
-        moved, uv = float(np.max(np.abs(new - uv))), new
-        if moved <= P.STEP_TOL * disk.size:
-            break
-    assert len(maps) < P.SLIM_MAX
+
+    def step(uv):
+        maps.append(slim.step(uv))
+        return maps[-1]
+
+    _, note = P._until_still(step, _start(disk, start), P.SLIM_MAX, P.STEP_TOL * disk.size)
+    assert len(maps) < P.SLIM_MAX and note == f"{len(maps)} iterations"
     for mine, theirs in zip(maps, _libigl(disk, _start(disk, start), len(maps))):
         assert np.max(np.abs(mine - theirs)) <= 1e-8 * disk.size
 
