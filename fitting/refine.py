@@ -68,7 +68,8 @@ def signed_distance(shape: Shape, local: Array,
     distance for quadrics) at the points themselves, and its gradient: no nearest points.
     """
     if not exact:
-        return shape.implicit(local), local, shape.gradient(local)
+        value, gradient = shape.implicit_and_gradient(local)
+        return value, local, gradient
     return distances.shape_distance(shape, local)  # the shape's own, by faster paths
 
 
@@ -121,6 +122,48 @@ def thickness(model: Model, q: Array) -> Array:
         return np.where(curv > 0, 2 * nw / curv, np.inf)
 
 
+#: Step of the central differences in the logarithm of a shape parameter.
+STEP = 1e-6
+
+
+def shape_columns(family: Family, params: dict[str, float], points: Array) -> Array:
+    """Derivatives of the shape's implicit value at fixed local ``points`` in the logarithm
+    of each free parameter (its ties moving with it), (n, k).
+
+    Central differences of :data:`STEP`: of the standard-form coefficients where the implicit
+    value is ``g / |grad g|`` (it is a closed form in them,
+    :meth:`~meshmap.surfaces.quadric.QuadricShape.implicit_derivatives`), else of the
+    implicit values. A parameter whose step leaves the family's range gets zeros.
+    """
+    shape = make_shape(family, params)
+    steps = []
+    for name in family.free:
+        up, down = dict(params), dict(params)
+        for nm in [name, *[t for t, s in family.ties.items() if s == name]]:
+            up[nm] = params[nm] * math.exp(STEP)
+            down[nm] = params[nm] * math.exp(-STEP)
+        try:
+            with np.errstate(all="ignore"):
+                steps.append((make_shape(family, up), make_shape(family, down)))
+        except (ParameterError, ArithmeticError):
+            steps.append(None)
+    if getattr(shape, "scaled_quadric", False):
+        change = np.zeros((len(steps), 7))
+        for i, pair in enumerate(steps):
+            if pair is not None:
+                (du, bu, cu), (dd, bd, cd) = (s.coefficients_local() for s in pair)
+                change[i] = np.concatenate([du - dd, bu - bd, [cu - cd]]) / (2 * STEP)
+        with np.errstate(all="ignore"):
+            return shape.implicit_derivatives(points, change[:, :3], change[:, 3:6],
+                                              change[:, 6])
+    out = np.zeros((len(points), len(steps)))
+    for i, pair in enumerate(steps):
+        if pair is not None:
+            with np.errstate(all="ignore"):
+                out[:, i] = (pair[0].implicit(points) - pair[1].implicit(points)) / (2 * STEP)
+    return out
+
+
 def _lm(model: Model, q: Array, max_nfev: int, exact: bool) -> tuple[Model, float]:
     fam = model.family
     names = fam.free
@@ -168,27 +211,22 @@ def _lm(model: Model, q: Array, max_nfev: int, exact: bool) -> tuple[Model, floa
 
     def jac(theta: Array) -> Array:
         got = evaluate(theta)
-        cols = []
         if got is None:
             return np.eye(len(q), len(theta))
         params, local, foot, n, _ = got
-        h = 1e-6
-        for name in names:
-            up, down = dict(params), dict(params)
-            for nm in [name, *[t for t, s in fam.ties.items() if s == name]]:
-                up[nm] = params[nm] * np.exp(h)
-                down[nm] = params[nm] * np.exp(-h)
-            try:
-                with np.errstate(all="ignore"):
-                    g = (make_shape(fam, up).implicit(foot)
-                         - make_shape(fam, down).implicit(foot)) / (2 * h)
-            except (ParameterError, ArithmeticError):
-                g = np.zeros(len(q))
-            cols.append(g)
-        cross = np.cross(n, local)
-        cols.extend(cross[:, i] for i in range(3) if rot_mask[i])
-        cols.extend(-n[:, i] for i in range(3) if tr_mask[i])
-        J = np.column_stack(cols)
+        shape_part = shape_columns(fam, params, foot)
+        J = np.empty((len(q), len(theta)))
+        J[:, :k] = shape_part
+        col = k
+        for i in range(3):  # (n x q)_i, the rotation's columns
+            if rot_mask[i]:
+                j, m = (i + 1) % 3, (i + 2) % 3
+                J[:, col] = n[:, j] * local[:, m] - n[:, m] * local[:, j]
+                col += 1
+        for i in range(3):
+            if tr_mask[i]:
+                J[:, col] = -n[:, i]
+                col += 1
         return np.where(np.isfinite(J), J, 0.0)
 
     if len(theta0) == 0 or len(q) < len(theta0):

@@ -114,6 +114,10 @@ class Shape(ABC):
     def gradient(self, p: Array) -> Array:
         """(..., 3) local points -> (..., 3) gradient of :meth:`implicit`."""
 
+    def implicit_and_gradient(self, p: Array) -> tuple[Array, Array]:
+        """:meth:`implicit` and :meth:`gradient` at once (shapes that share work override)."""
+        return self.implicit(p), self.gradient(p)
+
     @abstractmethod
     def nearest(self, p: Array) -> Array:
         """(..., 3) local points -> (..., 3) nearest points on the surface."""

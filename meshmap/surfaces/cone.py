@@ -77,6 +77,11 @@ class Cone(QuadricShape):
         a, b = self.params["a"], self.params["b"]
         return np.array([1 / a**2, 1 / b**2, -1.0]), np.zeros(3), 0.0
 
+    @property
+    def scaled_quadric(self) -> bool:
+        """Only when elliptic: the circular one's implicit value is the exact signed distance."""
+        return not self.circular
+
     def implicit(self, p: Array) -> Array:
         """Signed distance ``r cos(alpha) - |z| sin(alpha)`` (circular), else ``g / |grad g|``.
 

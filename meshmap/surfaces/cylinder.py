@@ -50,6 +50,11 @@ class Cylinder(QuadricShape):
         a, b = self.params["a"], self.params["b"]
         return np.array([1 / a**2, 1 / b**2, 0.0]), np.zeros(3), -1.0
 
+    @property
+    def scaled_quadric(self) -> bool:
+        """Only when elliptic: the circular one's implicit value is the exact signed distance."""
+        return not self.circular
+
     def implicit(self, p: Array) -> Array:
         """Signed distance ``sqrt(x^2 + y^2) - a`` (circular); ``g / |grad g|`` otherwise."""
         if not self.circular:

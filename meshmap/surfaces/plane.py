@@ -28,6 +28,11 @@ class Plane(QuadricShape):
         """Standard form ``2 * (z / 2) = 0``."""
         return np.zeros(3), np.array([0.0, 0.0, 0.5]), 0.0
 
+    @property
+    def scaled_quadric(self) -> bool:
+        """No: its implicit value is the exact signed distance."""
+        return False
+
     def implicit(self, p: Array) -> Array:
         """Signed distance ``z``."""
         return p[..., 2].copy()

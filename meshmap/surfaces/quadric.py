@@ -72,13 +72,61 @@ class QuadricShape(Shape):
 
     def gradient(self, p: Array) -> Array:
         """Gradient of :meth:`implicit` (unit length on the surface)."""
+        return self._scaled(p)[1]
+
+    def implicit_and_gradient(self, p: Array) -> tuple[Array, Array]:
+        """:meth:`implicit` and :meth:`gradient`, from one evaluation of ``g`` where
+        :attr:`scaled_quadric`."""
+        if not self.scaled_quadric:
+            return self.implicit(p), self.gradient(p)
+        return self._scaled(p)
+
+    def _scaled(self, p: Array) -> tuple[Array, Array]:
+        """``g / |grad g|`` and its gradient."""
         d, _, _ = self.coefficients_local()
         g, w = self._g(p)
-        nw = self._norm(w)[..., None]
+        nw = self._norm(w)
+        h = 2 * nw
+        nw = nw[..., None]
         with np.errstate(divide="ignore", invalid="ignore"):
+            value = np.where(h > 0, g / h, g)
             # grad (g / 2|w|) = w / |w| - g D w / (2 |w|^3)
             out = w / nw - (g[..., None] / (2 * nw**3)) * (d * w)
-        return np.where(nw > 0, out, 0.0)
+        return value, np.where(nw > 0, out, 0.0)
+
+    @property
+    def scaled_quadric(self) -> bool:
+        """Whether :meth:`implicit` is ``g / |grad g|`` (subclasses with a closed-form
+        distance for their implicit value say otherwise)."""
+        return True
+
+    def implicit_derivatives(self, p: Array, dd: Array, db: Array, dc: Array) -> Array:
+        """Derivatives of :meth:`implicit` (``g / |grad g|``) at (n, 3) points along ``k``
+        changes of the coefficients: ``dd``, ``db`` (k, 3) and ``dc`` (k,) -> (n, k).
+
+        ``g`` is linear in the coefficients, ``d(g / 2|w|) = dg / 2|w| - g (w . dw) /
+        2|w|^3`` with ``dw = dD p + db``; where ``w = 0`` the value is ``g`` and so is its
+        derivative. Written out by components, leaving out the coefficients a change keeps
+        (a parameter moves one or two of them). Only for :attr:`scaled_quadric` shapes.
+        """
+        g, w = self._g(p)
+        nw = self._norm(w)
+        out = np.empty((len(p), len(dc)))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            first, second = 1.0 / (2.0 * nw), g / (2.0 * nw**3)
+        for j in range(len(dc)):
+            dg = np.full(len(p), float(dc[j]))
+            wdw = np.zeros(len(p))
+            for i in range(3):
+                x, wi = p[:, i], w[:, i]
+                if dd[j, i] != 0:
+                    dg += dd[j, i] * (x * x)
+                    wdw += dd[j, i] * (wi * x)
+                if db[j, i] != 0:
+                    dg += (2.0 * db[j, i]) * x
+                    wdw += db[j, i] * wi
+            out[:, j] = np.where(nw > 0, dg * first - second * wdw, dg)
+        return out
 
     def nearest(self, p: Array) -> Array:
         """Exact nearest points (Lagrange root, see :func:`meshmap.numerics.quadric_nearest`)."""

@@ -46,6 +46,11 @@ class Sphere(QuadricShape):
         """Standard form coefficients."""
         return np.ones(3), np.zeros(3), -self.params["R"] ** 2
 
+    @property
+    def scaled_quadric(self) -> bool:
+        """No: its implicit value is the exact signed distance."""
+        return False
+
     def implicit(self, p: Array) -> Array:
         """Signed distance ``|p| - R``."""
         return np.linalg.norm(p, axis=-1) - self.params["R"]
