@@ -81,15 +81,19 @@ def inliers_and_rms(surface: AnalyticSurface, points: Array, threshold: float,
         inliers = np.abs(r) <= threshold
         return inliers, float(np.sqrt(np.mean(r[inliers] ** 2))) if inliers.any() else np.nan
     d, b, c = shape.coefficients_local()
+    lam = float(np.max(np.abs(d)))
     slack = MARGIN * float(shape.size)
     inliers = np.empty(len(points), dtype=bool)
 
     def chunk(start: int, stop: int) -> tuple[float, Array]:
-        low, high = _bounds(_local(points[start:stop], rotation, center), d, b, c)
-        inside = high < threshold - slack
+        high, gamma, ww = _upper(_local(points[start:stop], rotation, center), d, b, c)
+        inside = high < threshold - slack  # NaN (no upper bound) is not
         inliers[start:stop] = inside
-        open_ = ~inside & ~(low > threshold + slack)
-        return float(np.sum(high[inside] ** 2)), np.flatnonzero(open_) + start
+        rest = np.flatnonzero(~inside)
+        # the lower bound only where the upper one did not decide
+        open_ = rest[~(_lower(gamma[rest], ww[rest], lam) > threshold + slack)]
+        kept = np.where(inside, high, 0.0)
+        return float(np.sum(kept * kept)), open_ + start
 
     sums, undecided = zip(*over_chunks(len(points), chunk, progress=progress))
     total = float(np.sum(sums))
@@ -121,30 +125,54 @@ def _local(points: Array, rotation: Array, center: Array) -> tuple[Array, Array,
                  for j in range(3))
 
 
+def _upper(cols: tuple[Array, Array, Array], d: Array, b: Array, c: float
+           ) -> tuple[Array, Array, Array]:
+    """``U`` of the module doc (NaN where the normal line gives none), with ``gamma`` and
+    ``|w|^2`` for :func:`_lower`.
+
+    With ``G = 2 |w|``, ``G^2 - 4 s mu |gamma| = 4 (|w|^2 - gamma w^T D w / |w|^2)``, so
+    ``U = |gamma| / (|w| + sqrt(|w|^2 - gamma w^T D w / |w|^2))``: terms of ``b`` and ``D``
+    that are zero (a centred quadric, a paraboloid's axis) are left out.
+    """
+    gamma = ww = wdw = None
+    for i in range(3):
+        x = cols[i]
+        w = d[i] * x if d[i] != 0 else None
+        if b[i] != 0:
+            w = w + b[i] if w is not None else np.full(len(x), b[i])
+        if w is None:
+            continue
+        term = (w + b[i]) * x if b[i] != 0 else w * x
+        q = w * w
+        gamma = term if gamma is None else gamma + term
+        ww = q if ww is None else ww + q
+        if d[i] != 0:
+            wdw = d[i] * q if wdw is None else wdw + d[i] * q
+    n = len(cols[0])
+    gamma = np.full(n, float(c)) if gamma is None else gamma + c
+    ww = np.zeros(n) if ww is None else ww
+    wdw = np.zeros(n) if wdw is None else wdw
+    with np.errstate(divide="ignore", invalid="ignore"):
+        high = np.abs(gamma) / (np.sqrt(ww) + np.sqrt(ww - gamma * wdw / ww))
+    return high, gamma, ww
+
+
+def _lower(gamma: Array, ww: Array, lam: float) -> Array:
+    """``L`` of the module doc, ``|gamma| / (|w| + sqrt(|w|^2 + lam |gamma|))`` (0 where
+    ``w = 0``, a centre: nothing known)."""
+    a = np.abs(gamma)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        low = a / (np.sqrt(ww) + np.sqrt(ww + lam * a))
+    return np.where(np.isfinite(low), low, 0.0)
+
+
 def _bounds(cols: tuple[Array, Array, Array], d: Array, b: Array, c: float
             ) -> tuple[Array, Array]:
     """The lower and upper bounds ``L <= r <= U`` of the module doc (``U`` infinite where the
     normal line gives none)."""
-    gamma = np.full(len(cols[0]), float(c))
-    ww = np.zeros(len(gamma))
-    wdw = np.zeros(len(gamma))
-    for i in range(3):
-        x = cols[i]
-        w = d[i] * x + b[i]
-        gamma += (w + b[i]) * x
-        q = w * w
-        ww += q
-        wdw += d[i] * q
-    lam = float(np.max(np.abs(d)))
-    a = np.abs(gamma)
-    big = 2.0 * np.sqrt(ww)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        low = 2.0 * a / (big + np.sqrt(big * big + 4.0 * lam * a))
-        root = big * big - 4.0 * np.sign(gamma) * (wdw / ww) * a
-        high = np.where(root >= 0, 2.0 * a / (big + np.sqrt(np.maximum(root, 0.0))), np.inf)
-    low = np.where(np.isfinite(low), low, 0.0)  # w = 0 (a centre): nothing known
-    high = np.where(np.isnan(high), np.inf, high)
-    return low, high
+    high, gamma, ww = _upper(cols, d, b, c)
+    low = _lower(gamma, ww, float(np.max(np.abs(d))))
+    return low, np.where(np.isnan(high), np.inf, high)
 
 
 def surface_distances(surface: AnalyticSurface, points: Array,
