@@ -661,10 +661,10 @@ def fit(points: ArrayLike, type: str | None = None, *, seed: int = 0,
         centre, scale, spreads = _moments(p)
         _check_shape_of_cloud(n, spreads, wanted, families)
 
-    M, N = algebraic.scatter(p, center=centre, scale=scale,
-                             progress=lambda d, t: report("algebraic fit", d, t))
-    # the cloud's spreads come with M; a near-degenerate cloud (flat, a line) is measured
-    # again exactly, as rounding in M leaves ~1e-8 of the largest spread
+    # the algebraic start and the cloud's spreads from the largest subsample: a start needs
+    # no pass over millions of points; a near-degenerate sample (flat, a line) is measured
+    # again exactly over every point, as rounding in M leaves ~1e-8 of the largest spread
+    M, N = algebraic.scatter(p[order] if len(order) < n else p, center=centre, scale=scale)
     spreads = scale * _spreads(algebraic.moments(M)[1])
     if not spreads[2] > TRUST_SPREADS * spreads[0]:
         spreads = _moments(p)[2]
