@@ -71,8 +71,10 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from meshmap.fitting.algebraic import robust_scale
+from meshmap.fitting.distances import shape_distance
 from meshmap.fitting.families import Family, Model
 from meshmap.fitting.refine import make_shape, residuals
+from meshmap.numerics import rotate
 
 if TYPE_CHECKING:
     from meshmap.fitting.pipeline import Candidate
@@ -207,10 +209,10 @@ def feet(model: Model, q: Array) -> tuple[Array, Array]:
     """Nearest points of ``q`` on ``model``'s surface and the unit normals there (the frame
     of ``q``)."""
     shape = make_shape(model.family, model.params)
-    local = (q - model.center) @ model.rotation
+    local = rotate(model.rotation.T, q - model.center)
     with np.errstate(all="ignore"):
-        _, foot, normal = shape.signed_distance(local)
-    return foot @ model.rotation.T + model.center, normal @ model.rotation.T
+        _, foot, normal = shape_distance(shape, local)
+    return rotate(model.rotation, foot) + model.center, rotate(model.rotation, normal)
 
 
 def surface_gap(a: Model, b: Model, q: Array) -> float:

@@ -106,7 +106,7 @@ def thickness(model: Model, q: Array) -> Array:
     tube's diameter.
     """
     shape = make_shape(model.family, model.params)
-    local = (q - model.center) @ model.rotation
+    local = rotate(model.rotation.T, q - model.center)
     if model.family.kind == "torus":
         return np.full(len(q), 2 * model.params["a"])
     if shape.TWO_PARTS or not isinstance(shape, QuadricShape):
@@ -114,7 +114,7 @@ def thickness(model: Model, q: Array) -> Array:
         return np.full(len(q), np.inf)
     d, b, _ = shape.coefficients_local()
     with np.errstate(all="ignore"):
-        foot = shape.nearest(local)
+        foot = distances.shape_distance(shape, local)[1]
         w = d * foot + b
         nw = np.linalg.norm(w, axis=1)
         n = w / nw[:, None]
