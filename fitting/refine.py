@@ -7,8 +7,9 @@ differentiating the nearest-point solver: with ``x*`` the foot point, ``n`` the 
 there and ``G`` the shape's implicit function (unit gradient on the surface), the envelope
 theorem gives
 
-* shape parameter ``t``: ``dr/dt = dG/dt (x*)`` (a central difference in ``t`` at the fixed
-  point ``x*``: ``G`` is a cheap closed form);
+* shape parameter ``t``: ``dr/dt = dG/dt (x*)`` at the fixed point ``x*``
+  (:func:`shape_columns`: closed in the standard-form coefficients' central differences for
+  the quadrics, a central difference of ``G`` for the others);
 * rotation ``R = R0 exp([w]x)``: ``dr/dw = n x q`` (``q`` the point in local coordinates);
 * translation of the centre by ``R0 tau``: ``dr/dtau = -n``.
 
