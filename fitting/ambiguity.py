@@ -209,7 +209,7 @@ def feet(model: Model, q: Array) -> tuple[Array, Array]:
     """Nearest points of ``q`` on ``model``'s surface and the unit normals there (the frame
     of ``q``)."""
     shape = make_shape(model.family, model.params)
-    local = rotate(model.rotation.T, q - model.center)
+    local = model.to_local(q)
     with np.errstate(all="ignore"):
         _, foot, normal = shape_distance(shape, local)
     return rotate(model.rotation, foot) + model.center, rotate(model.rotation, normal)

@@ -19,6 +19,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from meshmap.numerics import rotate
+
 Array = np.ndarray
 
 
@@ -30,6 +32,11 @@ class Model:
     params: dict[str, float]
     rotation: Array
     center: Array
+
+    def to_local(self, q: Array) -> Array:
+        """(n, 3) points in the model's frame (rotated by components: see
+        :func:`meshmap.numerics.rotate`)."""
+        return rotate(self.rotation.T, q - self.center)
 
 
 @dataclass(frozen=True, eq=False)

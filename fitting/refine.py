@@ -82,7 +82,7 @@ def residuals(model: Model, q: Array, exact: bool = True) -> Array:
     try:
         with np.errstate(all="ignore"):
             shape = make_shape(model.family, model.params)
-            local = rotate(model.rotation.T, q - model.center)  # no BLAS: see rotate
+            local = model.to_local(q)
             r, foot, _ = signed_distance(shape, local, exact)
     except (ParameterError, ArithmeticError):
         return np.full(len(q), np.inf)
@@ -107,7 +107,7 @@ def thickness(model: Model, q: Array) -> Array:
     tube's diameter.
     """
     shape = make_shape(model.family, model.params)
-    local = rotate(model.rotation.T, q - model.center)
+    local = model.to_local(q)
     if model.family.kind == "torus":
         return np.full(len(q), 2 * model.params["a"])
     if shape.TWO_PARTS or not isinstance(shape, QuadricShape):
@@ -148,7 +148,7 @@ def shape_columns(family: Family, params: dict[str, float], points: Array) -> Ar
                 steps.append((make_shape(family, up), make_shape(family, down)))
         except (ParameterError, ArithmeticError):
             steps.append(None)
-    if getattr(shape, "scaled_quadric", False):
+    if shape.scaled_quadric:
         change = np.zeros((len(steps), 7))
         for i, pair in enumerate(steps):
             if pair is not None:

@@ -111,7 +111,7 @@ def inliers_and_rms(surface: AnalyticSurface, points: Array, threshold: float,
     pool = np.flatnonzero(decided)
     if len(pool):
         pool = pool[::-(-len(pool) // RMS_SAMPLE)]  # evenly through the scan's order
-        high = _bounds(_local(points[pool], rotation, center), d, b, c)[1]
+        high = _upper(_local(points[pool], rotation, center), d, b, c)[0]  # finite: inliers
         exact = surface_distances(surface, points[pool])
         excess = exact ** 2 - high ** 2
         total += float(np.mean(excess)) * int(np.count_nonzero(decided))

@@ -118,6 +118,13 @@ class Shape(ABC):
         """:meth:`implicit` and :meth:`gradient` at once (shapes that share work override)."""
         return self.implicit(p), self.gradient(p)
 
+    @property
+    def scaled_quadric(self) -> bool:
+        """Whether :meth:`implicit` is ``g / |grad g|`` of a quadric in standard form, ``g =
+        x^T D x + 2 b.x + c`` (:meth:`~meshmap.surfaces.quadric.QuadricShape.implicit_derivatives`
+        applies): no for shapes that are not quadrics."""
+        return False
+
     @abstractmethod
     def nearest(self, p: Array) -> Array:
         """(..., 3) local points -> (..., 3) nearest points on the surface."""

@@ -66,38 +66,41 @@ class QuadricShape(Shape):
     def implicit(self, p: Array) -> Array:
         """Scaled implicit value ``g / |grad g|`` (0 where the gradient vanishes)."""
         g, w = self._g(p)
-        h = 2 * self._norm(w)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            return np.where(h > 0, g / h, g)
+        return self._value(g, self._norm(w))
 
     def gradient(self, p: Array) -> Array:
         """Gradient of :meth:`implicit` (unit length on the surface)."""
-        return self._scaled(p)[1]
+        g, w = self._g(p)
+        return self._gradient(g, w, self._norm(w))
 
     def implicit_and_gradient(self, p: Array) -> tuple[Array, Array]:
         """:meth:`implicit` and :meth:`gradient`, from one evaluation of ``g`` where
         :attr:`scaled_quadric`."""
         if not self.scaled_quadric:
             return self.implicit(p), self.gradient(p)
-        return self._scaled(p)
-
-    def _scaled(self, p: Array) -> tuple[Array, Array]:
-        """``g / |grad g|`` and its gradient."""
-        d, _, _ = self.coefficients_local()
         g, w = self._g(p)
         nw = self._norm(w)
+        return self._value(g, nw), self._gradient(g, w, nw)
+
+    @staticmethod
+    def _value(g: Array, nw: Array) -> Array:
+        """``g / 2|w|`` (``g`` where ``w = 0``)."""
         h = 2 * nw
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return np.where(h > 0, g / h, g)
+
+    def _gradient(self, g: Array, w: Array, nw: Array) -> Array:
+        """The gradient of ``g / 2|w|``: ``w / |w| - g D w / (2 |w|^3)`` (0 where ``w = 0``)."""
+        d, _, _ = self.coefficients_local()
         nw = nw[..., None]
         with np.errstate(divide="ignore", invalid="ignore"):
-            value = np.where(h > 0, g / h, g)
-            # grad (g / 2|w|) = w / |w| - g D w / (2 |w|^3)
             out = w / nw - (g[..., None] / (2 * nw**3)) * (d * w)
-        return value, np.where(nw > 0, out, 0.0)
+        return np.where(nw > 0, out, 0.0)
 
     @property
     def scaled_quadric(self) -> bool:
-        """Whether :meth:`implicit` is ``g / |grad g|`` (subclasses with a closed-form
-        distance for their implicit value say otherwise)."""
+        """Yes, unless a subclass with a closed-form distance for its implicit value says
+        otherwise."""
         return True
 
     def implicit_derivatives(self, p: Array, dd: Array, db: Array, dc: Array) -> Array:
