@@ -71,15 +71,18 @@ def test_fig2_similarity_is_infeasible_and_goes_straight_to_the_compromise(monke
     meets z on both sides and y max, and misses y min by 0.598 (E_cd 0.3575): a round of its
     refinement reached it, and a later round, tracking another extreme of y than the one that
     became the least, ended at 0.746 (E_cd 0.5559), which was returned before the best round
-    was kept."""
+    was kept. The exact compromise then finishes it (E_cd 0.0914:
+    ``test_place_compromise.py``)."""
     from meshmap.placement import solver
 
-    regimes = []
+    regimes, sse = [], []
     refine = solver.refine
 
     def spy(problem, sol):
         regimes.append(problem.combination.name)
-        return refine(problem, sol)
+        out = refine(problem, sol)
+        sse.append(out.sse)
+        return out
 
     monkeypatch.setattr(solver, "refine", spy)
     placed = _place(make_pattern("spiral", {"alpha": 1.0, "omega": 2.0}),
@@ -87,12 +90,10 @@ def test_fig2_similarity_is_infeasible_and_goes_straight_to_the_compromise(monke
                     bounds=[Bound("z", -1, 2), Bound("y", 0.5, 1)],
                     theta_range=(0, 6 * math.pi), transform="similarity")
     assert placed.verdict == "infeasible"
-    assert regimes and set(regimes) == {"compromise"}
-    assert placed.E_cd <= 0.3575
-    misses = {(b["axis"], b["side"]): b["error"] for b in placed.bounds}
-    assert placed.E_cd == pytest.approx(sum(m * m for m in misses.values()), rel=1e-12)
-    assert misses.pop(("y", "min")) == pytest.approx(0.5979, abs=1e-3)
-    assert max(misses.values()) < 1e-12  # the rest are met
+    assert regimes and set(regimes) == {"compromise", "exact compromise"}
+    assert regimes.index("exact compromise") == len(regimes) - 1
+    assert min(sse[:-1]) == pytest.approx(0.3575, abs=1e-4)  # the compromise's best
+    assert placed.E_cd < 0.26 * min(sse[:-1])
 
 
 # --- Fig. 3: way points on a paraboloid ----------------------------------------------------------

@@ -20,7 +20,8 @@ inequalities of the constrained regime only.
 :func:`meshmap.placement.place` solves an over-determined placement (more equations than the
 transform's degrees of freedom) in the least-squares sense, any other constrained; a
 constrained solve that meets no goal set falls back to the *compromise*: least squares of
-every goal's miss, the inside bounds' too (:class:`Compromise`).
+every goal's miss, the inside bounds' too (:class:`Compromise`), finished with every exact
+bound's miss counted at whichever extreme is global (:class:`ExactCompromise`).
 """
 
 from __future__ import annotations
@@ -46,6 +47,9 @@ class GoalCombination(ABC):
     #: Inside bounds' misses join the least squares (through slack variables in the polish),
     #: rather than staying inequalities.
     inside_slack: ClassVar[bool] = False
+    #: Exact bounds' misses join it through slack variables too (at every local extreme,
+    #: rather than at the global one alone).
+    exact_slack: ClassVar[bool] = False
 
     def __repr__(self) -> str:
         return f"<goals combined: {self.name}>"
@@ -132,6 +136,22 @@ class Compromise(LeastSquares):
     inside_slack = True
 
 
+class ExactCompromise(Compromise):
+    """The compromise with every exact bound's miss a slack variable as well: at least the
+    miss past the bound at each of its local extremes, and at least the shortfall at its
+    touch point. The least sum of squares is then that of the misses as
+    :func:`~meshmap.placement.problem.evaluate` counts them, whichever extreme is global;
+    :class:`Compromise` counts an exact bound at the one extreme that was global when a round
+    began, and as ``p`` moves another can take over (its rounds on Fig. 2 with a similarity
+    reach E_cd 0.3575; this one, from there, 0.0914). It is the last refinement of a
+    compromise, from the best found (:func:`~meshmap.placement.solver.solve`): run from the
+    screened starts, it stopped at local minima of the true sum that the compromise passes."""
+
+    name = "exact compromise"
+    exact_slack = True
+
+
 CONSTRAINED = Constrained()
 LEAST_SQUARES = LeastSquares()
 COMPROMISE = Compromise()
+EXACT_COMPROMISE = ExactCompromise()

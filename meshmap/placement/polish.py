@@ -210,10 +210,12 @@ class _Window(_Cached):
 
 
 def _slacks(problem: Problem) -> list[int]:
-    """The goals that get a slack variable: the inside bounds, in the compromise."""
+    """The goals that get a slack variable: the inside bounds, in the compromise; the exact
+    bounds too, in the exact compromise (which only :func:`refine` runs)."""
     if not problem.combination.inside_slack:
         return []
-    return [g for g, goal in enumerate(problem.goals) if goal.mode == "below"]
+    modes = ("below", "equal") if problem.combination.exact_slack else ("below",)
+    return [g for g, goal in enumerate(problem.goals) if goal.mode in modes]
 
 
 def _slack_of(slacks: list[int], owner: Index) -> Index:
@@ -376,7 +378,11 @@ class _Tracked(_Cached):
     slack's square joins the misses, and the inequalities at the bound's extremes allow it:
     the least sum of squares is then the least of the misses as
     :func:`~meshmap.placement.problem.evaluate` counts them (each bound's at its global
-    extreme), and the inequalities are always compatible.
+    extreme), and the inequalities are always compatible. In the exact compromise
+    (:class:`~meshmap.placement.combination.ExactCompromise`) every exact bound gets one as
+    well: at least its miss at each extreme, and at least the shortfall of the touch point
+    (the reverse inequality there); its rounds are solved by
+    :func:`~meshmap.placement.newton.slack_least_squares`.
     """
 
     def __init__(self, problem: Problem, extremes: list[Extremes], values: Array,
@@ -407,12 +413,19 @@ class _Tracked(_Cached):
         ends = np.r_[lo, hi, problem.pattern.breakpoints(lo, hi)]
         self.fixed = np.any(np.abs(self.theta0[:, None] - ends[None, :])
                             <= AT_CORNER * (1 + abs(hi)), axis=1)
-        # exact bounds: equality at the touch point, inequalities at the others
-        self.is_eq = self.touch & (self.mode == "equal")
-        constrained = np.array([problem.combination.constrains(m) for m in self.mode], bool)
-        self.is_ineq = constrained & ~self.is_eq
         self.slacks = _slacks(problem)
         self.slack_of = _slack_of(self.slacks, self.owner)
+        slacked = self.slack_of >= 0
+        # exact bounds: equality at the touch point, inequalities at the others; with a
+        # slack (the exact compromise), inequalities at every extreme and the reverse one at
+        # the touch point: the slack is at least the bound's miss on either side
+        self.is_eq = self.touch & (self.mode == "equal") & ~slacked
+        constrained = np.array([problem.combination.constrains(m) for m in self.mode], bool)
+        ineq = (constrained | slacked) & ~self.is_eq
+        reverse = self.touch & (self.mode == "equal") & slacked
+        self.ineq_rows = np.r_[np.flatnonzero(ineq), np.flatnonzero(reverse)]
+        flip = np.where(self.mode == "reach", -1.0, 1.0) * self.sign
+        self.ineq_sign = np.r_[flip[ineq], -flip[reverse]]
         self.step = 1e-6 * (hi - lo)
         self.max_move = 10 * (hi - lo) / max(problem.samples, 2)
         self.last = self.theta0.copy()
@@ -501,11 +514,11 @@ class _Tracked(_Cached):
                 vals.append(e_val[sel] - self.value[sel])
                 jacs.append(rows)
         else:
-            sel = self.is_ineq
-            if np.any(sel):
+            sel = self.ineq_rows
+            if len(sel):
                 # equal/below: side * (value - f) >= 0; reach: side * (f - value) >= 0
-                s = np.where(self.mode[sel] == "reach", -1.0, 1.0) * self.sign[sel]
-                rows = np.zeros((int(sel.sum()), len(z)))
+                s = self.ineq_sign
+                rows = np.zeros((len(sel), len(z)))
                 rows[:, : self.d] = -s[:, None] * e_jac[sel]
                 val = s * (self.value[sel] - e_val[sel])
                 _allow_slacks(len(self.slacks), self.slack_of[sel], z, val, rows)
@@ -527,6 +540,21 @@ class _Tracked(_Cached):
         g = 2 * res @ jac
         g[:d] += 2 * reg * Q @ p
         return float(res @ res) + reg * float(p @ Q @ p), g
+
+    def checkpoint(self) -> Array:
+        """Where the extremes are tracked from (for :meth:`restore`)."""
+        return self.last.copy()
+
+    def restore(self, kept: Array) -> None:
+        """Track the extremes from ``kept`` again (a trial that moved them was rejected)."""
+        self.last, self._key = kept.copy(), None
+
+    def tie_hessian(self, n: int) -> Array:
+        """Least squares: the Hessian of :meth:`objective`'s tie-breaking ``p^T Q p`` term,
+        over the ``n`` variables of ``z``."""
+        out = np.zeros((n, n))
+        out[: self.d, : self.d] = 2 * LEAST_SQUARES_WEIGHT * self.pr.q_scale * self.pr.Q
+        return out
 
     def residuals(self, z: Array) -> tuple[Array, Array]:
         """Least squares: the flat targets' misses, the exact bounds' misses at their tracked
@@ -550,10 +578,11 @@ class _Tracked(_Cached):
 
     def start_slacks(self, z: Array) -> Array:
         """The least slacks that meet the inequalities at ``z`` (without slacks): each
-        inside bound's largest miss at its tracked extremes, 0 where none."""
+        bound's largest miss at its tracked extremes, 0 where none."""
         e_val = self.state(z)[2]
-        return _least_slacks(self.slacks, self.slack_of, self.sign,
-                             e_val if e_val is not None else np.zeros(0), self.value)
+        sel = self.ineq_rows
+        return _least_slacks(self.slacks, self.slack_of[sel], self.ineq_sign,
+                             e_val[sel] if e_val is not None else np.zeros(0), self.value[sel])
 
     def equalities(self, z: Array) -> tuple[Array, Array]:
         """Flat targets, exact bounds at their tracked extremes, the rigid norm."""
@@ -637,13 +666,15 @@ def _inside(problem: Problem, p: Array) -> bool:
 def _newton(problem: Problem, task: _Tracked, z0: Array, d: int,
             theta_range: tuple[float, float]) -> newton.Result | None:
     """The round by :mod:`.newton` (no SciPy) where it converges, else None."""
-    last = task.last.copy()
+    kept = task.checkpoint()
     if problem.combination.equations_constrained:
         res = newton.kkt_solve(task, z0, problem.scale, d, theta_range)
+    elif problem.combination.exact_slack:
+        res = newton.slack_least_squares(task, z0, d, theta_range, len(task.slacks))
     else:
         res = newton.gauss_newton(task, z0)
     if res is None:  # SLSQP starts where the extremes were, not where Newton left them
-        task.last, task._key = last, None
+        task.restore(kept)
     return res
 
 

@@ -11,7 +11,7 @@ import time
 import numpy as np
 
 from meshmap.placement import dense, targets
-from meshmap.placement.combination import COMPROMISE
+from meshmap.placement.combination import COMPROMISE, EXACT_COMPROMISE
 from meshmap.placement.goals import AXES
 from meshmap.placement.polish import polish, refine
 from meshmap.placement.problem import (
@@ -235,6 +235,14 @@ def _solve_local(problem: Problem, seed: int, n_starts: int, n_polished: int | N
                   for i, c in enumerate(polished[:3])]
         tried += [least] if least is not None else []
         fallback = min(tried, key=lambda x: rank_key(compromise, x))
+        if (any(g.mode == "equal" for g in problem.goals) and not problem.met(fallback)
+                and not problem.transform.unit_scale):
+            # the exact bounds' misses at every extreme, from the best compromise found (not
+            # for a rigid K: its norm is an equality, which only SLSQP would take here)
+            exact = dataclasses.replace(problem, combination=EXACT_COMPROMISE)
+            finished = refine(exact, evaluate(exact, fallback.p, fallback.target_theta))
+            if rank_key(compromise, finished) < rank_key(compromise, fallback):
+                fallback = finished
         if rank_key(compromise, fallback) < rank_key(compromise, solution):
             solution = fallback
     solution.starts = n_starts
