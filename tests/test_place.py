@@ -78,9 +78,9 @@ def test_fig2_similarity_is_infeasible_and_goes_straight_to_the_compromise(monke
     regimes, sse = [], []
     refine = solver.refine
 
-    def spy(problem, sol):
+    def spy(problem, sol, *rounds):
         regimes.append(problem.combination.name)
-        out = refine(problem, sol)
+        out = refine(problem, sol, *rounds)
         sse.append(out.sse)
         return out
 
@@ -336,8 +336,8 @@ def _first_refinement(monkeypatch, omega: float, transform: str = "affine"):
     seen = []
     refine = solver.refine
 
-    def spy(pr, sol):
-        seen.append((pr, refine(pr, sol)))
+    def spy(pr, sol, *rounds):
+        seen.append((pr, refine(pr, sol, *rounds)))
         return seen[-1][1]
 
     monkeypatch.setattr(solver, "refine", spy)
@@ -451,9 +451,9 @@ def test_a_way_point_beyond_a_bound_skips_the_constrained_refinements(monkeypatc
     refined = []
     refine = solver.refine
 
-    def spy(pr, sol):
+    def spy(pr, sol, *rounds):
         refined.append(pr.combination.name if pr.goals else "free")
-        return refine(pr, sol)
+        return refine(pr, sol, *rounds)
 
     monkeypatch.setattr(solver, "refine", spy)
     r = _place(pattern, cyl, [[0.0, 1.0, 0.5]], [Bound("z", -1, 0.4)], **kwargs)
@@ -483,9 +483,9 @@ def test_a_start_whose_least_squares_refinement_misses_gets_no_constrained_one(m
     calls = []
     refine = solver.refine
 
-    def spy(pr, sol):
+    def spy(pr, sol, *rounds):
         calls.append((pr.combination.name if pr.goals else "free", sol.p.tobytes()))
-        return refine(pr, sol)
+        return refine(pr, sol, *rounds)
 
     monkeypatch.setattr(solver, "refine", spy)
     r = _place(make_pattern("spiral", {}), sphere, two, [Bound("z", -2, -1.6)],
@@ -544,9 +544,9 @@ def test_the_compromise_task_counts_the_misses_as_evaluate_does(monkeypatch):
     seen = []
     refine = solver.refine
 
-    def spy(pr, sol):
+    def spy(pr, sol, *rounds):
         seen.append((pr, sol))
-        return refine(pr, sol)
+        return refine(pr, sol, *rounds)
 
     monkeypatch.setattr(solver, "refine", spy)
     _band()

@@ -137,9 +137,9 @@ def _fig2_similarity(monkeypatch):
     seen = []
     refine = solver.refine
 
-    def spy(problem, sol):
-        seen.append(problem)
-        return refine(problem, sol)
+    def spy(problem, sol, *rounds):
+        seen.append((problem, rounds))
+        return refine(problem, sol, *rounds)
 
     monkeypatch.setattr(solver, "refine", spy)
     placed = _place(make_pattern("spiral", {"alpha": 1.0, "omega": 2.0}),
@@ -147,7 +147,7 @@ def _fig2_similarity(monkeypatch):
                     bounds=[Bound("z", -1, 2), Bound("y", 0.5, 1)],
                     theta_range=(0, 6 * math.pi), transform="similarity")
     monkeypatch.setattr(solver, "refine", refine)
-    return placed, [pr.combination.name for pr in seen], seen[0]
+    return placed, [(pr.combination.name, rounds) for pr, rounds in seen], seen[0][0]
 
 
 def test_exact_slacks_are_the_bounds_misses_and_their_rows_have_exact_jacobians(monkeypatch):
@@ -193,9 +193,13 @@ def test_fig2_similarity_ends_with_the_exact_compromise(monkeypatch):
     exact bound at one extreme, and swing between two of y's: they end at E_cd 0.3575 (y min
     missed by 0.598). The exact compromise, from there, shares the misses: z short by 0.117 at
     both ends and y min by 0.253, E_cd 0.0914."""
-    placed, regimes, _ = _fig2_similarity(monkeypatch)
+    from meshmap.placement.solver import CANDIDATE_ROUNDS
+
+    placed, refined, _ = _fig2_similarity(monkeypatch)
     assert placed.verdict == "infeasible"
-    assert regimes[-1] == "exact compromise" and regimes.count("exact compromise") == 1
+    # five candidates in a few rounds each (every polished start missed y min by more than
+    # 1: none was refined in the least-squares sense before), the best finished in full
+    assert refined == [("compromise", (CANDIDATE_ROUNDS,))] * 5 + [("exact compromise", ())]
     assert placed.E_cd <= 0.0913737
     misses = {(b["axis"], b["side"]): b["error"] for b in placed.bounds}
     assert placed.E_cd == pytest.approx(sum(m * m for m in misses.values()), rel=1e-12)
@@ -211,9 +215,9 @@ def test_a_feasible_placement_never_runs_the_exact_compromise(monkeypatch):
     seen = []
     refine = solver.refine
 
-    def spy(problem, sol):
+    def spy(problem, sol, *rounds):
         seen.append(problem.combination.name)
-        return refine(problem, sol)
+        return refine(problem, sol, *rounds)
 
     monkeypatch.setattr(solver, "refine", spy)
     placed = _place(make_pattern("spiral", {"alpha": 1.0, "omega": 1.0}),

@@ -11,7 +11,7 @@ import time
 import numpy as np
 
 from meshmap.placement import dense, targets
-from meshmap.placement.combination import COMPROMISE, EXACT_COMPROMISE
+from meshmap.placement.combination import COMPROMISE, EXACT_COMPROMISE, GoalCombination
 from meshmap.placement.goals import AXES
 from meshmap.placement.polish import polish, refine
 from meshmap.placement.problem import (
@@ -31,6 +31,11 @@ from meshmap.tolerances import DIVERGED, NEAR_FEASIBLE, SAME_START, UNMET
 STARTS = 32
 POLISHED = 3
 POLISHED_TARGETS_ONLY = 12
+#: Rounds of each candidate compromise's refinement (they choose the basin; the best of them
+#: is finished, :func:`_finishing`). Eight, as a refinement has, gave every result of
+#: ``place_cases.py --infeasible --bounded 45`` the same to the bit, in 1.2-1.4x the time
+#: where a compromise was sought.
+CANDIDATE_ROUNDS = 3
 #: A start whose least-squares refinement still misses a goal by more than this fraction of
 #: the size (a thousand times the tolerance of a met goal) cannot meet the goals: its
 #: constrained refinement is skipped.
@@ -83,6 +88,16 @@ def solve(problem: Problem, seed: int = 0, n_starts: int = STARTS,
         solution.optimality["infeasible"] = "; ".join(conflicts)
     solution.seconds = time.perf_counter() - t0
     return solution
+
+
+def _finishing(problem: Problem) -> GoalCombination:
+    """How the best compromise found is finished: with every exact bound's miss counted at
+    whichever extreme is global (:data:`EXACT_COMPROMISE`), except for a rigid K (its norm
+    is an equality, which would leave the rounds to SLSQP) or without exact bounds, where
+    the compromise's own rounds finish it."""
+    if any(g.mode == "equal" for g in problem.goals) and not problem.transform.unit_scale:
+        return EXACT_COMPROMISE
+    return COMPROMISE
 
 
 def way_point_conflicts(problem: Problem) -> list[str]:
@@ -229,18 +244,17 @@ def _solve_local(problem: Problem, seed: int, n_starts: int, n_polished: int | N
     if not problem.combination.settled(solution, problem.scale):
         # no start meets every goal: the best compromise is the least-squares one
         # from the best two polished starts polished again in the least-squares sense, and from
-        # the best three refined as they are (their basins differ: any may be the best)
-        tried = [refine(compromise, polish(compromise, c.p)) for c in polished[:2]]
-        tried += [probed[i] if i in probed else refine(compromise, c)
+        # the best three refined as they are (their basins differ: any may be the best), in a
+        # few rounds each; the best of them is finished
+        tried = [refine(compromise, polish(compromise, c.p), CANDIDATE_ROUNDS)
+                 for c in polished[:2]]
+        tried += [probed[i] if i in probed else refine(compromise, c, CANDIDATE_ROUNDS)
                   for i, c in enumerate(polished[:3])]
         tried += [least] if least is not None else []
         fallback = min(tried, key=lambda x: rank_key(compromise, x))
-        if (any(g.mode == "equal" for g in problem.goals) and not problem.met(fallback)
-                and not problem.transform.unit_scale):
-            # the exact bounds' misses at every extreme, from the best compromise found (not
-            # for a rigid K: its norm is an equality, which only SLSQP would take here)
-            exact = dataclasses.replace(problem, combination=EXACT_COMPROMISE)
-            finished = refine(exact, evaluate(exact, fallback.p, fallback.target_theta))
+        if not problem.met(fallback):
+            finishing = dataclasses.replace(problem, combination=_finishing(problem))
+            finished = refine(finishing, evaluate(finishing, fallback.p, fallback.target_theta))
             if rank_key(compromise, finished) < rank_key(compromise, fallback):
                 fallback = finished
         if rank_key(compromise, fallback) < rank_key(compromise, solution):
