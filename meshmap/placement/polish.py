@@ -359,7 +359,8 @@ def polish(problem: Problem, p: Array, rounds: int = 8) -> Solution:
 
 def refine(problem: Problem, sol: Solution, rounds: int = 8) -> Solution:
     """Finish a polished solution with the extremes tracked inside SLSQP (:class:`_Tracked`),
-    which reaches the exact optimum the windows only approach; the better of the two."""
+    which reaches the exact optimum the windows only approach, in at most ``rounds`` rounds;
+    the better of the two."""
     refined = _polish_tracked(problem, sol.p, sol.target_theta, rounds)
     return refined if rank_key(problem, refined) < rank_key(problem, sol) else sol
 
