@@ -213,6 +213,36 @@ def test_tied_copies_of_a_minimum_go_to_the_least_thetas():
     np.testing.assert_allclose(runs[0].K, runs[1].K, rtol=0, atol=1e-9)
 
 
+def test_tied_copies_are_refined_once_for_the_same_placement(monkeypatch):
+    """The rose's eight copies of its best placement (walked objectives within 1e-11 of each
+    other) are refined once, the copy of least thetas: the placement and its count of
+    minima are those of refining every one, to the bit, with fewer refinements."""
+    from meshmap.placement import dense
+
+    sphere = make_surface("sphere", {"R": 38.1})
+    wps = read_points(DATA / "paper-sphere-rose.csv")
+
+    def run():
+        return _place(make_pattern("rose", {}), sphere, wps, project_waypoints_=True)
+
+    once = run()
+    monkeypatch.setattr(dense, "_copies", lambda zs, F: list(range(len(zs))))
+    every = run()
+    assert np.array_equal(once.K, every.K) and once.norm2 == every.norm2
+    assert once.optimality["local_minima"] == every.optimality["local_minima"]
+    assert once.optimality["refined"] <= every.optimality["refined"] - 7
+
+
+def test_copies_group_minima_whose_walked_objectives_tie():
+    from meshmap.placement.dense import _copies
+
+    zs = [np.array([3.0, 1.0]), np.array([1.0, 2.0]), np.array([0.5, 9.0]),
+          np.array([2.0, 2.0])]
+    F = np.array([5.0, 5.0 * (1 + 1e-13), 6.0, 5.0 * (1 - 1e-13)])
+    assert _copies(zs, F) == [1, 1, 2, 1]  # the least thetas of the tied ones: zs[1]
+    assert _copies(zs, None) == [0, 1, 2, 3]
+
+
 # inside bounds that the optimum without them already keeps ---------------------------------
 
 def _sphere_case():

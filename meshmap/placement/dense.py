@@ -99,16 +99,21 @@ def solve_dense(problem: Problem) -> Solution | None:
     y = np.array([t.target for t in pr.targets])
     Qinv = np.linalg.inv(pr.Q)
     if k <= m:
-        zs, n_grid, h = _free_minima(pr, Qinv, y)
-        refined = [targets._finish(pr, Qinv, z, y, REFINE_ITER) for z in zs]
+        zs, F, n_grid, h = _free_minima(pr, Qinv, y)
     else:
-        zs, n_grid, h, base = _constrained_minima(pr, y)
+        zs, F, n_grid, h, base = _constrained_minima(pr, y)
+    copy_of = _copies(zs, F)
+    firsts = [i for i, j in enumerate(copy_of) if j == i]
+    if k <= m:
+        refined = [targets._finish(pr, Qinv, zs[i], y, REFINE_ITER) for i in firsts]
+    else:
         order = np.r_[base, [i for i in range(k) if i not in base]]
         back = np.argsort(order)
         refined = []
-        for z in zs:
+        for i in firsts:
             x = targets._finish_constrained(
-                pr, z[order], lambda x: targets._square_p(pr, x, y[order]), 0, REFINE_ITER)
+                pr, zs[i][order], lambda x: targets._square_p(pr, x, y[order]), 0,
+                REFINE_ITER)
             refined.append(targets._onto_goals(pr, x[back], y))
     if not refined:
         return None
@@ -116,7 +121,9 @@ def solve_dense(problem: Problem) -> Solution | None:
     met = [s for s in sols if pr.met(s)]
     if not met:
         return None
-    distinct = _distinct([s.target_theta for s in met], pr.theta_range)
+    # a copy counts as a distinct minimum where the one it copies was met
+    copies = sum(1 for i, j in enumerate(copy_of) if j != i and pr.met(sols[firsts.index(j)]))
+    distinct = _distinct([s.target_theta for s in met], pr.theta_range) + copies
     # ties (equal to rounding: a symmetric pattern's copies of one minimum) go to the least
     # thetas, so that rounding in the refinement does not decide which copy is returned
     least = min(s.objective for s in met)
@@ -131,6 +138,22 @@ def solve_dense(problem: Problem) -> Solution | None:
         "local_minima": distinct,
         "refined": len(refined),
     })
+
+
+def _copies(zs: list[Array], F: Array | None) -> list[int]:
+    """For each minimum, the index of the one it copies (itself where none): minima whose
+    walked ``F`` agree to :data:`TIED` are a symmetric pattern's copies of one minimum, and
+    only the one of least thetas is refined (the one a tie goes to, :func:`solve_dense`).
+    None for ``F`` (grid values, not walked down): every one is refined."""
+    out = list(range(len(zs)))
+    if F is None:
+        return out
+    key = [tuple(np.round(z, 6)) for z in zs]
+    for i in range(len(zs)):
+        tied = [j for j in range(len(zs))
+                if abs(F[j] - F[i]) <= TIED * max(abs(F[i]), abs(F[j]), 1e-300)]
+        out[i] = min(tied, key=lambda j: key[j])
+    return out
 
 
 def _solution(pr: Problem, Qinv: Array, z: Array, y: Array) -> Solution:
@@ -170,8 +193,10 @@ def _grid_local_minima(values: Array, ok: Array) -> Array:
     return np.flatnonzero(is_min)
 
 
-def _free_minima(pr: Problem, Qinv: Array, y: Array) -> tuple[list[Array], int, float]:
-    """Grid local minima of ``F`` over the k thetas (``k <= size / 2``)."""
+def _free_minima(pr: Problem, Qinv: Array, y: Array
+                 ) -> tuple[list[Array], Array | None, int, float]:
+    """Grid local minima of ``F`` over the k thetas (``k <= size / 2``), and their ``F``
+    where they were walked down (None: grid cells, when there are few)."""
     k = len(pr.targets)
     n = FREE_GRID[k]
     axis, h = _axis(pr, n)
@@ -189,9 +214,10 @@ def _free_minima(pr: Problem, Qinv: Array, y: Array) -> tuple[list[Array], int, 
     picks = picks[np.argsort(F.ravel()[picks])][:DESCENDED]
     z = axis[np.stack(np.unravel_index(picks, (n,) * k), axis=-1)]
     if len(z) <= REFINED_MOST:  # few: every one is refined
-        return list(z), n, h
+        return list(z), None, n, h
     z, Fz = _free_descend(pr, Qinv, z, F.ravel()[picks], y, h)
-    return [z[i] for i in _best_distinct(z, Fz, pr.theta_range)], n, h
+    best = _best_distinct(z, Fz, pr.theta_range)
+    return [z[i] for i in best], Fz[best], n, h
 
 
 def _free_descend(pr: Problem, Qinv: Array, z: Array, F: Array, y: Array, h: float
@@ -383,7 +409,8 @@ class _Distance:
 
 def _constrained_minima(pr: Problem, y: Array):
     """Base cells that hold a consistent tuple, projected onto the set; those with no better
-    kept neighbour (``m < k``)."""
+    kept neighbour (``m < k``), with their ``F`` (walked down where the set has a dimension
+    to walk)."""
     k, m = len(y), pr.transform.size // 2
     base = _choose_base(pr, y)
     others = [j for j in range(k) if j not in base]
@@ -437,7 +464,7 @@ def _constrained_minima(pr: Problem, y: Array):
     parts = list(over_chunks(n**m, cells, chunk=CELLS))
     idx = np.concatenate([p[0] for p in parts])
     if not len(idx):
-        return [], n, h, base
+        return [], None, n, h, base
     z = np.concatenate([p[1] for p in parts])
     F = np.concatenate([p[2] for p in parts])
     picks = _kept_minima(idx, z, F, n, m, h)
@@ -448,7 +475,7 @@ def _constrained_minima(pr: Problem, y: Array):
     picks = _best_distinct(z, F, pr.theta_range)
     full = np.empty_like(z)
     full[:, base], full[:, others] = z[:, :m], z[:, m:]
-    return [full[i] for i in picks], n, h, base
+    return [full[i] for i in picks], F[picks], n, h, base
 
 
 def _blocks(dr: Array, coef: list[list[Array]]) -> tuple[list[list[Array]], list[Array]]:
