@@ -129,9 +129,9 @@ def test_slack_least_squares_leaves_equalities_to_slsqp():
 
 
 # --- on the paper's Fig. 2 with a similarity ---------------------------------------------------
-def _fig2_similarity(monkeypatch):
-    """Fig. 2 with a similarity, the names of the regimes its refinements ran, and the
-    problem of its first refinement."""
+def _refinements(monkeypatch, transform: str, omega: float):
+    """Fig. 2 (its spiral of frequency ``omega``, the ``transform``) placed, and each
+    refinement it ran: the problem and the rounds asked for (empty: the default)."""
     from meshmap.placement import solver
 
     seen = []
@@ -142,11 +142,18 @@ def _fig2_similarity(monkeypatch):
         return refine(problem, sol, *rounds)
 
     monkeypatch.setattr(solver, "refine", spy)
-    placed = _place(make_pattern("spiral", {"alpha": 1.0, "omega": 2.0}),
+    placed = _place(make_pattern("spiral", {"alpha": 1.0, "omega": omega}),
                     make_surface("cylinder", {"a": 1.0}),
                     bounds=[Bound("z", -1, 2), Bound("y", 0.5, 1)],
-                    theta_range=(0, 6 * math.pi), transform="similarity")
+                    theta_range=(0, 6 * math.pi), transform=transform)
     monkeypatch.setattr(solver, "refine", refine)
+    return placed, seen
+
+
+def _fig2_similarity(monkeypatch):
+    """Fig. 2 with a similarity, the regime and rounds of each refinement it ran, and the
+    problem of its first refinement."""
+    placed, seen = _refinements(monkeypatch, "similarity", 2.0)
     return placed, [(pr.combination.name, rounds) for pr, rounds in seen], seen[0][0]
 
 
@@ -210,18 +217,6 @@ def test_fig2_similarity_ends_with_the_exact_compromise(monkeypatch):
 
 
 def test_a_feasible_placement_never_runs_the_exact_compromise(monkeypatch):
-    from meshmap.placement import solver
-
-    seen = []
-    refine = solver.refine
-
-    def spy(problem, sol, *rounds):
-        seen.append(problem.combination.name)
-        return refine(problem, sol, *rounds)
-
-    monkeypatch.setattr(solver, "refine", spy)
-    placed = _place(make_pattern("spiral", {"alpha": 1.0, "omega": 1.0}),
-                    make_surface("cylinder", {"a": 1.0}),
-                    bounds=[Bound("z", -1, 2), Bound("y", 0.5, 1)],
-                    theta_range=(0, 6 * math.pi))
-    assert placed.verdict == "feasible" and "exact compromise" not in seen
+    placed, seen = _refinements(monkeypatch, "affine", 1.0)
+    assert placed.verdict == "feasible"
+    assert "exact compromise" not in [pr.combination.name for pr, _ in seen]

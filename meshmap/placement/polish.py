@@ -666,7 +666,7 @@ def _inside(problem: Problem, p: Array) -> bool:
 
 def _newton(problem: Problem, task: _Tracked, z0: Array, d: int,
             theta_range: tuple[float, float]) -> newton.Result | None:
-    """The round by :mod:`.newton` (no SciPy) where it converges, else None."""
+    """The round by :mod:`.newton` where it converges (SLSQP is not run), else None."""
     kept = task.checkpoint()
     if problem.combination.equations_constrained:
         res = newton.kkt_solve(task, z0, problem.scale, d, theta_range)
