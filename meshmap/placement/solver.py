@@ -32,10 +32,11 @@ STARTS = 32
 POLISHED = 3
 POLISHED_TARGETS_ONLY = 12
 #: Rounds of each candidate compromise's refinement (they choose the basin; the best of them
-#: is finished, :func:`_finishing`). Eight, as a refinement has, gave every result of
-#: ``place_cases.py --infeasible --bounded 45`` the same to the bit, in 1.2-1.4x the time
-#: where a compromise was sought.
-CANDIDATE_ROUNDS = 3
+#: is finished, :func:`_finishing`). Two, three and eight (a refinement's own) gave every
+#: result of ``place_cases.py --infeasible --bounded 45`` the same to the bit, eight in
+#: 1.3-1.7x the time of two where a compromise was sought; one moved two feasible
+#: placements by rounding.
+CANDIDATE_ROUNDS = 2
 #: A start whose least-squares refinement still misses a goal by more than this fraction of
 #: the size (a thousand times the tolerance of a met goal) cannot meet the goals: its
 #: constrained refinement is skipped.
