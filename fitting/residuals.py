@@ -166,15 +166,6 @@ def _lower(gamma: Array, ww: Array, lam: float) -> Array:
     return np.where(np.isfinite(low), low, 0.0)
 
 
-def _bounds(cols: tuple[Array, Array, Array], d: Array, b: Array, c: float
-            ) -> tuple[Array, Array]:
-    """The lower and upper bounds ``L <= r <= U`` of the module doc (``U`` infinite where the
-    normal line gives none)."""
-    high, gamma, ww = _upper(cols, d, b, c)
-    low = _lower(gamma, ww, float(np.max(np.abs(d))))
-    return low, np.where(np.isnan(high), np.inf, high)
-
-
 def surface_distances(surface: AnalyticSurface, points: Array,
                       progress: Callable[[int, int], None] | None = None) -> Array:
     """Signed orthogonal distances of (n, 3) world points, chunk by chunk on every core."""

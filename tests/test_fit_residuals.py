@@ -26,7 +26,9 @@ def test_the_bounds_hold_near_far_and_on_axes(name, params):
     pts = _hard_points(shape, np.random.default_rng(11))
     r = np.abs(shape.signed_distance(pts)[0])
     d, b, c = shape.coefficients_local()
-    low, high = fr._bounds(tuple(np.ascontiguousarray(pts.T)), d, b, c)
+    high, gamma, ww = fr._upper(tuple(np.ascontiguousarray(pts.T)), d, b, c)
+    low = fr._lower(gamma, ww, float(np.max(np.abs(d))))
+    high = np.where(np.isnan(high), np.inf, high)  # no upper bound: none to break
     slack = 1e-12 * shape.size
     assert np.all(low <= r + slack)
     assert np.all(r <= high + slack)

@@ -12,6 +12,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from quiet_place import place_quietly as _place
+from quiet_place import record_refinements
 
 from meshmap import ParameterError, make_surface
 from meshmap.errors import UnknownNameError
@@ -73,22 +74,13 @@ def test_fig2_similarity_is_infeasible_and_goes_straight_to_the_compromise(monke
     became the least, ended at 0.746 (E_cd 0.5559), which was returned before the best round
     was kept. The exact compromise then finishes it (E_cd 0.0914:
     ``test_place_compromise.py``)."""
-    from meshmap.placement import solver
-
-    regimes, sse = [], []
-    refine = solver.refine
-
-    def spy(problem, sol, *rounds):
-        regimes.append(problem.combination.name)
-        out = refine(problem, sol, *rounds)
-        sse.append(out.sse)
-        return out
-
-    monkeypatch.setattr(solver, "refine", spy)
+    seen = record_refinements(monkeypatch)
     placed = _place(make_pattern("spiral", {"alpha": 1.0, "omega": 2.0}),
                     make_surface("cylinder", {"a": 1.0}),
                     bounds=[Bound("z", -1, 2), Bound("y", 0.5, 1)],
                     theta_range=(0, 6 * math.pi), transform="similarity")
+    regimes = [c.problem.combination.name for c in seen]
+    sse = [c.result.sse for c in seen]
     assert placed.verdict == "infeasible"
     assert regimes and set(regimes) == {"compromise", "exact compromise"}
     assert regimes.index("exact compromise") == len(regimes) - 1
@@ -331,21 +323,12 @@ def test_bounds_at_the_surface_extreme_are_rims_and_met(kind, params, bound, rim
 def _first_refinement(monkeypatch, omega: float, transform: str = "affine"):
     """The problem and the result of the first refinement that Fig. 2's placement (its
     spiral of frequency ``omega``) runs."""
-    from meshmap.placement import solver
-
-    seen = []
-    refine = solver.refine
-
-    def spy(pr, sol, *rounds):
-        seen.append((pr, refine(pr, sol, *rounds)))
-        return seen[-1][1]
-
-    monkeypatch.setattr(solver, "refine", spy)
+    seen = record_refinements(monkeypatch)
     _place(make_pattern("spiral", {"alpha": 1.0, "omega": omega}),
            make_surface("cylinder", {"a": 1.0}), bounds=[Bound("z", -1, 2), Bound("y", 0.5, 1)],
            theta_range=(0, 6 * math.pi), transform=transform)
-    monkeypatch.setattr(solver, "refine", refine)
-    return seen[0]
+    monkeypatch.undo()
+    return seen[0].problem, seen[0].result
 
 
 def test_a_refinement_that_stalls_off_the_goals_stops_after_two_rounds(monkeypatch):
@@ -443,20 +426,12 @@ def test_a_way_point_beyond_a_bound_skips_the_constrained_refinements(monkeypatc
     """A way point above the z max of an inside bound: infeasible, known before the search,
     so no constrained refinement runs (each would walk SLSQP to its limit); the compromise is
     the least-squares one, as when the refinements ran."""
-    from meshmap.placement import solver
-
     cyl = make_surface("cylinder", {"a": 1.0})
     pattern = make_pattern("spiral", {"alpha": 0.1, "omega": 1.0})
     kwargs = dict(theta_range=(0, 2 * math.pi), bounds_mode="inside")
-    refined = []
-    refine = solver.refine
-
-    def spy(pr, sol, *rounds):
-        refined.append(pr.combination.name if pr.goals else "free")
-        return refine(pr, sol, *rounds)
-
-    monkeypatch.setattr(solver, "refine", spy)
+    seen = record_refinements(monkeypatch)
     r = _place(pattern, cyl, [[0.0, 1.0, 0.5]], [Bound("z", -1, 0.4)], **kwargs)
+    refined = [c.problem.combination.name if c.problem.goals else "free" for c in seen]
     assert r.verdict == "infeasible"
     assert r.optimality["infeasible"].startswith("way point 1 is 0.1 above the z max 0.4")
     assert "constrained" not in refined and "compromise" in refined
@@ -475,21 +450,14 @@ def test_a_start_whose_least_squares_refinement_misses_gets_no_constrained_one(m
     took 10 s of 15); the compromise refinement of each start is made once. The compromise
     found misses the bound by 6.9e-4 (E_cd 4.73e-7; 7.9e-4 and 6.27e-7 when the bound was an
     inequality of the least squares, and the constrained refinements ended there too)."""
-    from meshmap.placement import solver
-
     sphere = make_surface("sphere", {"R": 2.0})
     two = [[2 * math.sin(a) * math.cos(b), 2 * math.sin(a) * math.sin(b), -2 * math.cos(a)]
            for a, b in [(0.3, 0.2), (0.5, 2.0)]]
-    calls = []
-    refine = solver.refine
-
-    def spy(pr, sol, *rounds):
-        calls.append((pr.combination.name if pr.goals else "free", sol.p.tobytes()))
-        return refine(pr, sol, *rounds)
-
-    monkeypatch.setattr(solver, "refine", spy)
+    seen = record_refinements(monkeypatch)
     r = _place(make_pattern("spiral", {}), sphere, two, [Bound("z", -2, -1.6)],
                theta_range=(0, 6 * math.pi), bounds_mode="inside")
+    calls = [(c.problem.combination.name if c.problem.goals else "free", c.start.p.tobytes())
+             for c in seen]
     assert r.verdict == "infeasible"
     assert [c for c, _ in calls if c == "constrained"] == []
     least = [start for c, start in calls if c == "compromise"]
@@ -538,19 +506,13 @@ def test_the_compromise_task_counts_the_misses_as_evaluate_does(monkeypatch):
     solution's E_cd (as :func:`evaluate` counts the misses: each inside bound's at its
     global extreme), its inequalities hold, and its gradient and constraint Jacobians agree
     with central differences."""
-    from meshmap.placement import polish, solver
+    from meshmap.placement import polish
     from meshmap.placement.problem import target_shifts
 
-    seen = []
-    refine = solver.refine
-
-    def spy(pr, sol, *rounds):
-        seen.append((pr, sol))
-        return refine(pr, sol, *rounds)
-
-    monkeypatch.setattr(solver, "refine", spy)
+    seen = record_refinements(monkeypatch)
     _band()
-    problem, sol = next((pr, s) for pr, s in seen if pr.combination.name == "compromise")
+    problem, sol = next((c.problem, c.start) for c in seen
+                        if c.problem.combination.name == "compromise")
     task = polish._Tracked(problem, sol.extremes, sol.values,
                            target_shifts(problem, sol.p, sol.target_theta))
     assert len(task.slacks) == 2

@@ -8,6 +8,7 @@ import math
 import numpy as np
 import pytest
 from quiet_place import place_quietly as _place
+from quiet_place import record_refinements
 
 from meshmap import make_surface
 from meshmap.patterns import make_pattern
@@ -131,22 +132,13 @@ def test_slack_least_squares_leaves_equalities_to_slsqp():
 # --- on the paper's Fig. 2 with a similarity ---------------------------------------------------
 def _refinements(monkeypatch, transform: str, omega: float):
     """Fig. 2 (its spiral of frequency ``omega``, the ``transform``) placed, and each
-    refinement it ran: the problem and the rounds asked for (empty: the default)."""
-    from meshmap.placement import solver
-
-    seen = []
-    refine = solver.refine
-
-    def spy(problem, sol, *rounds):
-        seen.append((problem, rounds))
-        return refine(problem, sol, *rounds)
-
-    monkeypatch.setattr(solver, "refine", spy)
+    refinement it ran (:func:`quiet_place.record_refinements`)."""
+    seen = record_refinements(monkeypatch)
     placed = _place(make_pattern("spiral", {"alpha": 1.0, "omega": omega}),
                     make_surface("cylinder", {"a": 1.0}),
                     bounds=[Bound("z", -1, 2), Bound("y", 0.5, 1)],
                     theta_range=(0, 6 * math.pi), transform=transform)
-    monkeypatch.setattr(solver, "refine", refine)
+    monkeypatch.undo()
     return placed, seen
 
 
@@ -154,7 +146,7 @@ def _fig2_similarity(monkeypatch):
     """Fig. 2 with a similarity, the regime and rounds of each refinement it ran, and the
     problem of its first refinement."""
     placed, seen = _refinements(monkeypatch, "similarity", 2.0)
-    return placed, [(pr.combination.name, rounds) for pr, rounds in seen], seen[0][0]
+    return placed, [(c.problem.combination.name, c.rounds) for c in seen], seen[0].problem
 
 
 def test_exact_slacks_are_the_bounds_misses_and_their_rows_have_exact_jacobians(monkeypatch):
@@ -219,4 +211,4 @@ def test_fig2_similarity_ends_with_the_exact_compromise(monkeypatch):
 def test_a_feasible_placement_never_runs_the_exact_compromise(monkeypatch):
     placed, seen = _refinements(monkeypatch, "affine", 1.0)
     assert placed.verdict == "feasible"
-    assert "exact compromise" not in [pr.combination.name for pr, _ in seen]
+    assert "exact compromise" not in [c.problem.combination.name for c in seen]

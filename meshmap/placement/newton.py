@@ -230,13 +230,14 @@ def slack_least_squares(task, z0: Array, d: int, theta_range: tuple[float, float
         ci, A = task.inequalities(z)
         A = A.reshape(-1, n)
         kept = task.checkpoint()
-        H = 2 * J.T @ J + task.tie_hessian(n)
+        jtj = J.T @ J
+        H = 2 * jtj + task.tie_hessian(n)
         if lam is not None and np.any(lam[: len(ci)] > 0):
             H -= _row_curvature(task, z, lam[: len(ci)])
         th = z[d:free]
         G = np.concatenate([A, in_range])
         h = np.concatenate([-ci, lo - th, th - hi])
-        scale = np.diag(J.T @ J + A.T @ A)
+        scale = np.diag(jtj + A.T @ A)
         scale = np.maximum(scale, 1e-12 * max(float(np.max(scale)), 1e-300))
         grow = 2.0
         while mu < 1e12:
